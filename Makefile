@@ -1,0 +1,32 @@
+# Every habit of the project has an entry here.  All targets create .venv on first use.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo example test lint bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev,bags]'
+	touch $(STAMP)
+
+demo: $(STAMP)  ## the main job: the paper's evaluation on the built-in simulator
+	$(BIN)/imitrec reproduce examples/place_cup_on_coaster.json examples/scene.json --explain
+
+example: $(STAMP)  ## the shipped example, explained
+	$(BIN)/imitrec reproduce examples/place_cup_on_coaster.json examples/scene.json --explain
+
+test: $(STAMP)
+	$(BIN)/pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/ruff format --check src tests benchmarks examples
+
+bench: $(STAMP)
+	$(BIN)/pytest benchmarks --benchmark-only -p no:cacheprovider
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,1 @@
+"""imitrec: inferring what to imitate (Abdo et al., ICRA 2014)."""

@@ -1,0 +1,1 @@
+"""Command modules of the ``imitrec`` command line; each registers on ``imitrec.cli.app``."""

@@ -1,0 +1,26 @@
+"""The one exception bad input raises, and how it prints."""
+
+from __future__ import annotations
+
+
+class InputError(ValueError):
+    """Bad input: names the file, the place in it, and the problem.
+
+    ``str(error)`` is the single line the command line prints before exiting with
+    status 2, ``FILE: where: what`` (``where`` is left out when it is empty).
+    """
+
+    def __init__(self, source: str, where: str, what: str):
+        self.source = str(source)
+        self.where = where
+        self.what = what
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        parts = [self.source, self.where, self.what]
+        return ": ".join(p for p in parts if p)
+
+    def relocated(self, source: str | None = None, prefix: str = "") -> InputError:
+        """The same problem, attributed to ``source`` and nested below ``prefix``."""
+        where = ".".join(p for p in (prefix, self.where) if p)
+        return InputError(source if source is not None else self.source, where, self.what)

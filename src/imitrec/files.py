@@ -1,0 +1,326 @@
+"""Reading and writing the file formats of SPEC section 3, with validation.
+
+Every reader raises :class:`~imitrec.errors.InputError` naming the file, the place
+in it and the problem (``demos.json: demonstrations[3].samples[0].poses.cup.orientation:
+zero quaternion``).  Every writer writes to a temporary file beside the target and
+renames it, so a failure never leaves a partial file behind.
+
+JSON is the format; YAML is accepted wherever JSON is (by the ``.yaml``/``.yml``
+ending).  Scenes may also come as JSON Lines (``.jsonl``/``.ndjson``, or standard
+input), one scene per line.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from .errors import InputError
+from .scene import Demonstration, DemonstrationSet, Entity, Scene
+
+DEMONSTRATIONS_FORMAT = "imitrec/demonstrations@1"
+SCENE_FORMAT = "imitrec/scene@1"
+DECISION_FORMAT = "imitrec/decision@1"
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=False)
+
+
+class PoseModel(_Model):
+    """``{"position": [x, y, z], "orientation": [qx, qy, qz, qw]}``; metres, scalar last."""
+
+    position: Annotated[list[Finite], Field(min_length=3, max_length=3)]
+    orientation: Annotated[list[Finite], Field(min_length=4, max_length=4)]
+
+    @field_validator("orientation")
+    @classmethod
+    def _unit_quaternion(cls, q: list[float]) -> list[float]:
+        norm = math.sqrt(sum(c * c for c in q))
+        if norm < 1e-9:
+            raise ValueError("zero quaternion")
+        return [c / norm for c in q]
+
+    def array(self) -> np.ndarray:
+        return np.array([*self.position, *self.orientation])
+
+
+class EntityModel(_Model):
+    kind: Literal["end_effector", "object"]
+    properties: dict[str, str | bool | Finite] = Field(default_factory=dict)
+
+
+class SampleModel(_Model):
+    time: Finite
+    poses: dict[str, PoseModel]
+
+
+class DemonstrationModel(_Model):
+    name: str = Field(min_length=1)
+    samples: list[SampleModel] = Field(min_length=2)
+
+    @field_validator("samples")
+    @classmethod
+    def _increasing(cls, samples: list[SampleModel]) -> list[SampleModel]:
+        for a, b in zip(samples, samples[1:], strict=False):
+            if not b.time > a.time:
+                raise ValueError(f"times must increase (found {a.time} then {b.time})")
+        return samples
+
+
+class DemonstrationsModel(_Model):
+    format: Literal["imitrec/demonstrations@1"]
+    action: str = ""
+    frame: str = Field(min_length=1)
+    entities: dict[str, EntityModel]
+    demonstrations: list[DemonstrationModel] = Field(min_length=1)
+
+
+class SceneModel(_Model):
+    format: Literal["imitrec/scene@1"]
+    frame: str = Field(min_length=1)
+    entities: dict[str, EntityModel] = Field(default_factory=dict)
+    poses: dict[str, PoseModel]
+
+
+# --------------------------------------------------------------------------- parsing
+
+
+def _where(loc: Iterable[Any]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _validate(model: type[_Model], data: Any, source: str, prefix: str = ""):
+    try:
+        return model.model_validate(data)
+    except ValidationError as error:
+        first = error.errors()[0]
+        what = first["msg"].removeprefix("Value error, ")
+        if first["type"] == "missing":
+            what = "missing field"
+        elif first["type"] == "extra_forbidden":
+            what = "unknown field"
+        elif first["type"] == "literal_error" and first["loc"] and first["loc"][-1] == "format":
+            what = f"not an imitrec file of this kind ({what})"
+        where = _where(first["loc"])
+        raise InputError(source, ".".join(p for p in (prefix, where) if p), what) from None
+
+
+def _parse_text(text: str, source: str, yaml_ok: bool) -> Any:
+    if yaml_ok:
+        import yaml
+
+        try:
+            return yaml.safe_load(text)
+        except yaml.YAMLError as error:
+            mark = getattr(error, "problem_mark", None)
+            where = f"line {mark.line + 1} column {mark.column + 1}" if mark else ""
+            raise InputError(source, where, f"broken YAML ({getattr(error, 'problem', error)})")
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as error:
+        raise InputError(
+            source, f"line {error.lineno} column {error.colno}", f"broken JSON ({error.msg})"
+        ) from None
+    except ValueError as error:
+        raise InputError(source, "", str(error)) from None
+
+
+def _reject_constant(name: str):
+    raise ValueError(f"{name} is not a number JSON allows")
+
+
+def read_document(path: str | Path) -> Any:
+    """The parsed content of a JSON or YAML file; :class:`InputError` if unreadable."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(str(path), "", "no such file") from None
+    except IsADirectoryError:
+        raise InputError(str(path), "", "is a directory, not a file") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(str(path), "", f"cannot read ({error})") from None
+    return _parse_text(text, str(path), path.suffix.lower() in (".yaml", ".yml"))
+
+
+def _entities(models: dict[str, EntityModel], frame: str, source: str, prefix: str):
+    entities = {}
+    for name, model in models.items():
+        if name == frame:
+            raise InputError(source, f"{prefix}.{name}", "entity has the name of the frame")
+        entities[name] = Entity(name, model.kind, dict(model.properties))
+    return entities
+
+
+def demonstrations_from_dict(data: Any, source: str = "<demonstrations>") -> DemonstrationSet:
+    """Validate a parsed ``imitrec/demonstrations@1`` document."""
+    model = _validate(DemonstrationsModel, data, source)
+    entities = _entities(model.entities, model.frame, source, "entities")
+    if not any(e.kind == "end_effector" for e in entities.values()):
+        raise InputError(source, "entities", "no entity of kind end_effector")
+    names = set()
+    demos = []
+    for d, demo in enumerate(model.demonstrations):
+        if demo.name in names:
+            raise InputError(source, f"demonstrations[{d}].name", f"duplicate name {demo.name!r}")
+        names.add(demo.name)
+        tracks = {name: np.full((len(demo.samples), 7), np.nan) for name in entities}
+        for s, sample in enumerate(demo.samples):
+            for name, pose in sample.poses.items():
+                if name not in tracks:
+                    where = f"demonstrations[{d}].samples[{s}].poses.{name}"
+                    raise InputError(source, where, f"unknown entity {name!r}")
+                tracks[name][s] = pose.array()
+        times = np.array([sample.time for sample in demo.samples])
+        demos.append(Demonstration(demo.name, times, tracks))
+    if len(demos) < 2:
+        raise InputError(source, "demonstrations", f"too few demonstrations ({len(demos)}; need 2)")
+    return DemonstrationSet(model.action, model.frame, entities, demos)
+
+
+def scene_from_dict(data: Any, source: str = "<scene>", prefix: str = "") -> Scene:
+    """Validate a parsed ``imitrec/scene@1`` document."""
+    model = _validate(SceneModel, data, source, prefix)
+    entities = _entities(model.entities, model.frame, source, "entities")
+    poses = {name: pose.array() for name, pose in model.poses.items()}
+    return Scene(model.frame, poses, entities)
+
+
+def load_demonstrations(path: str | Path) -> DemonstrationSet:
+    """Read and validate a demonstrations file (JSON or YAML)."""
+    return demonstrations_from_dict(read_document(path), str(path))
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate one scene file (JSON or YAML)."""
+    return scene_from_dict(read_document(path), str(path))
+
+
+def is_scene_stream(path: str | Path) -> bool:
+    """True if ``path`` holds JSON Lines of scenes (``-`` is standard input)."""
+    return str(path) == "-" or Path(path).suffix.lower() in (".jsonl", ".ndjson")
+
+
+def iter_scenes(path: str | Path) -> Iterator[Scene]:
+    """Scenes from a scene file, a JSON Lines file, or ``-`` (standard input, lazily).
+
+    Blank lines are skipped; a bad line raises :class:`InputError` naming its number.
+    """
+    if not is_scene_stream(path):
+        yield load_scene(path)
+        return
+    source = "<stdin>" if str(path) == "-" else str(path)
+    if str(path) == "-":
+        lines: Iterable[str] = sys.stdin
+    else:
+        try:
+            lines = Path(path).read_text(encoding="utf-8").splitlines()
+        except FileNotFoundError:
+            raise InputError(source, "", "no such file") from None
+        except (OSError, UnicodeDecodeError) as error:
+            raise InputError(source, "", f"cannot read ({error})") from None
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            data = json.loads(line, parse_constant=_reject_constant)
+        except json.JSONDecodeError as error:
+            raise InputError(
+                source, f"line {number} column {error.colno}", f"broken JSON ({error.msg})"
+            ) from None
+        except ValueError as error:
+            raise InputError(source, f"line {number}", str(error)) from None
+        yield scene_from_dict(data, source, prefix=f"line {number}")
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def pose_to_dict(pose: np.ndarray) -> dict[str, list[float]]:
+    pose = np.asarray(pose, dtype=float)
+    return {"position": [float(v) for v in pose[:3]], "orientation": [float(v) for v in pose[3:]]}
+
+
+def _entity_to_dict(entity: Entity) -> dict[str, Any]:
+    out: dict[str, Any] = {"kind": entity.kind}
+    if entity.properties:
+        out["properties"] = dict(entity.properties)
+    return out
+
+
+def demonstrations_to_dict(demos: DemonstrationSet) -> dict[str, Any]:
+    """The ``imitrec/demonstrations@1`` document of a demonstration set."""
+    out = []
+    for demo in demos.demonstrations:
+        samples = []
+        for s, time in enumerate(demo.times):
+            poses = {
+                name: pose_to_dict(track[s])
+                for name, track in demo.poses.items()
+                if not np.isnan(track[s]).any()
+            }
+            samples.append({"time": float(time), "poses": poses})
+        out.append({"name": demo.name, "samples": samples})
+    return {
+        "format": DEMONSTRATIONS_FORMAT,
+        "action": demos.action,
+        "frame": demos.frame,
+        "entities": {name: _entity_to_dict(e) for name, e in demos.entities.items()},
+        "demonstrations": out,
+    }
+
+
+def scene_to_dict(scene: Scene) -> dict[str, Any]:
+    """The ``imitrec/scene@1`` document of a scene."""
+    out: dict[str, Any] = {"format": SCENE_FORMAT, "frame": scene.frame}
+    if scene.entities:
+        out["entities"] = {name: _entity_to_dict(e) for name, e in scene.entities.items()}
+    out["poses"] = {name: pose_to_dict(p) for name, p in scene.poses.items()}
+    return out
+
+
+def write_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def dumps(document: Any) -> str:
+    return json.dumps(document, indent=1, allow_nan=False)
+
+
+def save_demonstrations(demos: DemonstrationSet, path: str | Path) -> None:
+    write_atomic(path, dumps(demonstrations_to_dict(demos)) + "\n")
+
+
+def save_scenes(scenes: Iterable[Scene], path: str | Path) -> None:
+    """Scenes as JSON Lines (one compact document per line)."""
+    lines = [json.dumps(scene_to_dict(s), allow_nan=False) for s in scenes]
+    write_atomic(path, "\n".join(lines) + "\n")

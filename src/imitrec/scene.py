@@ -1,0 +1,115 @@
+"""Entities, demonstrations and scenes: the in-memory data model.
+
+The robot reference frame (the frame every pose of a file is given in, e.g. the
+PR2 torso) is itself an entity of kind ``"frame"`` with the identity pose, so that
+"the gripper relative to the robot" is the pairwise relation ``g(gripper, torso)``
+and needs no special case downstream.
+
+Poses are ``(..., 7)`` arrays ``[x, y, z, qx, qy, qz, qw]`` (see :mod:`imitrec.poses`);
+a pose that was not observed is a row of NaN.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from .poses import IDENTITY_POSE
+
+EntityKind = Literal["end_effector", "object", "frame"]
+PropertyValue = str | float | int | bool
+
+
+@dataclass(frozen=True)
+class Entity:
+    """Something whose pose is tracked: an end effector, an object, or the robot frame."""
+
+    name: str
+    kind: EntityKind
+    properties: Mapping[str, PropertyValue] = field(default_factory=dict)
+
+
+@dataclass
+class Demonstration:
+    """One kinesthetic demonstration.
+
+    Attributes
+    ----------
+    name : str
+    times : ndarray, shape (T,)
+        Seconds, strictly increasing; ``T >= 2``.  The first sample is the start
+        state, the last the end state (Eq. 5); the others are the trajectory.
+    poses : dict of str to ndarray, shape (T, 7)
+        Per entity, its pose at every sample, NaN where it was not seen.
+    """
+
+    name: str
+    times: np.ndarray
+    poses: dict[str, np.ndarray]
+
+    def pose_at(self, entity: str, index: int) -> np.ndarray:
+        """The ``(7,)`` pose of ``entity`` at sample ``index`` (NaN if unseen)."""
+        track = self.poses.get(entity)
+        return np.full(7, np.nan) if track is None else track[index]
+
+
+@dataclass
+class DemonstrationSet:
+    """The demonstrations ``D`` of one action, all in the reference frame ``frame``."""
+
+    action: str
+    frame: str
+    entities: dict[str, Entity]
+    demonstrations: list[Demonstration]
+
+    @property
+    def entity_names(self) -> list[str]:
+        """Every entity, the robot frame first, then in declaration order."""
+        return [self.frame, *self.entities]
+
+    def entity(self, name: str) -> Entity:
+        if name == self.frame:
+            return Entity(self.frame, "frame")
+        return self.entities[name]
+
+    def stacked(self, index: int, names: list[str] | None = None) -> np.ndarray:
+        """Poses of every demonstration at sample ``index`` (0 start, -1 end).
+
+        Returns
+        -------
+        ndarray, shape (D, E, 7)
+            In the order of ``names`` (default :attr:`entity_names`); the robot
+            frame is the identity, unseen entities are NaN.
+        """
+        names = self.entity_names if names is None else names
+        out = np.full((len(self.demonstrations), len(names), 7), np.nan)
+        for d, demo in enumerate(self.demonstrations):
+            for e, name in enumerate(names):
+                out[d, e] = IDENTITY_POSE if name == self.frame else demo.pose_at(name, index)
+        return out
+
+
+@dataclass
+class Scene:
+    """A new start state: the poses the robot perceives before it acts.
+
+    ``entities`` holds declarations made by the scene file itself (for objects the
+    demonstrations never saw); ``poses`` maps entity names to ``(7,)`` arrays.
+    """
+
+    frame: str
+    poses: dict[str, np.ndarray]
+    entities: dict[str, Entity] = field(default_factory=dict)
+
+    def stacked(self, names: list[str]) -> np.ndarray:
+        """Poses ``(E, 7)`` in the order of ``names``; the frame is the identity, absent NaN."""
+        out = np.full((len(names), 7), np.nan)
+        for e, name in enumerate(names):
+            if name == self.frame:
+                out[e] = IDENTITY_POSE
+            elif name in self.poses:
+                out[e] = self.poses[name]
+        return out
