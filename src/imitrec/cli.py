@@ -33,27 +33,27 @@ def _register() -> None:
     from .commands import reproduce  # noqa: F401
 
 
+@app.callback()
+def _root() -> None:
+    """Infer what to imitate in manipulation actions (Abdo et al., ICRA 2014).
+
+    Run `imitrec COMMAND --help` for a command's options.
+    """
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console entry point; returns the exit status."""
     _register()
     try:
-        app(args=argv, prog_name="imitrec", standalone_mode=False)
+        app(args=argv, prog_name="imitrec", standalone_mode=True)
     except InputError as error:
         print(f"imitrec: {error}", file=sys.stderr)
         return 2
-    except typer.Exit as done:
-        return done.exit_code
+    except SystemExit as done:  # click's own exits: --help, usage errors (2), typer.Exit
+        code = done.code
+        return code if isinstance(code, int) else (0 if code is None else 1)
     except KeyboardInterrupt:
         return 130
-    except Exception as error:  # click's usage errors and friends
-        import click
-
-        if isinstance(error, click.exceptions.ClickException):
-            error.show()
-            return 2
-        if isinstance(error, click.exceptions.Abort):
-            return 1
-        raise
     return 0
 
 

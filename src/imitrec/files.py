@@ -193,7 +193,7 @@ def demonstrations_from_dict(data: Any, source: str = "<demonstrations>") -> Dem
         demos.append(Demonstration(demo.name, times, tracks))
     if len(demos) < 2:
         raise InputError(source, "demonstrations", f"too few demonstrations ({len(demos)}; need 2)")
-    return DemonstrationSet(model.action, model.frame, entities, demos)
+    return DemonstrationSet(model.action, model.frame, entities, demos, source)
 
 
 def scene_from_dict(data: Any, source: str = "<scene>", prefix: str = "") -> Scene:
@@ -201,7 +201,7 @@ def scene_from_dict(data: Any, source: str = "<scene>", prefix: str = "") -> Sce
     model = _validate(SceneModel, data, source, prefix)
     entities = _entities(model.entities, model.frame, source, "entities")
     poses = {name: pose.array() for name, pose in model.poses.items()}
-    return Scene(model.frame, poses, entities)
+    return Scene(model.frame, poses, entities, source, prefix)
 
 
 def load_demonstrations(path: str | Path) -> DemonstrationSet:
@@ -305,6 +305,9 @@ def write_atomic(path: str | Path, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as handle:
             handle.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -96,7 +96,7 @@ def pose_from_xyz_yaw(xyz, yaw=0.0) -> np.ndarray:
     """A pose ``(..., 7)`` from positions ``(..., 3)`` and yaws ``(...)`` (radians)."""
     xyz = np.asarray(xyz, dtype=float)
     yaw = np.broadcast_to(np.asarray(yaw, dtype=float), xyz.shape[:-1])
-    quat = Rotation.from_euler("z", yaw.reshape(-1)).as_quat().reshape(*yaw.shape, 4)
+    quat = Rotation.from_euler("z", yaw.reshape(-1, 1)).as_quat().reshape(*yaw.shape, 4)
     return np.concatenate([xyz, quat], axis=-1)
 
 

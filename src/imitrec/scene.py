@@ -64,6 +64,7 @@ class DemonstrationSet:
     frame: str
     entities: dict[str, Entity]
     demonstrations: list[Demonstration]
+    source: str = "<demonstrations>"
 
     @property
     def entity_names(self) -> list[str]:
@@ -103,6 +104,8 @@ class Scene:
     frame: str
     poses: dict[str, np.ndarray]
     entities: dict[str, Entity] = field(default_factory=dict)
+    source: str = "<scene>"
+    where: str = ""
 
     def stacked(self, names: list[str]) -> np.ndarray:
         """Poses ``(E, 7)`` in the order of ``names``; the frame is the identity, absent NaN."""

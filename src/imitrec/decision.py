@@ -1,0 +1,105 @@
+"""What reproduction returns: the ``imitrec/decision@1`` document (SPEC section 3)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .files import DECISION_FORMAT, pose_to_dict
+
+
+@dataclass
+class FeatureScore:
+    """One feature of a candidate: its name and conditional entropy ``H_i`` (Eq. 7)."""
+
+    name: str
+    entropy: float
+    fallback: bool = False  # the empty-column fallback was taken (Eq. 8's note)
+
+
+@dataclass
+class CandidateScore:
+    """A scored candidate: ``score`` is ``beta`` of Eq. (10), ``log_likelihood`` is Eq. (8)."""
+
+    template: str
+    binding: dict[str, str]
+    score: float
+    log_likelihood: float
+    dimensions: int
+    features: list[FeatureScore]
+    experts: list[str] = field(default_factory=list)
+
+    def label(self) -> str:
+        free = ", ".join(f"{k}={v}" for k, v in self.binding.items() if k not in ("gripper", "held"))
+        return f"{self.template}({free})" if free else self.template
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "template": self.template,
+            "binding": dict(self.binding),
+            "score": float(self.score),
+            "log_likelihood": float(self.log_likelihood),
+            "dimensions": int(self.dimensions),
+            "features": [
+                {"name": f.name, "entropy": float(f.entropy), "fallback": bool(f.fallback)}
+                for f in self.features
+            ],
+            "experts": list(self.experts),
+        }
+
+
+@dataclass
+class Decision:
+    """The decision for one scene.
+
+    Attributes
+    ----------
+    goal : dict of str to ndarray, shape (7,)
+        The goal pose of the end effector (and of the held object).
+    times : ndarray, shape (T,)
+        Seconds from the start of the reproduction.
+    trajectory : dict of str to ndarray, shape (T, 7)
+        Per moving entity, its pose along the reproduced trajectory.
+    candidates : list of CandidateScore
+        Every candidate scored, best first; ``candidates[0]`` is the choice.
+    """
+
+    method: str
+    template: str
+    binding: dict[str, str]
+    score: float
+    demonstration: str
+    goal: dict[str, np.ndarray]
+    times: np.ndarray
+    trajectory: dict[str, np.ndarray]
+    candidates: list[CandidateScore]
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def chosen(self) -> CandidateScore:
+        return self.candidates[0]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``imitrec/decision@1`` document."""
+        trajectory = [
+            {
+                "time": float(t),
+                "poses": {name: pose_to_dict(track[s]) for name, track in self.trajectory.items()},
+            }
+            for s, t in enumerate(self.times)
+        ]
+        out = {
+            "format": DECISION_FORMAT,
+            "method": self.method,
+            "template": self.template,
+            "binding": dict(self.binding),
+            "score": float(self.score),
+            "demonstration": self.demonstration,
+            "goal": {name: pose_to_dict(pose) for name, pose in self.goal.items()},
+            "trajectory": trajectory,
+            "candidates": [c.to_dict() for c in self.candidates],
+        }
+        out.update(self.extra)
+        return out

@@ -1,0 +1,67 @@
+"""A readable explanation of a decision (``imitrec reproduce --explain``), with rich."""
+
+from __future__ import annotations
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from .poses import yaw_of
+
+
+def _pose_text(pose: np.ndarray) -> str:
+    x, y, z = pose[:3]
+    return f"({x:+.3f}, {y:+.3f}, {z:+.3f}) m, yaw {np.degrees(yaw_of(pose[3:])):+.1f}°"
+
+
+def explain_decision(estimator, decision, scene, console: Console | None = None) -> None:
+    """Print the rating matrix, the ranked candidates and the decision.
+
+    Works for every method whose estimator has ``all_candidates_`` and
+    ``rating_matrix_`` (the recommender methods); others print the decision only.
+    """
+    console = console or Console(width=max(Console().width, 120))
+    if hasattr(estimator, "rating_matrix_"):
+        table = Table(title="Rating matrix E (Eq. 9): candidates × experts", title_justify="left")
+        table.add_column("candidate")
+        for name in estimator.expert_names_:
+            table.add_column(name, justify="center")
+        table.add_column("in Θ", justify="center")
+        for candidate, row in zip(estimator.all_candidates_, estimator.rating_matrix_, strict=True):
+            marks = ["1" if r else "·" for r in row]
+            table.add_row(candidate.label(), *marks, "yes" if row.any() else "no")
+        console.print(table)
+    ranked = Table(
+        title=f"Candidates for {scene.source}{' ' + scene.where if scene.where else ''}, best first "
+        "(β = -2 ln p - α L ln|D|, Eq. 10)",
+        title_justify="left",
+    )
+    for column, justify in (
+        ("#", "right"),
+        ("candidate", "left"),
+        ("β", "right"),
+        ("ln p", "right"),
+        ("L", "right"),
+        ("features: entropy H (* = empty column, fallback)", "left"),
+    ):
+        ranked.add_column(column, justify=justify)
+    for rank, c in enumerate(decision.candidates, start=1):
+        features = ", ".join(
+            f"{f.name} {f.entropy:.2f}{'*' if f.fallback else ''}" for f in c.features
+        )
+        style = "bold green" if rank == 1 else None
+        ranked.add_row(
+            str(rank), c.label(), f"{c.score:.2f}", f"{c.log_likelihood:.2f}", str(c.dimensions),
+            features, style=style,
+        )
+    console.print(ranked)
+    binding = ", ".join(f"{k}={v}" for k, v in decision.binding.items())
+    console.print(
+        f"[bold]Decision[/bold] ({decision.method}): [green]{decision.template}[/green] ({binding}), "
+        f"score {decision.score:.2f}, reproducing [bold]{decision.demonstration}[/bold]"
+    )
+    for name, pose in decision.goal.items():
+        console.print(f"  goal of {name}: {_pose_text(pose)}")
+    console.print(
+        f"  trajectory: {len(decision.times)} samples over {decision.times[-1]:.2f} s"
+    )

@@ -1,0 +1,169 @@
+"""Feature functions, Eq. (1)-(5).
+
+A *feature* is one scalar of the feature vector ``f`` (Eq. 3): a feature function
+applied to entities.
+
+* Pairwise pose functions ``g(o1, o2)`` (Eq. 2): the pose of ``o1`` in the frame of
+  ``o2`` -- ``x``, ``y``, ``z`` (metres), ``yaw`` (radians, on the circle) -- and the
+  distance ``dist`` between them.  Pairs are ordered.  Named ``rel_x(cup|coaster)``.
+* Unary pose functions ``f(o)`` (Eq. 1): the same with ``o2`` the robot reference
+  frame, named ``pos_x(gripper)``.  Internally they *are* ``g(o, robot)``: the robot
+  frame is an entity with the identity pose (see :mod:`imitrec.scene`).
+* Unary property functions: an object's declared property (``color(cup)``), a
+  category when it is a string or a boolean, a number otherwise.
+
+A demonstration contributes its start and end feature vectors (Eq. 5); the
+functions here compute them for every demonstration and entity pair at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .poses import pose_is_missing, relative_pose, yaw_of
+
+#: Components of the pairwise pose function, in the order of the last axis of
+#: :func:`pairwise_pose_features`.
+POSE_FUNCTIONS = ("x", "y", "z", "yaw", "dist")
+POSE_INDEX = {name: i for i, name in enumerate(POSE_FUNCTIONS)}
+
+LENGTH, ANGLE, CATEGORY, NUMBER = "length", "angle", "category", "number"
+
+
+@dataclass(frozen=True, order=True)
+class Feature:
+    """One feature dimension: ``function(entity | reference)``.
+
+    ``function`` is one of :data:`POSE_FUNCTIONS` or ``"property:<key>"``;
+    ``reference`` is the entity whose frame the pose is expressed in (the robot
+    frame for unary features) and ``None`` for properties.
+    """
+
+    function: str
+    entity: str
+    reference: str | None = None
+
+    @property
+    def is_property(self) -> bool:
+        return self.function.startswith("property:")
+
+    def kind(self, property_value=None) -> str:
+        """``"length"``, ``"angle"``, ``"category"`` or ``"number"``."""
+        if self.is_property:
+            return NUMBER if isinstance(property_value, int | float) and not isinstance(
+                property_value, bool
+            ) else CATEGORY
+        return ANGLE if self.function == "yaw" else LENGTH
+
+    def name(self, robot_frame: str) -> str:
+        """The readable name: ``rel_x(cup|coaster)``, ``pos_yaw(gripper)``, ``color(cup)``."""
+        if self.is_property:
+            return f"{self.function.removeprefix('property:')}({self.entity})"
+        if self.reference == robot_frame:
+            prefix = "dist" if self.function == "dist" else f"pos_{self.function}"
+            return f"{prefix}({self.entity})"
+        prefix = "dist" if self.function == "dist" else f"rel_{self.function}"
+        return f"{prefix}({self.entity}|{self.reference})"
+
+
+def pairwise_pose_features(poses: np.ndarray) -> np.ndarray:
+    """Every ordered pairwise pose feature, Eq. (2).
+
+    Parameters
+    ----------
+    poses : ndarray, shape (..., E, 7)
+        Poses of ``E`` entities in the robot frame (NaN where missing).
+
+    Returns
+    -------
+    ndarray, shape (..., E, E, 5)
+        ``out[..., a, b, :]`` is ``[x, y, z, yaw, dist]`` of entity ``a`` in the
+        frame of entity ``b``; NaN where either is missing.
+    """
+    poses = np.asarray(poses, dtype=float)
+    rel = relative_pose(poses[..., :, None, :], poses[..., None, :, :])
+    out = np.empty(rel.shape[:-1] + (5,))
+    out[..., :3] = rel[..., :3]
+    missing = pose_is_missing(rel)
+    quats = np.where(missing[..., None], [0.0, 0.0, 0.0, 1.0], rel[..., 3:])
+    out[..., 3] = yaw_of(quats)
+    out[..., 4] = np.linalg.norm(rel[..., :3], axis=-1)
+    out[missing] = np.nan
+    return out
+
+
+class FeatureTable:
+    """Evaluates a fixed list of features on pose arrays, vectorised.
+
+    Parameters
+    ----------
+    features : list of Feature
+    entity_names : list of str
+        The entity order of the pose arrays passed to :meth:`values`.
+    properties : dict of str to dict
+        Per entity, its declared properties (for property features).
+
+    Attributes
+    ----------
+    kinds : list of str, length F
+        The kind of every feature (see :meth:`Feature.kind`).
+    """
+
+    def __init__(self, features: list[Feature], entity_names: list[str], properties: dict):
+        self.features = list(features)
+        self.entity_names = list(entity_names)
+        index = {name: i for i, name in enumerate(entity_names)}
+        pose_features = [(i, f) for i, f in enumerate(self.features) if not f.is_property]
+        self._pose_columns = np.array([i for i, _ in pose_features], dtype=int)
+        self._a = np.array([index[f.entity] for _, f in pose_features], dtype=int)
+        self._b = np.array([index[f.reference] for _, f in pose_features], dtype=int)
+        self._c = np.array([POSE_INDEX[f.function] for _, f in pose_features], dtype=int)
+        self._entity_index = np.array([index[f.entity] for f in self.features], dtype=int)
+        self._property_columns = [i for i, f in enumerate(self.features) if f.is_property]
+        self.categories: dict[int, list] = {}
+        self.kinds = []
+        self._property_values = {}
+        for i, f in enumerate(self.features):
+            value = None
+            if f.is_property:
+                value = properties.get(f.entity, {}).get(f.function.removeprefix("property:"))
+            kind = f.kind(value)
+            self.kinds.append(kind)
+            if f.is_property:
+                self._property_values[i] = value
+
+    def _property_code(self, column: int, value) -> float:
+        if value is None:
+            return np.nan
+        if self.kinds[column] == NUMBER:
+            return float(value)
+        codes = self.categories.setdefault(column, [])
+        if value not in codes:
+            codes.append(value)
+        return float(codes.index(value))
+
+    def values(self, poses: np.ndarray, properties: dict | None = None) -> np.ndarray:
+        """Feature values ``(..., F)`` from poses ``(..., E, 7)`` (Eq. 3).
+
+        ``properties`` overrides the declared properties (a scene's own
+        declarations); properties do not change over time.
+        """
+        poses = np.asarray(poses, dtype=float)
+        pair = pairwise_pose_features(poses)
+        out = np.full(poses.shape[:-2] + (len(self.features),), np.nan)
+        out[..., self._pose_columns] = pair[..., self._a, self._b, self._c]
+        present = ~pose_is_missing(poses)
+        for column in self._property_columns:
+            value = self._property_values[column]
+            if properties is not None:
+                f = self.features[column]
+                value = properties.get(f.entity, {}).get(f.function.removeprefix("property:"), value)
+            code = self._property_code(column, value)
+            out[..., column] = np.where(present[..., self._entity_index[column]], code, np.nan)
+        return out
+
+    @property
+    def kind_array(self) -> np.ndarray:
+        return np.array(self.kinds)

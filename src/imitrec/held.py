@@ -1,0 +1,94 @@
+"""Detection of the held object: the object rigidly attached to the gripper.
+
+The ``held`` role of a template is bound to the object that stays rigidly attached
+to an end effector throughout the demonstrations -- detected from the poses, never
+declared.  Marker noise of several millimetres and degrees moves an attached
+object's pose in the gripper frame a little at every sample, so rigidity is
+judged on the root mean square deviation of that relative pose from its mean,
+per demonstration, against tolerances well above the noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .poses import pose_is_missing, relative_pose
+from .scene import DemonstrationSet
+
+
+@dataclass(frozen=True)
+class HeldDetection:
+    """Tolerances of the held-object test.
+
+    Parameters
+    ----------
+    tolerance_length : float
+        Largest RMS deviation (metres) of the object's position in the gripper frame.
+    tolerance_angle : float
+        Largest RMS deviation (degrees) of its orientation in the gripper frame.
+    min_travel : float
+        The object must move at least this far (metres, start to end, robot frame)
+        in at least one demonstration: an object that never moves is not held.
+    """
+
+    tolerance_length: float = 0.03
+    tolerance_angle: float = 15.0
+    min_travel: float = 0.05
+
+    def deviation(self, track: np.ndarray, gripper: np.ndarray) -> tuple[float, float]:
+        """RMS position (m) and angle (deg) deviation of ``track`` in the gripper frame.
+
+        ``track`` and ``gripper`` are ``(T, 7)``; samples where either is missing are
+        ignored.  Returns ``(inf, inf)`` with fewer than two common samples.
+        """
+        seen = ~pose_is_missing(track) & ~pose_is_missing(gripper)
+        if seen.sum() < 2:
+            return np.inf, np.inf
+        rel = relative_pose(track[seen], gripper[seen])
+        position = rel[:, :3] - rel[:, :3].mean(axis=0)
+        rotations = Rotation.from_quat(rel[:, 3:])
+        angles = (rotations.mean().inv() * rotations).magnitude()
+        return (
+            float(np.sqrt((position**2).sum(axis=1).mean())),
+            float(np.degrees(np.sqrt((angles**2).mean()))),
+        )
+
+    def detect(self, demos: DemonstrationSet) -> dict[str, str | None]:
+        """The held object of every end effector (``None`` if it holds nothing).
+
+        An object is held by an end effector iff in every demonstration where both
+        are seen its pose in the gripper frame deviates less than the tolerances,
+        and it travels at least :attr:`min_travel` in one of them.  If several
+        objects qualify, the one with the smallest mean position deviation wins.
+        """
+        out: dict[str, str | None] = {}
+        objects = [n for n, e in demos.entities.items() if e.kind == "object"]
+        for gripper, entity in demos.entities.items():
+            if entity.kind != "end_effector":
+                continue
+            best, best_deviation = None, np.inf
+            for obj in objects:
+                deviations, travel, rigid = [], 0.0, True
+                for demo in demos.demonstrations:
+                    track = demo.poses.get(obj)
+                    hand = demo.poses.get(gripper)
+                    if track is None or hand is None:
+                        continue
+                    length, angle = self.deviation(track, hand)
+                    if not np.isfinite(length):
+                        continue
+                    if length > self.tolerance_length or angle > self.tolerance_angle:
+                        rigid = False
+                        break
+                    deviations.append(length)
+                    seen = track[~pose_is_missing(track)]
+                    travel = max(travel, float(np.linalg.norm(seen[-1, :3] - seen[0, :3])))
+                if rigid and deviations and travel >= self.min_travel:
+                    mean = float(np.mean(deviations))
+                    if mean < best_deviation:
+                        best, best_deviation = obj, mean
+            out[gripper] = best
+        return out

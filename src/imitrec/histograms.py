@@ -1,0 +1,172 @@
+"""Start/end histograms and their entropy, Eq. (6)-(8).
+
+Each feature ``i`` has a 2-D histogram ``I_i`` over (start bin, end bin) of the
+demonstrations (Eq. 6).  Given a new start value ``s*``, the conditional end
+distribution ``phi_i | s*`` is the column of ``I_i`` at ``bin(s*)``, normalised; if
+that column is empty, the end distribution over all demonstrations is used
+instead (the paper's fallback, section III-A).  ``H_i`` is its entropy with the
+natural logarithm (Eq. 7) and the model likelihood is ``p = prod_i exp(-H_i)``
+(Eq. 8), so ``ln p = -sum_i H_i``.
+
+Quantisation (the paper's floor operator) uses fixed physical bin widths by
+feature kind: lengths in bins of :attr:`Quantisation.bin_length` metres, angles in
+bins of :attr:`Quantisation.bin_angle` degrees on the circle, one bin per category,
+and numbers like lengths.  Bins are *centred* on zero (bin ``k`` holds
+``[(k - 1/2) w, (k + 1/2) w)``): relations such as "on top of" put relative
+coordinates near zero, and a bin edge there would split one goal over two bins.
+The angle bin centred on 0 deg is bin 0 and the bins wrap around the circle.
+
+The histograms are never stored as 2-D arrays: with a handful of demonstrations
+they are almost empty, and the column of Eq. (6) is the set of demonstrations
+whose start bin equals ``bin(s*)``.  Everything is vectorised over features.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .features import ANGLE, CATEGORY, LENGTH, NUMBER
+from .poses import wrap_angle
+
+DEFAULT_BIN_LENGTH = 0.02  # metres
+DEFAULT_BIN_ANGLE = 10.0  # degrees
+
+
+@dataclass(frozen=True)
+class Quantisation:
+    """Bin widths of the quantisation operator of Eq. (6).
+
+    Parameters
+    ----------
+    bin_length : float
+        Width of a bin of a length feature, in the unit of the poses (metres).
+    bin_angle : float
+        Width of a bin of an angle feature, in degrees; bins tile the circle, so the
+        width is rounded to the nearest divisor of 360 degrees.
+    """
+
+    bin_length: float = DEFAULT_BIN_LENGTH
+    bin_angle: float = DEFAULT_BIN_ANGLE
+
+    def __post_init__(self):
+        if not (np.isfinite(self.bin_length) and self.bin_length > 0):
+            raise ValueError(f"bin_length must be a positive number, got {self.bin_length}")
+        if not (np.isfinite(self.bin_angle) and 0 < self.bin_angle <= 360):
+            raise ValueError(f"bin_angle must be in (0, 360] degrees, got {self.bin_angle}")
+
+    @property
+    def angle_bins(self) -> int:
+        """Number of angle bins on the circle."""
+        return max(1, int(round(360.0 / self.bin_angle)))
+
+    def widths(self, kinds: np.ndarray) -> np.ndarray:
+        """Bin width per feature ``(F,)`` (radians for angles, 1 for categories)."""
+        kinds = np.asarray(kinds)
+        out = np.ones(kinds.shape)
+        out[(kinds == LENGTH) | (kinds == NUMBER)] = self.bin_length
+        out[kinds == ANGLE] = 2 * np.pi / self.angle_bins
+        return out
+
+    def bins(self, values: np.ndarray, kinds: np.ndarray) -> np.ndarray:
+        """The floor operator of Eq. (6): bin indices of ``values``.
+
+        Parameters
+        ----------
+        values : ndarray, shape (..., F)
+        kinds : ndarray of str, shape (F,)
+
+        Returns
+        -------
+        ndarray of float, shape (..., F)
+            Integral bin indices, NaN where the value is missing.
+        """
+        values = np.asarray(values, dtype=float)
+        kinds = np.asarray(kinds)
+        out = np.floor(values / self.widths(kinds) + 0.5)
+        angle = kinds == ANGLE
+        if angle.any():
+            n = self.angle_bins
+            turns = wrap_angle(values[..., angle]) * n / (2 * np.pi)
+            out[..., angle] = np.floor(turns + 0.5) % n
+        category = kinds == CATEGORY
+        out[..., category] = values[..., category]
+        return out
+
+
+def same_bin_matrix(end_bins: np.ndarray) -> np.ndarray:
+    """``same[d, d', i]``: demonstrations ``d`` and ``d'`` end in the same bin of feature ``i``.
+
+    Parameters
+    ----------
+    end_bins : ndarray, shape (D, F)
+
+    Returns
+    -------
+    ndarray of bool, shape (D, D, F)
+        Depends on the demonstrations only, so it is computed once in ``fit``.
+    """
+    return end_bins[:, None, :] == end_bins[None, :, :]
+
+
+def conditional_column(start_bins: np.ndarray, end_bins: np.ndarray, query_bins: np.ndarray):
+    """The demonstrations in the column of ``I_i`` at ``bin(s*)``, with the fallback.
+
+    Parameters
+    ----------
+    start_bins, end_bins : ndarray, shape (D, F)
+        Bins of the demonstrations' start and end values (NaN where missing).
+    query_bins : ndarray, shape (..., F)
+        Bins of the new start values ``s*``.
+
+    Returns
+    -------
+    members : ndarray of bool, shape (..., D, F)
+        Which demonstrations make up the conditional end distribution of each
+        feature: those whose start bin equals the query's, or -- where there are
+        none (an empty column, or ``s*`` outside every bin seen) -- all
+        demonstrations with a start and an end value.
+    fallback : ndarray of bool, shape (..., F)
+        True where the fallback was taken.
+    """
+    valid = ~np.isnan(start_bins) & ~np.isnan(end_bins)
+    query = np.asarray(query_bins)[..., None, :]
+    column = valid & (start_bins == query)
+    fallback = ~column.any(axis=-2)
+    members = np.where(fallback[..., None, :], valid, column)
+    return members, fallback
+
+
+def conditional_entropy(members: np.ndarray, same: np.ndarray) -> np.ndarray:
+    """Entropy ``H_i`` of the conditional end distribution, Eq. (7), natural log.
+
+    With ``n`` member demonstrations and ``c_d`` of them sharing demonstration
+    ``d``'s end bin, ``H = -sum_bins P ln P = -sum_{d member} (1/n) ln(c_d / n)``:
+    each bin of count ``c`` appears ``c`` times with weight ``1/n``.
+
+    Parameters
+    ----------
+    members : ndarray of bool, shape (..., D, F)
+        From :func:`conditional_column`.
+    same : ndarray of bool, shape (D, D, F)
+        From :func:`same_bin_matrix`.
+
+    Returns
+    -------
+    ndarray, shape (..., F)
+        NaN for a feature with no member demonstration.
+    """
+    members = np.asarray(members, dtype=bool)
+    # counts[..., d, i] = number of members d' in the same end bin as d
+    counts = np.einsum("...ei,dei->...di", members.astype(np.float64), same.astype(np.float64))
+    n = members.sum(axis=-2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where(members, counts / n[..., None, :], 1.0)
+        entropy = -(np.where(members, np.log(share), 0.0)).sum(axis=-2) / n
+    return np.where(n > 0, entropy, np.nan) + 0.0
+
+
+def log_likelihood(entropies: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``ln p = ln prod_i exp(-H_i) = -sum_i H_i``, Eq. (8)."""
+    return -np.sum(entropies, axis=axis)

@@ -1,0 +1,75 @@
+"""The template and expert libraries: the shipped defaults plus a user's file.
+
+A user's file (``--experts FILE``, YAML or JSON) may hold ``templates:`` and
+``experts:`` lists in the forms of :mod:`imitrec.templates` and
+:mod:`imitrec.experts`.  They are added to the defaults; an entry with the name of
+a default replaces it.  ``replace_defaults: true`` drops the defaults altogether.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import InputError
+from .experts import Expert, default_experts, expert_from_dict
+from .files import read_document
+from .templates import Template, default_templates, template_from_dict
+
+
+@dataclass(frozen=True)
+class Library:
+    """Templates and experts, in order (the order breaks ties, see :mod:`imitrec.selection`)."""
+
+    templates: tuple[Template, ...]
+    experts: tuple[Expert, ...]
+
+    @classmethod
+    def default(cls) -> Library:
+        return cls(tuple(default_templates()), tuple(default_experts()))
+
+    def template(self, name: str) -> Template:
+        for template in self.templates:
+            if template.name == name:
+                return template
+        raise KeyError(name)
+
+    def extended(self, path: str | Path) -> Library:
+        """This library with the templates and experts of the file at ``path``."""
+        source = str(path)
+        data = read_document(path)
+        if not isinstance(data, dict):
+            raise InputError(source, "", "expected a mapping with 'templates' and/or 'experts'")
+        unknown = set(data) - {"templates", "experts", "replace_defaults"}
+        if unknown:
+            raise InputError(source, sorted(unknown)[0], "unknown field")
+        replace = bool(data.get("replace_defaults", False))
+        templates = {} if replace else {t.name: t for t in self.templates}
+        experts = {} if replace else {e.name: e for e in self.experts}
+        for key, target, build in (
+            ("templates", templates, template_from_dict),
+            ("experts", experts, expert_from_dict),
+        ):
+            items = data.get(key) or []
+            if not isinstance(items, list):
+                raise InputError(source, key, "expected a list")
+            for i, item in enumerate(items):
+                where = f"{key}[{i}]"
+                if not isinstance(item, dict) or "name" not in item:
+                    raise InputError(source, where, "expected a mapping with a 'name'")
+                try:
+                    built = build(item)
+                except KeyError as error:
+                    raise InputError(source, where, f"missing field {error.args[0]!r}") from None
+                except (TypeError, ValueError) as error:
+                    raise InputError(source, where, str(error)) from None
+                target[built.name] = built
+        if not templates or not experts:
+            raise InputError(source, "", "the library needs at least one template and one expert")
+        for e, expert in enumerate(experts.values()):
+            for r, rule in enumerate(expert.rules):
+                for name in rule.templates or ():
+                    if name not in templates:
+                        where = f"experts[{e}].rules[{r}].templates"
+                        raise InputError(source, where, f"unknown template {name!r}")
+        return Library(tuple(templates.values()), tuple(experts.values()))

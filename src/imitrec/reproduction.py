@@ -1,0 +1,218 @@
+"""Reproduction, Eq. (12): the nearest demonstration, mapped into the chosen frames.
+
+1. :func:`nearest_demonstration` -- the demonstration whose start is nearest to the
+   new start under the distance over the chosen candidate's dimensions, each
+   weighted by ``exp(-H_i)`` (the confidence of Eq. 8) and normalised by that
+   feature's spread over the demonstrations' starts.
+2. :func:`frame_mappings` -- for each frame ``F`` of the candidate, the rigid
+   motion ``M_F = T_F(scene) T_F(demo end)^-1`` that carries the demonstration's end
+   state, seen from ``F``, into the new scene.
+3. :func:`map_goal` -- the end-effector goal (and the held object's) mapped by every
+   frame's motion and fused with the frames' confidences; when the template is
+   about the held object, its goal is mapped and the gripper's follows from the
+   grasp seen in the new scene.
+4. :func:`map_trajectory` -- the demonstration's samples mapped the same way and
+   warped to begin at the current end-effector pose and end at the goal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .features import ANGLE, CATEGORY
+from .poses import compose, inverse, relative_pose, weighted_mean_pose, wrap_angle
+
+
+def start_spread(start: np.ndarray, kinds: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """Spread of each feature's start values over the demonstrations.
+
+    The standard deviation (of the wrapped deviations from the circular mean for
+    angles), floored at ``floor`` (one bin width) so that a feature that never
+    varied does not divide by zero.
+
+    Parameters
+    ----------
+    start : ndarray, shape (D, L)
+    kinds : ndarray of str, shape (L,)
+    floor : ndarray, shape (L,)
+
+    Returns
+    -------
+    ndarray, shape (L,)
+    """
+    start = np.asarray(start, dtype=float)
+    kinds = np.asarray(kinds)
+    centred = start - np.nanmean(start, axis=0)
+    angle = kinds == ANGLE
+    if angle.any():
+        mean = np.arctan2(
+            np.nanmean(np.sin(start[:, angle]), axis=0), np.nanmean(np.cos(start[:, angle]), axis=0)
+        )
+        centred[:, angle] = wrap_angle(start[:, angle] - mean)
+    with np.errstate(invalid="ignore"):
+        spread = np.sqrt(np.nanmean(centred**2, axis=0))
+    spread = np.where(kinds == CATEGORY, 1.0, spread)
+    return np.fmax(np.nan_to_num(spread, nan=0.0), floor)
+
+
+def demonstration_distances(
+    start: np.ndarray,
+    query: np.ndarray,
+    kinds: np.ndarray,
+    entropies: np.ndarray,
+    spread: np.ndarray,
+) -> np.ndarray:
+    """The distance of Eq. (12) from the new start to every demonstration's start.
+
+    .. math:: d_k = \\sqrt{\\sum_i e^{-H_i} ((s_{k,i} - s^*_i) / \\sigma_i)^2}
+
+    with angle differences on the circle and category differences 0 or 1.
+
+    Parameters
+    ----------
+    start : ndarray, shape (D, L)
+    query : ndarray, shape (L,)
+    kinds : ndarray of str, shape (L,)
+    entropies : ndarray, shape (L,)
+    spread : ndarray, shape (L,)
+
+    Returns
+    -------
+    ndarray, shape (D,)
+        ``inf`` for a demonstration missing one of the dimensions.
+    """
+    kinds = np.asarray(kinds)
+    diff = np.asarray(start, dtype=float) - np.asarray(query, dtype=float)
+    angle = kinds == ANGLE
+    diff[:, angle] = wrap_angle(diff[:, angle])
+    category = kinds == CATEGORY
+    diff[:, category] = (diff[:, category] != 0).astype(float)
+    weights = np.exp(-np.asarray(entropies, dtype=float))
+    squared = (weights * (diff / spread) ** 2).sum(axis=1)
+    return np.where(np.isnan(squared), np.inf, np.sqrt(squared))
+
+
+def nearest_demonstration(distances: np.ndarray, names: list[str]) -> int:
+    """Index of the nearest demonstration; ties (to 1e-12) go to the smallest name."""
+    distances = np.asarray(distances, dtype=float)
+    rounded = np.round(distances, 12)
+    best = rounded.min()
+    tied = [k for k in range(len(names)) if rounded[k] == best]
+    return min(tied, key=lambda k: names[k])
+
+
+def frame_mappings(demo_frames_end: np.ndarray, scene_frames: np.ndarray) -> np.ndarray:
+    """``M_F = T_F(scene) T_F(demo end)^-1`` for each frame, shape ``(K, 7)``.
+
+    Parameters
+    ----------
+    demo_frames_end : ndarray, shape (K, 7)
+        Each frame's pose at the nearest demonstration's end.
+    scene_frames : ndarray, shape (K, 7)
+        Each frame's pose in the new scene.
+    """
+    return compose(scene_frames, inverse(demo_frames_end))
+
+
+def map_goal(
+    mappings: np.ndarray,
+    weights: np.ndarray,
+    demo_gripper_end: np.ndarray,
+    demo_held_end: np.ndarray | None,
+    grasp: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The goal of the gripper (and of the held object) in the new scene.
+
+    Parameters
+    ----------
+    mappings : ndarray, shape (K, 7)
+        From :func:`frame_mappings`.
+    weights : ndarray, shape (K,)
+        The frames' confidences.
+    demo_gripper_end : ndarray, shape (7,)
+        The gripper at the demonstration's end.
+    demo_held_end : ndarray, shape (7,) or None
+        The held object at the demonstration's end, if the template constrains it:
+        its goal is then mapped and the gripper's follows from ``grasp``.
+    grasp : ndarray, shape (7,) or None
+        The held object in the gripper frame, as seen in the new scene.
+
+    Returns
+    -------
+    gripper_goal : ndarray, shape (7,)
+    held_goal : ndarray, shape (7,) or None
+    """
+    if demo_held_end is not None and grasp is not None:
+        held = weighted_mean_pose(compose(mappings, demo_held_end), weights)
+        return compose(held, inverse(grasp)), held
+    gripper = weighted_mean_pose(compose(mappings, demo_gripper_end), weights)
+    held = None if grasp is None else compose(gripper, grasp)
+    return gripper, held
+
+
+def _smoothstep(s: np.ndarray) -> np.ndarray:
+    """Minimum-jerk blend ``10 s^3 - 15 s^4 + 6 s^5`` from 0 to 1."""
+    return s**3 * (10 - 15 * s + 6 * s**2)
+
+
+def warp(track: np.ndarray, times: np.ndarray, begin: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Warp a pose track so it begins at ``begin`` and ends at ``end``.
+
+    The correction at the start (``begin`` vs the track's first pose) fades out and
+    the one at the end fades in along a minimum-jerk blend ``w(s)`` of normalised
+    time ``s``: positions ``p'(t) = p(t) + (1 - w) (p_b - p_0) + w (p_e - p_T)``;
+    rotations ``R'(t) = exp((1 - w) log(R_b R_0^-1)) exp(w log(R_e R_T^-1)) R(t)``.
+
+    Parameters
+    ----------
+    track : ndarray, shape (T, 7)
+    times : ndarray, shape (T,)
+    begin, end : ndarray, shape (7,)
+
+    Returns
+    -------
+    ndarray, shape (T, 7)
+    """
+    s = (times - times[0]) / max(times[-1] - times[0], 1e-12)
+    w = _smoothstep(s)[:, None]
+    position = (
+        track[:, :3] + (1 - w) * (begin[:3] - track[0, :3]) + w * (end[:3] - track[-1, :3])
+    )
+    rotations = Rotation.from_quat(track[:, 3:])
+    fix_begin = (Rotation.from_quat(begin[3:]) * rotations[0].inv()).as_rotvec()
+    fix_end = (Rotation.from_quat(end[3:]) * rotations[-1].inv()).as_rotvec()
+    correction = Rotation.from_rotvec((1 - w) * fix_begin) * Rotation.from_rotvec(w * fix_end)
+    return np.concatenate([position, (correction * rotations).as_quat()], axis=1)
+
+
+def map_trajectory(
+    mappings: np.ndarray,
+    weights: np.ndarray,
+    times: np.ndarray,
+    gripper_track: np.ndarray,
+    current_gripper: np.ndarray,
+    gripper_goal: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The demonstration's gripper track mapped into the new scene and warped.
+
+    Samples where the gripper was not seen are dropped.  Each frame's mapped track
+    is fused sample by sample with the frames' confidences, then warped to begin at
+    ``current_gripper`` and end at ``gripper_goal`` (:func:`warp`).
+
+    Returns
+    -------
+    times : ndarray, shape (T',)
+        Seconds from the start of the reproduction.
+    track : ndarray, shape (T', 7)
+    """
+    seen = ~np.isnan(gripper_track).any(axis=1)
+    times, gripper_track = times[seen], gripper_track[seen]
+    mapped = compose(mappings[:, None, :], gripper_track[None, :, :])
+    fused = weighted_mean_pose(mapped, weights)
+    return times - times[0], warp(fused, times, current_gripper, gripper_goal)
+
+
+def grasp_in_scene(gripper: np.ndarray, held: np.ndarray) -> np.ndarray:
+    """The held object's pose in the gripper frame, ``(7,)``."""
+    return relative_pose(held, gripper)

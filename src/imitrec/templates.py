@@ -1,0 +1,229 @@
+"""Templates: named sets of feature functions over roles (section III-B).
+
+A template such as "gripper and held object relative to X" is written
+
+.. code-block:: yaml
+
+    - name: gripper_and_held_relative_to_X
+      features: ["rel_{x,y,z,yaw}(gripper|X)", "rel_{x,y,z,yaw}(held|X)"]
+      frames: [X]
+
+Feature syntax: ``rel_F(A|B)`` (``F`` one of ``x y z yaw``), ``dist(A|B)``,
+``pos_F(A)`` (the same as ``rel_F(A|robot)``), ``prop_KEY(A)`` (a declared
+property); ``{a,b}`` expands into several features.  ``frames`` are the roles whose
+frames the reproduction is expressed in (``robot`` for the robot frame).
+
+Roles are bound to entities (:func:`instantiate`):
+
+* ``gripper`` -- each end effector in turn;
+* ``held`` -- the object the gripper holds throughout the demonstrations
+  (:mod:`imitrec.held`); a template using it has no candidate when nothing is held;
+* ``robot`` -- the robot reference frame;
+* any other name (``X``, ``Y``, ...) is a *free role*, bound to every object present
+  in the demonstrations (and, at reproduction, in the new scene); free roles take
+  distinct objects, never the held one.  Bindings giving the same feature set (``X,Y``
+  and ``Y,X`` of a symmetric template) are one candidate.
+
+A (template, binding) pair is a :class:`Candidate`; ``L`` (:attr:`Candidate.dimensions`)
+is its number of feature dimensions (Eq. 10).
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+from dataclasses import dataclass, field
+from importlib import resources
+
+from .features import POSE_FUNCTIONS, Feature
+
+FIXED_ROLES = ("gripper", "held", "robot")
+_FEATURE = re.compile(r"^(?:(rel|pos|prop)_([A-Za-z0-9_]+)|(dist))\(([^|()]+)(?:\|([^|()]+))?\)$")
+_BRACES = re.compile(r"\{([^{}]*)\}")
+
+
+@dataclass(frozen=True)
+class FeatureSpec:
+    """A feature function over roles: ``function(role | reference_role)``."""
+
+    function: str
+    role: str
+    reference: str | None
+
+    def bind(self, binding: dict[str, str]) -> Feature:
+        reference = None if self.reference is None else binding[self.reference]
+        return Feature(self.function, binding[self.role], reference)
+
+
+@dataclass(frozen=True)
+class Template:
+    """A named set of feature functions over roles, and the frames it reproduces in."""
+
+    name: str
+    features: tuple[FeatureSpec, ...]
+    frames: tuple[str, ...]
+    description: str = ""
+
+    @property
+    def roles(self) -> tuple[str, ...]:
+        """Every role the template uses, in order of first appearance.
+
+        ``gripper`` is always a role: the reproduction moves it.
+        """
+        seen: list[str] = ["gripper"]
+        for spec in self.features:
+            for role in (spec.role, spec.reference):
+                if role is not None and role not in seen:
+                    seen.append(role)
+        for role in self.frames:
+            if role not in seen:
+                seen.append(role)
+        return tuple(seen)
+
+    @property
+    def free_roles(self) -> tuple[str, ...]:
+        return tuple(r for r in self.roles if r not in FIXED_ROLES)
+
+    @property
+    def uses_held(self) -> bool:
+        return "held" in self.roles
+
+    @property
+    def moves_held(self) -> bool:
+        """True if the template constrains the held object itself (``held`` has features)."""
+        return any(spec.role == "held" for spec in self.features)
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A template with its roles bound to entities.
+
+    Attributes
+    ----------
+    template : Template
+    binding : dict of str to str
+        Role -> entity name (``robot`` is the robot frame's name).
+    features : tuple of Feature
+        The ``L`` bound feature dimensions.
+    frames : tuple of str
+        Entity names of the reproduction frames.
+    """
+
+    template: Template
+    binding: dict[str, str] = field(hash=False, compare=False)
+    features: tuple[Feature, ...]
+    frames: tuple[str, ...]
+
+    @property
+    def dimensions(self) -> int:
+        return len(self.features)
+
+    @property
+    def entities(self) -> set[str]:
+        return set(self.binding.values())
+
+    def label(self) -> str:
+        free = ", ".join(f"{r}={self.binding[r]}" for r in self.template.free_roles)
+        return f"{self.template.name}({free})" if free else self.template.name
+
+
+def expand_braces(text: str) -> list[str]:
+    """``"rel_{x,y}(a|b)"`` -> ``["rel_x(a|b)", "rel_y(a|b)"]``."""
+    match = _BRACES.search(text)
+    if match is None:
+        return [text]
+    out = []
+    for option in match.group(1).split(","):
+        out.extend(expand_braces(text[: match.start()] + option.strip() + text[match.end() :]))
+    return out
+
+
+def parse_feature(text: str) -> FeatureSpec:
+    """One feature over roles from its written form; ``ValueError`` if malformed."""
+    match = _FEATURE.match(text.replace(" ", ""))
+    if match is None:
+        raise ValueError(
+            f"cannot read feature {text!r} (write rel_x(A|B), pos_yaw(A), dist(A|B) or prop_KEY(A))"
+        )
+    kind, function, dist, role, reference = match.groups()
+    if dist:
+        if reference is None:
+            raise ValueError(f"feature {text!r}: dist needs two roles, dist(A|B)")
+        return FeatureSpec("dist", role, reference)
+    if kind == "prop":
+        if reference is not None:
+            raise ValueError(f"feature {text!r}: a property takes one role")
+        return FeatureSpec(f"property:{function}", role, None)
+    if function not in POSE_FUNCTIONS[:4]:
+        raise ValueError(f"feature {text!r}: unknown pose function {function!r} (x, y, z, yaw)")
+    if kind == "pos":
+        if reference is not None:
+            raise ValueError(f"feature {text!r}: pos_ takes one role; use rel_ for two")
+        return FeatureSpec(function, role, "robot")
+    if reference is None:
+        raise ValueError(f"feature {text!r}: rel_ needs two roles, rel_x(A|B)")
+    return FeatureSpec(function, role, reference)
+
+
+def template_from_dict(data: dict) -> Template:
+    """A template from its declarative form (see the module docstring)."""
+    specs = []
+    for text in data["features"]:
+        for expanded in expand_braces(text):
+            specs.append(parse_feature(expanded))
+    if not specs:
+        raise ValueError("a template needs at least one feature")
+    frames = tuple(data.get("frames") or ())
+    if not frames:
+        raise ValueError("a template needs at least one frame to reproduce in")
+    return Template(data["name"], tuple(specs), frames, data.get("description", ""))
+
+
+def default_templates() -> list[Template]:
+    """The template library shipped with the package (``imitrec/data/templates.yaml``)."""
+    import yaml
+
+    text = resources.files("imitrec").joinpath("data/templates.yaml").read_text(encoding="utf-8")
+    return [template_from_dict(item) for item in yaml.safe_load(text)["templates"]]
+
+
+def instantiate(
+    template: Template,
+    end_effectors: list[str],
+    objects: list[str],
+    held: dict[str, str | None],
+    robot_frame: str,
+) -> list[Candidate]:
+    """Every candidate of ``template``: its roles bound in every admissible way.
+
+    Parameters
+    ----------
+    end_effectors, objects : list of str
+        Entity names, in declaration order (which fixes the candidates' order).
+    held : dict
+        End effector -> held object or ``None`` (:meth:`HeldDetection.detect`).
+    robot_frame : str
+        The name bound to the ``robot`` role.
+    """
+    out: list[Candidate] = []
+    seen: set[frozenset] = set()
+    free = template.free_roles
+    for gripper in end_effectors:
+        held_object = held.get(gripper)
+        if template.uses_held and held_object is None:
+            continue
+        pool = [o for o in objects if o != held_object]
+        for chosen in itertools.permutations(pool, len(free)):
+            binding = {"gripper": gripper, "robot": robot_frame}
+            if template.uses_held:
+                binding["held"] = held_object
+            binding.update(zip(free, chosen, strict=True))
+            features = tuple(spec.bind(binding) for spec in template.features)
+            key = frozenset(features) | {("frames", frozenset(binding[r] for r in template.frames))}
+            if key in seen:
+                continue
+            seen.add(key)
+            used = {role: binding[role] for role in template.roles}
+            frames = tuple(binding[r] for r in template.frames)
+            out.append(Candidate(template, used, features, frames))
+    return out
