@@ -31,6 +31,8 @@ def fail(error: InputError | str) -> None:
 
 def _register() -> None:
     from .commands import reproduce  # noqa: F401
+    from .commands import recordings  # noqa: F401
+    from .commands import simulate  # noqa: F401
 
 
 @app.callback()

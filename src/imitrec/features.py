@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .poses import pose_is_missing, relative_pose, yaw_of
+from .poses import invert_matrix, matrix_from_pose, pose_is_missing, yaw_of_matrix
 
 #: Components of the pairwise pose function, in the order of the last axis of
 #: :func:`pairwise_pose_features`.
@@ -68,6 +68,15 @@ class Feature:
         return f"{prefix}({self.entity}|{self.reference})"
 
 
+def pose_feature_components(relative: np.ndarray) -> np.ndarray:
+    """``[x, y, z, yaw, dist]`` ``(..., 5)`` of relative poses given as matrices ``(..., 4, 4)``."""
+    out = np.empty(relative.shape[:-2] + (5,))
+    out[..., :3] = relative[..., :3, 3]
+    out[..., 3] = yaw_of_matrix(relative)
+    out[..., 4] = np.linalg.norm(relative[..., :3, 3], axis=-1)
+    return out
+
+
 def pairwise_pose_features(poses: np.ndarray) -> np.ndarray:
     """Every ordered pairwise pose feature, Eq. (2).
 
@@ -82,16 +91,9 @@ def pairwise_pose_features(poses: np.ndarray) -> np.ndarray:
         ``out[..., a, b, :]`` is ``[x, y, z, yaw, dist]`` of entity ``a`` in the
         frame of entity ``b``; NaN where either is missing.
     """
-    poses = np.asarray(poses, dtype=float)
-    rel = relative_pose(poses[..., :, None, :], poses[..., None, :, :])
-    out = np.empty(rel.shape[:-1] + (5,))
-    out[..., :3] = rel[..., :3]
-    missing = pose_is_missing(rel)
-    quats = np.where(missing[..., None], [0.0, 0.0, 0.0, 1.0], rel[..., 3:])
-    out[..., 3] = yaw_of(quats)
-    out[..., 4] = np.linalg.norm(rel[..., :3], axis=-1)
-    out[missing] = np.nan
-    return out
+    matrices = matrix_from_pose(poses)
+    relative = invert_matrix(matrices)[..., None, :, :, :] @ matrices[..., :, None, :, :]
+    return pose_feature_components(relative)
 
 
 class FeatureTable:
@@ -117,8 +119,13 @@ class FeatureTable:
         index = {name: i for i, name in enumerate(entity_names)}
         pose_features = [(i, f) for i, f in enumerate(self.features) if not f.is_property]
         self._pose_columns = np.array([i for i, _ in pose_features], dtype=int)
-        self._a = np.array([index[f.entity] for _, f in pose_features], dtype=int)
-        self._b = np.array([index[f.reference] for _, f in pose_features], dtype=int)
+        pairs = sorted({(index[f.entity], index[f.reference]) for _, f in pose_features})
+        pair_index = {pair: p for p, pair in enumerate(pairs)}
+        self._a = np.array([a for a, _ in pairs], dtype=int)
+        self._b = np.array([b for _, b in pairs], dtype=int)
+        self._pair = np.array(
+            [pair_index[(index[f.entity], index[f.reference])] for _, f in pose_features], dtype=int
+        )
         self._c = np.array([POSE_INDEX[f.function] for _, f in pose_features], dtype=int)
         self._entity_index = np.array([index[f.entity] for f in self.features], dtype=int)
         self._property_columns = [i for i, f in enumerate(self.features) if f.is_property]
@@ -151,9 +158,13 @@ class FeatureTable:
         declarations); properties do not change over time.
         """
         poses = np.asarray(poses, dtype=float)
-        pair = pairwise_pose_features(poses)
         out = np.full(poses.shape[:-2] + (len(self.features),), np.nan)
-        out[..., self._pose_columns] = pair[..., self._a, self._b, self._c]
+        if len(self._pose_columns):
+            matrices = matrix_from_pose(poses)
+            # only the ordered pairs some feature needs: T_b^-1 T_a
+            relative = invert_matrix(matrices[..., self._b, :, :]) @ matrices[..., self._a, :, :]
+            components = pose_feature_components(relative)
+            out[..., self._pose_columns] = components[..., self._pair, self._c]
         present = ~pose_is_missing(poses)
         for column in self._property_columns:
             value = self._property_values[column]

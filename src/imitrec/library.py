@@ -9,6 +9,7 @@ a default replaces it.  ``replace_defaults: true`` drops the defaults altogether
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from .errors import InputError
@@ -26,7 +27,8 @@ class Library:
 
     @classmethod
     def default(cls) -> Library:
-        return cls(tuple(default_templates()), tuple(default_experts()))
+        """The shipped libraries (parsed once per process; a Library is immutable)."""
+        return _default_library()
 
     def template(self, name: str) -> Template:
         for template in self.templates:
@@ -63,13 +65,25 @@ class Library:
                     raise InputError(source, where, f"missing field {error.args[0]!r}") from None
                 except (TypeError, ValueError) as error:
                     raise InputError(source, where, str(error)) from None
+                if key == "experts":
+                    # the file's own place: experts[i] of the file, not of the merged library
+                    for r, rule in enumerate(built.rules):
+                        for name in rule.templates or ():
+                            if name not in templates:
+                                where = f"{where}.rules[{r}].templates"
+                                raise InputError(source, where, f"unknown template {name!r}")
                 target[built.name] = built
         if not templates or not experts:
             raise InputError(source, "", "the library needs at least one template and one expert")
-        for e, expert in enumerate(experts.values()):
-            for r, rule in enumerate(expert.rules):
+        for expert in experts.values():
+            for rule in expert.rules:
                 for name in rule.templates or ():
-                    if name not in templates:
-                        where = f"experts[{e}].rules[{r}].templates"
-                        raise InputError(source, where, f"unknown template {name!r}")
+                    if name not in templates:  # a default expert whose template was dropped
+                        what = f"expert {expert.name!r} needs the unknown template {name!r}"
+                        raise InputError(source, "", what)
         return Library(tuple(templates.values()), tuple(experts.values()))
+
+
+@lru_cache(maxsize=1)
+def _default_library() -> Library:
+    return Library(tuple(default_templates()), tuple(default_experts()))

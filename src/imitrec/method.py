@@ -36,7 +36,7 @@ from .reproduction import (
     nearest_demonstration,
     start_spread,
 )
-from .scene import DemonstrationSet, Scene
+from .scene import DemonstrationSet, Scene, scene_poses
 from .selection import DEFAULT_ALPHA, model_selection_score, ranking
 from .templates import Candidate, instantiate
 
@@ -167,19 +167,7 @@ class WhatToImitate:
 
     def check_scene(self, scene: Scene) -> np.ndarray:
         """Validate ``scene`` against the demonstrations; its poses ``(E, 7)`` in fit order."""
-        demos = self.demonstrations_
-        if scene.frame != demos.frame:
-            raise InputError(
-                scene.source,
-                ".".join(p for p in (scene.where, "frame") if p),
-                f"frame {scene.frame!r} differs from the demonstrations' {demos.frame!r}",
-            )
-        for name in scene.poses:
-            if name not in demos.entities and name not in scene.entities:
-                where = ".".join(p for p in (scene.where, "poses", name) if p)
-                raise InputError(scene.source, where, f"unknown entity {name!r}")
-        poses = scene.stacked(self.entity_names_)
-        return poses
+        return scene_poses(self.demonstrations_, scene)
 
     def entropies(self, query_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Conditional entropies ``H_i`` (Eq. 6-7) of every feature for a new start.

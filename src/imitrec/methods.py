@@ -26,10 +26,12 @@ def register(name: str, description: str):
 
 
 def _load() -> None:
+    if "paper" in METHODS:
+        return
     from .method import WhatToImitate
 
-    if "paper" not in METHODS:
-        register("paper", "the paper's method, faithful (Abdo et al., ICRA 2014)")(WhatToImitate)
+    register("paper", "the paper's method, faithful (Abdo et al., ICRA 2014)")(WhatToImitate)
+    from .baselines import all_features, nearest, tpgmm  # noqa: F401  (they register)
 
 
 def method_names() -> list[str]:

@@ -39,6 +39,49 @@ def pose_is_missing(pose: np.ndarray) -> np.ndarray:
     return np.isnan(np.asarray(pose, dtype=float)).any(axis=-1)
 
 
+# The functions below compose many small transforms per decision.  They work on
+# homogeneous ``(..., 4, 4)`` matrices, which numpy multiplies in batches, and use
+# scipy's Rotation only to convert quaternions (building a RigidTransform costs
+# ~0.1 ms, far more than the algebra itself).
+
+
+def matrix_from_pose(pose: np.ndarray) -> np.ndarray:
+    """Homogeneous matrices ``(..., 4, 4)`` from poses ``(..., 7)``; missing -> NaN."""
+    pose = np.asarray(pose, dtype=float)
+    missing = pose_is_missing(pose)
+    safe = np.where(missing[..., None], IDENTITY_POSE, pose)
+    out = np.zeros(pose.shape[:-1] + (4, 4))
+    rotation = Rotation.from_quat(safe[..., 3:].reshape(-1, 4)).as_matrix()
+    out[..., :3, :3] = rotation.reshape(pose.shape[:-1] + (3, 3))
+    out[..., :3, 3] = safe[..., :3]
+    out[..., 3, 3] = 1.0
+    out[missing] = np.nan
+    return out
+
+
+def pose_from_matrix(matrix: np.ndarray) -> np.ndarray:
+    """Poses ``(..., 7)`` from homogeneous matrices ``(..., 4, 4)``; NaN stays NaN."""
+    matrix = np.asarray(matrix, dtype=float)
+    shape = matrix.shape[:-2]
+    missing = np.isnan(matrix).any(axis=(-1, -2))
+    rotation = np.where(missing[..., None, None], np.eye(3), matrix[..., :3, :3])
+    quat = Rotation.from_matrix(rotation.reshape(-1, 3, 3)).as_quat().reshape(shape + (4,))
+    out = np.concatenate([matrix[..., :3, 3], quat], axis=-1)
+    out[missing] = np.nan
+    return out
+
+
+def invert_matrix(matrix: np.ndarray) -> np.ndarray:
+    """Inverse of rigid homogeneous matrices ``(..., 4, 4)``: ``[R^T, -R^T t]``."""
+    matrix = np.asarray(matrix, dtype=float)
+    out = np.zeros_like(matrix)
+    rt = np.swapaxes(matrix[..., :3, :3], -1, -2)
+    out[..., :3, :3] = rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", rt, matrix[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
 def relative_pose(pose: np.ndarray, frame: np.ndarray) -> np.ndarray:
     """Pose of ``pose`` expressed in the frame ``frame``: ``T_frame^-1 T_pose``.
 
@@ -52,26 +95,22 @@ def relative_pose(pose: np.ndarray, frame: np.ndarray) -> np.ndarray:
     ndarray, shape (..., 7)
         NaN wherever either input is missing.
     """
-    pose, frame = np.broadcast_arrays(np.asarray(pose, float), np.asarray(frame, float))
-    out = pose_from_transform(transform_from_pose(frame).inv() * transform_from_pose(pose))
-    missing = pose_is_missing(pose) | pose_is_missing(frame)
-    out[missing] = np.nan
-    return out
+    return pose_from_matrix(invert_matrix(matrix_from_pose(frame)) @ matrix_from_pose(pose))
 
 
 def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``T_a T_b`` for broadcastable pose arrays ``(..., 7)``; NaN where either is missing."""
-    a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
-    out = pose_from_transform(transform_from_pose(a) * transform_from_pose(b))
-    out[pose_is_missing(a) | pose_is_missing(b)] = np.nan
-    return out
+    return pose_from_matrix(matrix_from_pose(a) @ matrix_from_pose(b))
 
 
 def inverse(pose: np.ndarray) -> np.ndarray:
     """``T^-1`` of pose array(s) ``(..., 7)``."""
-    out = pose_from_transform(transform_from_pose(pose).inv())
-    out[pose_is_missing(pose)] = np.nan
-    return out
+    return pose_from_matrix(invert_matrix(matrix_from_pose(pose)))
+
+
+def yaw_of_matrix(matrix: np.ndarray) -> np.ndarray:
+    """Yaw (radians) of rotation or homogeneous matrices ``(..., 3|4, 3|4)``, as :func:`yaw_of`."""
+    return np.arctan2(matrix[..., 1, 0], matrix[..., 0, 0])
 
 
 def yaw_of(quaternion: np.ndarray) -> np.ndarray:
@@ -107,13 +146,22 @@ def weighted_mean_pose(poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
     chordal L2 mean), independently for every trailing index.
     """
     poses = np.asarray(poses, dtype=float)
-    weights = np.asarray(weights, dtype=float)
     if poses.shape[0] == 1:
         return poses[0].copy()
+    return pose_from_matrix(weighted_mean_matrix(matrix_from_pose(poses), weights))
+
+
+def weighted_mean_matrix(matrices: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Weighted mean of ``K`` rigid matrices ``(K, ..., 4, 4)``, as :func:`weighted_mean_pose`."""
+    matrices = np.asarray(matrices, dtype=float)
+    if matrices.shape[0] == 1:
+        return matrices[0].copy()
+    weights = np.asarray(weights, dtype=float)
     weights = weights / weights.sum()
-    flat = poses.reshape(poses.shape[0], -1, 7)
-    position = np.einsum("k,kni->ni", weights, flat[..., :3])
-    quats = np.empty((flat.shape[1], 4))
-    for n in range(flat.shape[1]):
-        quats[n] = Rotation.from_quat(flat[:, n, 3:]).mean(weights=weights).as_quat()
-    return np.concatenate([position, quats], axis=-1).reshape(poses.shape[1:])
+    out = np.zeros(matrices.shape[1:])
+    out[..., :3, 3] = np.einsum("k,k...i->...i", weights, matrices[..., :3, 3])
+    rotations = Rotation.from_matrix(matrices[..., :3, :3])
+    shaped = np.broadcast_to(weights.reshape((-1,) + (1,) * (matrices.ndim - 3)), rotations.shape)
+    out[..., :3, :3] = rotations.mean(weights=shaped, axis=0).as_matrix()
+    out[..., 3, 3] = 1.0
+    return out

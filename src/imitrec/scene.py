@@ -116,3 +116,25 @@ class Scene:
             elif name in self.poses:
                 out[e] = self.poses[name]
         return out
+
+
+def scene_poses(demos: DemonstrationSet, scene: Scene) -> np.ndarray:
+    """Validate ``scene`` against ``demos``; its poses ``(E, 7)`` in the order of
+    :attr:`DemonstrationSet.entity_names` (NaN for entities it does not show).
+
+    Raises :class:`~imitrec.errors.InputError` for another frame or an entity
+    neither the demonstrations nor the scene declare.
+    """
+    from .errors import InputError
+
+    if scene.frame != demos.frame:
+        raise InputError(
+            scene.source,
+            ".".join(p for p in (scene.where, "frame") if p),
+            f"frame {scene.frame!r} differs from the demonstrations' {demos.frame!r}",
+        )
+    for name in scene.poses:
+        if name not in demos.entities and name not in scene.entities:
+            where = ".".join(p for p in (scene.where, "poses", name) if p)
+            raise InputError(scene.source, where, f"unknown entity {name!r}")
+    return scene.stacked(demos.entity_names)

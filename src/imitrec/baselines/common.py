@@ -1,0 +1,91 @@
+"""What the baselines share: the scene in fit order, the nearest start, the decision."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..decision import Decision
+from ..errors import InputError
+from ..held import HeldDetection
+from ..poses import compose, pose_is_missing
+from ..reproduction import grasp_in_scene, warp
+from ..scene import DemonstrationSet, Scene, scene_poses
+
+
+class Baseline:
+    """Base of the baselines: validation, the held object, and decisions.
+
+    Subclasses implement :meth:`goal` and set :attr:`name`.
+    """
+
+    name = "baseline"
+
+    def fit(self, demonstrations: DemonstrationSet):
+        demos = demonstrations
+        if len(demos.demonstrations) < 2:
+            raise InputError(demos.source, "demonstrations", "too few demonstrations (need 2)")
+        self.demonstrations_ = demos
+        self.entity_names_ = demos.entity_names
+        self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
+        self.held_ = HeldDetection().detect(demos)
+        self.gripper_ = next(n for n, e in demos.entities.items() if e.kind == "end_effector")
+        self.start_poses_ = demos.stacked(0)
+        self.end_poses_ = demos.stacked(-1)
+        self._fit()
+        return self
+
+    def _fit(self) -> None:
+        """Hook for what a subclass learns from the demonstrations."""
+
+    def scene_poses(self, scene: Scene) -> np.ndarray:
+        """The scene's poses ``(E, 7)`` in fit order, validated like the paper's method does."""
+        return scene_poses(self.demonstrations_, scene)
+
+    def nearest_in_robot_frame(self, poses: np.ndarray) -> int:
+        """The demonstration whose start positions (of every entity the scene shows) are nearest."""
+        present = ~pose_is_missing(poses)
+        diff = self.start_poses_[:, present, :3] - poses[None, present, :3]
+        distance = np.nansum((diff**2).sum(axis=-1), axis=1)
+        names = [d.name for d in self.demonstrations_.demonstrations]
+        best = np.round(distance, 12).min()
+        return min((k for k in range(len(names)) if round(distance[k], 12) == best),
+                   key=lambda k: names[k])
+
+    def decide(self, scene: Scene, poses: np.ndarray, k: int, gripper_goal: np.ndarray) -> Decision:
+        """A decision reproducing demonstration ``k`` towards ``gripper_goal``."""
+        g = self.entity_index_[self.gripper_]
+        current = poses[g]
+        if pose_is_missing(current):
+            where = ".".join(p for p in (scene.where, "poses") if p)
+            raise InputError(scene.source, where, f"no pose for the end effector {self.gripper_!r}")
+        demo = self.demonstrations_.demonstrations[k]
+        track = demo.poses[self.gripper_]
+        seen = ~pose_is_missing(track)
+        times = demo.times[seen]
+        moved = warp(track[seen], times, current, gripper_goal)
+        goal = {self.gripper_: gripper_goal}
+        trajectory = {self.gripper_: moved}
+        held = self.held_.get(self.gripper_)
+        if held is not None and not pose_is_missing(poses[self.entity_index_[held]]):
+            grasp = grasp_in_scene(current, poses[self.entity_index_[held]])
+            goal[held] = compose(gripper_goal, grasp)
+            trajectory[held] = compose(moved, grasp)
+        return Decision(
+            method=self.name,
+            template=self.name,
+            binding={"gripper": self.gripper_},
+            score=0.0,
+            demonstration=demo.name,
+            goal=goal,
+            times=times - times[0],
+            trajectory=trajectory,
+            candidates=[],
+        )
+
+    def held_grasp(self, poses: np.ndarray) -> tuple[str | None, np.ndarray | None]:
+        """The held object and its grasp in the scene, if both are known."""
+        held = self.held_.get(self.gripper_)
+        if held is None or pose_is_missing(poses[self.entity_index_[held]]):
+            return None, None
+        g = self.entity_index_[self.gripper_]
+        return held, grasp_in_scene(poses[g], poses[self.entity_index_[held]])
