@@ -1,0 +1,314 @@
+"""What every simulated scenario is: start states, a teacher, observation and a judge.
+
+A :class:`Scenario` produces only the data model of :mod:`imitrec.scene`
+(:class:`~imitrec.scene.DemonstrationSet` and :class:`~imitrec.scene.Scene`) and
+judges goal poses against the true state; nothing of it is visible to the method.
+
+Protocol (the paper's, section V): a demonstration starts from a state drawn from
+the scenario's *demonstration* ranges (central sub-ranges, table at -0.25 m), the
+teacher moves the gripper to the goal its rule prescribes (with a hand's
+imprecision, :mod:`imitrec.sim.teacher`), and the robot records every sample with
+observation noise (:mod:`imitrec.sim.noise`).  A test case starts from the wider
+*test* ranges (table height ±5 cm); the robot perceives it with the same noise and
+proposes a goal, which :meth:`Scenario.success` judges on the *true* state: the held
+object's true final pose is ``goal["gripper"]`` composed with the true grasp.
+
+Randomness comes only from the ``numpy.random.Generator`` passed in.  The pool of
+demonstrations draws demonstration ``i`` from the ``i``-th child of
+``rng.spawn(pool_size)``, so demonstration ``i`` is the same whatever the pool size,
+and a pool and test cases drawn from one generator are independent streams.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from ..errors import InputError
+from ..poses import compose, pose_from_xyz_yaw
+from ..scene import Demonstration, DemonstrationSet, Entity, Scene
+from .noise import MarkerNoise, observe
+from .tabletop import (
+    GRIPPER_DEMO_START,
+    GRIPPER_WORKSPACE,
+    TABLE_HEIGHT,
+    TABLE_HEIGHT_JITTER,
+    Workspace,
+    sample_table_height,
+)
+from .teacher import Grasp, Teacher, carried
+
+GRIPPER = "gripper"
+"""Name of the end effector in every built-in scenario."""
+
+
+@dataclass(frozen=True, eq=False)
+class WorldState:
+    """The true state of the world at the start of an action.
+
+    Attributes
+    ----------
+    poses : dict of str to ndarray, shape (7,)
+        True poses in the torso frame of every entity present (an absent entity,
+        such as the removed fork, has no entry).
+    table_z : float
+        Height of the table top (m).
+    held : str or None
+        The object the gripper holds, if any.
+    grasp : ndarray, shape (7,), or None
+        The held object's true pose in the gripper frame.
+    """
+
+    poses: dict[str, np.ndarray]
+    table_z: float
+    held: str | None = None
+    grasp: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class TestCase:
+    """A start state for the robot: what it perceives (``scene``) and the truth."""
+
+    __test__: ClassVar[bool] = False  # not a pytest test class
+
+    scene: Scene
+    truth: WorldState
+
+
+@dataclass(frozen=True, eq=False)
+class DemonstrationTruth:
+    """The noise-free record of one demonstration of a pool.
+
+    Attributes
+    ----------
+    name : str
+        The demonstration's name in the pool.
+    times : ndarray, shape (T,)
+    poses : dict of str to ndarray, shape (T, 7)
+        True tracks of every entity.
+    case : TestCase
+        The demonstration's start as a test case: the observed first sample and
+        the true start state, so that ``scenario.success(truth.case, truth.goal)``
+        judges what the teacher did.
+    """
+
+    name: str
+    times: np.ndarray
+    poses: dict[str, np.ndarray]
+    case: TestCase
+
+    @property
+    def goal(self) -> dict[str, np.ndarray]:
+        """True end poses ``(7,)`` of the gripper (and of the held object, if any)."""
+        names = [GRIPPER] + ([self.case.truth.held] if self.case.truth.held else [])
+        return {name: self.poses[name][-1].copy() for name in names}
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Scenario(ABC):
+    """A family of tabletop actions with its teacher, its noise and its success rule.
+
+    Attributes
+    ----------
+    name, description : str
+    frame : str
+        The robot reference frame every pose is given in.
+    pool_size : int
+        Demonstrations in :meth:`demonstration_pool`.
+    demo_counts : tuple of int
+        Numbers of demonstrations the evaluation learns from.
+    oracle : (str, dict)
+        The template and binding that truly explain the action.
+    paper_success : dict of int to float
+        The success rate the paper reports, by number of demonstrations (only where
+        it states one).
+    noise : MarkerNoise
+        Observation noise.
+    teacher : Teacher
+        The teacher's hand.
+    grasp : Grasp
+        How held objects sit in the gripper (ignored without a held object).
+    table_height, table_height_jitter : float
+        Table top in the demonstrations, and the half-width of its uniform
+        variation at test time (m).
+    gripper_demo, gripper_test : Workspace
+        Gripper start states in demonstrations and at test time.
+    """
+
+    name: str
+    description: str
+    frame: str = "torso"
+    pool_size: int = 10
+    demo_counts: tuple[int, ...] = (5, 6, 7, 8, 9, 10)
+    oracle: tuple[str, dict[str, str]] = ("", {})
+    paper_success: dict[int, float] = field(default_factory=dict)
+    noise: MarkerNoise = MarkerNoise()
+    teacher: Teacher = Teacher()
+    grasp: Grasp = Grasp()
+    table_height: float = TABLE_HEIGHT
+    table_height_jitter: float = TABLE_HEIGHT_JITTER
+    gripper_demo: Workspace = GRIPPER_DEMO_START
+    gripper_test: Workspace = GRIPPER_WORKSPACE
+
+    held: ClassVar[str | None] = None
+    """The object held by the gripper throughout, if any."""
+    lifted: ClassVar[bool] = False
+    """True for place actions (the path is lifted over a via-point), False for reaches."""
+
+    # ------------------------------------------------------------------ to define
+
+    @property
+    @abstractmethod
+    def entities(self) -> dict[str, Entity]:
+        """Every entity of the demonstrations (not the robot frame), in order."""
+
+    @abstractmethod
+    def objects_for_demonstration(
+        self, rng: np.random.Generator, index: int, table_z: float
+    ) -> dict[str, np.ndarray]:
+        """True poses of the objects (not the gripper, not the held object) in demo ``index``."""
+
+    @abstractmethod
+    def objects_for_test(self, rng: np.random.Generator, table_z: float) -> dict[str, np.ndarray]:
+        """True poses of the objects present in a test case."""
+
+    @abstractmethod
+    def intended_goal(self, state: WorldState, rng: np.random.Generator) -> np.ndarray:
+        """The gripper pose ``(7,)`` the teacher aims at from ``state`` (before imprecision)."""
+
+    @abstractmethod
+    def judge(self, truth: WorldState, final: dict[str, np.ndarray]) -> bool:
+        """Success given the true start state and the true final poses (gripper, held)."""
+
+    # ------------------------------------------------------------------ provided
+
+    def _state(
+        self,
+        rng: np.random.Generator,
+        table_z: float,
+        workspace: Workspace,
+        objects: dict[str, np.ndarray],
+    ) -> WorldState:
+        gripper = workspace.sample(rng, table_z)
+        if self.held is None:
+            return WorldState({GRIPPER: gripper, **objects}, table_z)
+        grasp = self.grasp.sample(rng)
+        poses = {GRIPPER: gripper, self.held: carried(gripper, grasp), **objects}
+        return WorldState(poses, table_z, self.held, grasp)
+
+    def demonstration_state(self, rng: np.random.Generator, index: int) -> WorldState:
+        """The true start state of demonstration ``index`` (demonstration ranges)."""
+        table_z = self.table_height
+        objects = self.objects_for_demonstration(rng, index, table_z)
+        return self._state(rng, table_z, self.gripper_demo, objects)
+
+    def test_state(self, rng: np.random.Generator) -> WorldState:
+        """A true test-time start state (the test ranges, table height varied)."""
+        table_z = sample_table_height(rng, self.table_height, self.table_height_jitter)
+        objects = self.objects_for_test(rng, table_z)
+        return self._state(rng, table_z, self.gripper_test, objects)
+
+    def _kinds(self) -> dict[str, str]:
+        return {name: entity.kind for name, entity in self.entities.items()}
+
+    def perceive(self, state: WorldState, rng: np.random.Generator) -> Scene:
+        """The scene the robot observes in ``state`` (every pose with noise)."""
+        names = [name for name in self.entities if name in state.poses]
+        tracks = {name: state.poses[name][None, :] for name in names}
+        observed = observe(tracks, self._kinds(), self.noise, rng)
+        return Scene(self.frame, {name: track[0] for name, track in observed.items()})
+
+    def demonstrate(
+        self, rng: np.random.Generator, index: int
+    ) -> tuple[Demonstration, DemonstrationTruth]:
+        """Demonstration ``index``: the observed record and its true counterpart."""
+        state = self.demonstration_state(rng, index)
+        goal = self.teacher.imprecise(self.intended_goal(state, rng), rng)
+        times, gripper = self.teacher.path(state.poses[GRIPPER], goal, rng, self.lifted)
+        tracks = {}
+        for name in self.entities:
+            if name == GRIPPER:
+                tracks[name] = gripper
+            elif name == state.held:
+                tracks[name] = carried(gripper, state.grasp)
+            elif name in state.poses:
+                tracks[name] = np.repeat(state.poses[name][None, :], len(times), axis=0)
+        observed = observe(tracks, self._kinds(), self.noise, rng)
+        for name in self.entities:
+            observed.setdefault(name, np.full((len(times), 7), np.nan))
+        demo_name = f"demo-{index + 1:02d}"
+        start = Scene(self.frame, {name: track[0] for name, track in observed.items()})
+        truth = DemonstrationTruth(demo_name, times, tracks, TestCase(start, state))
+        return Demonstration(demo_name, times, observed), truth
+
+    def demonstration_pool(
+        self, rng: np.random.Generator, *, return_truth: bool = False
+    ) -> DemonstrationSet | tuple[DemonstrationSet, list[DemonstrationTruth]]:
+        """The :attr:`pool_size` demonstrations a teacher gives, as the robot observed them.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            Demonstration ``i`` uses the ``i``-th child of ``rng.spawn(pool_size)``.
+        return_truth : bool
+            Also return the noise-free record of every demonstration.
+
+        Returns
+        -------
+        DemonstrationSet, or (DemonstrationSet, list of DemonstrationTruth)
+        """
+        demos, truths = [], []
+        for index, child in enumerate(rng.spawn(self.pool_size)):
+            demo, truth = self.demonstrate(child, index)
+            demos.append(demo)
+            truths.append(truth)
+        pool = DemonstrationSet(self.name, self.frame, dict(self.entities), demos)
+        return (pool, truths) if return_truth else pool
+
+    def test_case(self, rng: np.random.Generator) -> TestCase:
+        """A new start state: the observed :class:`~imitrec.scene.Scene` and the truth."""
+        state = self.test_state(rng)
+        return TestCase(self.perceive(state, rng), state)
+
+    def test_cases(self, rng: np.random.Generator, count: int) -> list[TestCase]:
+        """``count`` test cases drawn one after the other from ``rng``."""
+        return [self.test_case(rng) for _ in range(count)]
+
+    def success(self, case: TestCase, goal: dict[str, np.ndarray]) -> bool:
+        """Whether the goal ``{entity: (7,) pose}`` achieves the action in ``case``.
+
+        Only ``goal["gripper"]`` is used; the held object's final pose is it composed
+        with the *true* grasp.  A goal with NaN or a zero quaternion fails.
+
+        Raises
+        ------
+        InputError
+            If the goal has no pose for the gripper.
+        """
+        if GRIPPER not in goal:
+            raise InputError("<goal>", GRIPPER, "the goal has no pose for the end effector")
+        gripper = np.asarray(goal[GRIPPER], dtype=float).reshape(7)
+        if not np.isfinite(gripper).all() or np.linalg.norm(gripper[3:]) < 1e-9:
+            return False
+        gripper = np.concatenate([gripper[:3], gripper[3:] / np.linalg.norm(gripper[3:])])
+        truth = case.truth
+        final = {GRIPPER: gripper}
+        if truth.held is not None:
+            final[truth.held] = carried(gripper, truth.grasp)
+        return bool(self.judge(truth, final))
+
+
+def gripper_holding_at(target: np.ndarray, yaw: float, grasp: np.ndarray) -> np.ndarray:
+    """The gripper pose ``(7,)`` with ``yaw`` whose object held with ``grasp`` is centred at
+    ``target`` ``(3,)``."""
+    at_origin = pose_from_xyz_yaw([0.0, 0.0, 0.0], yaw)
+    offset = compose(at_origin, grasp)[:3]
+    return pose_from_xyz_yaw(np.asarray(target, float) - offset, yaw)
+
+
+def entities_from(specs: list[tuple[str, str, dict]]) -> dict[str, Entity]:
+    """Entities from ``(name, kind, properties)`` triples, in order."""
+    return {name: Entity(name, kind, dict(properties)) for name, kind, properties in specs}
