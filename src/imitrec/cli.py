@@ -33,6 +33,7 @@ def _register() -> None:
     from .commands import reproduce  # noqa: F401
     from .commands import recordings  # noqa: F401
     from .commands import simulate  # noqa: F401
+    from .commands import evaluate  # noqa: F401
 
 
 @app.callback()

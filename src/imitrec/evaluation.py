@@ -137,6 +137,104 @@ def run_chunk(
     return out
 
 
+@dataclass
+class Spec:
+    """One evaluation to run: a scenario, a method and its parameters."""
+
+    scenario: str
+    method: str
+    params: dict[str, Any] = field(default_factory=dict)
+    demo_counts: list[int] | None = None
+
+
+def draw(scenario, trials: int, seed: int):
+    """The seed's pool of demonstrations and its ``trials`` test cases."""
+    pool = scenario.demonstration_pool(np.random.default_rng([seed, 0]))
+    cases = [scenario.test_case(np.random.default_rng([seed, 1, t])) for t in range(trials)]
+    return pool, cases
+
+
+def evaluate_many(
+    specs: list[Spec],
+    trials: int = 500,
+    seed: int = 0,
+    subsets: int = DEFAULT_SUBSETS,
+    n_jobs: int = 1,
+    physics: bool = False,
+    progress: Callable[[int], None] | None = None,
+) -> list[Evaluation]:
+    """Run several evaluations in one pool of workers (see :func:`evaluate`)."""
+    from .sim import get_scenario
+
+    if trials < 1:
+        raise InputError("--trials", "", f"must be at least 1, got {trials}")
+    n_subsets = min(subsets, trials)
+    drawn: dict[str, tuple] = {}
+    jobs = []
+    for s, spec in enumerate(specs):
+        scenario = get_scenario(spec.scenario)
+        counts = list(spec.demo_counts or scenario.demo_counts)
+        for n in counts:
+            if not 2 <= n <= scenario.pool_size:
+                raise InputError(
+                    "--demos",
+                    "",
+                    f"{n} demonstrations: {spec.scenario} has 2 to {scenario.pool_size}",
+                )
+        spec.demo_counts = counts
+        if spec.scenario not in drawn:
+            drawn[spec.scenario] = draw(scenario, trials, seed)
+        pool, cases = drawn[spec.scenario]
+        for n in counts:
+            for j in range(n_subsets):
+                members = [cases[t] for t in range(j, trials, n_subsets)]
+                indices = subset_indices(seed, scenario.pool_size, n, j)
+                jobs.append(
+                    (s, n, (spec.scenario, spec.method, spec.params, pool, indices, members))
+                )
+
+    started = time.perf_counter()
+    outputs: list = []
+    if n_jobs == 1:
+        for job in jobs:
+            outputs.append(run_chunk(*job[2], physics))
+            if progress:
+                progress(len(job[2][5]))
+    else:
+        from joblib import Parallel, delayed
+
+        runner = Parallel(n_jobs=n_jobs, return_as="generator")
+        for job, result in zip(
+            jobs, runner(delayed(run_chunk)(*job[2], physics) for job in jobs), strict=True
+        ):
+            outputs.append(result)
+            if progress:
+                progress(len(job[2][5]))
+    elapsed = time.perf_counter() - started
+    total = sum(len(out) for out in outputs)
+
+    evaluations = []
+    for s, spec in enumerate(specs):
+        evaluation = Evaluation(spec.scenario, spec.method, seed, _public(spec.params))
+        for n in spec.demo_counts:
+            rows = [
+                r for job, out in zip(jobs, outputs, strict=True) if job[:2] == (s, n) for r in out
+            ]
+            templates = Counter(template for _, template, _ in rows)
+            evaluation.results.append(
+                CountResult(
+                    demos=n,
+                    trials=len(rows),
+                    successes=sum(ok for ok, _, _ in rows),
+                    templates=dict(sorted(templates.items(), key=lambda kv: (-kv[1], kv[0]))),
+                    seconds=elapsed * len(rows) / max(1, total),
+                    physical_successes=sum(bool(p) for _, _, p in rows) if physics else None,
+                )
+            )
+        evaluations.append(evaluation)
+    return evaluations
+
+
 def evaluate(
     scenario_name: str,
     method: str,
@@ -159,69 +257,12 @@ def evaluate(
         Worker processes (joblib); the result does not depend on it.
     progress : callable, optional
         Called with the number of trials just finished.
+
+    ``seconds`` of each count is its share of the wall time (all counts run in one
+    pool of workers).
     """
-    from .sim import get_scenario
-
-    scenario = get_scenario(scenario_name)
-    params = dict(params or {})
-    counts = list(demo_counts or scenario.demo_counts)
-    for n in counts:
-        if not 2 <= n <= scenario.pool_size:
-            raise InputError(
-                "--demos", "", f"{n} demonstrations: {scenario_name} has 2 to {scenario.pool_size}"
-            )
-    if trials < 1:
-        raise InputError("--trials", "", f"must be at least 1, got {trials}")
-    pool = scenario.demonstration_pool(np.random.default_rng([seed, 0]))
-    cases = [scenario.test_case(np.random.default_rng([seed, 1, t])) for t in range(trials)]
-    n_subsets = min(subsets, trials)
-    jobs = []
-    for n in counts:
-        for j in range(n_subsets):
-            members = [cases[t] for t in range(j, trials, n_subsets)]
-            jobs.append((n, j, subset_indices(seed, scenario.pool_size, n, j), members))
-
-    def call(job):
-        n, j, indices, members = job
-        return run_chunk(scenario_name, method, params, pool, indices, members, physics)
-
-    started = time.perf_counter()
-    outputs: list = [None] * len(jobs)
-    if n_jobs == 1:
-        for i, job in enumerate(jobs):
-            outputs[i] = call(job)
-            if progress:
-                progress(len(job[3]))
-    else:
-        from joblib import Parallel, delayed
-
-        runner = Parallel(n_jobs=n_jobs, return_as="generator")
-        tasks = (
-            delayed(run_chunk)(scenario_name, method, params, pool, job[2], job[3], physics)
-            for job in jobs
-        )
-        for i, result in enumerate(runner(tasks)):
-            outputs[i] = result
-            if progress:
-                progress(len(jobs[i][3]))
-    elapsed = time.perf_counter() - started
-
-    evaluation = Evaluation(scenario_name, method, seed, _public(params))
-    for n in counts:
-        rows = [r for job, out in zip(jobs, outputs, strict=True) if job[0] == n for r in out]
-        templates = Counter(template for _, template, _ in rows)
-        physical = [p for _, _, p in rows]
-        evaluation.results.append(
-            CountResult(
-                demos=n,
-                trials=len(rows),
-                successes=sum(ok for ok, _, _ in rows),
-                templates=dict(sorted(templates.items(), key=lambda kv: (-kv[1], kv[0]))),
-                seconds=elapsed * len(rows) / max(1, trials * len(counts)),
-                physical_successes=sum(bool(p) for p in physical) if physics else None,
-            )
-        )
-    return evaluation
+    spec = Spec(scenario_name, method, dict(params or {}), demo_counts)
+    return evaluate_many([spec], trials, seed, subsets, n_jobs, physics, progress)[0]
 
 
 def _public(params: dict[str, Any]) -> dict[str, Any]:

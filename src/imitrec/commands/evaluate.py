@@ -1,0 +1,163 @@
+"""``imitrec evaluate`` and ``imitrec paper``: success rates on the built-in simulator."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import typer
+
+from ..cli import app
+from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS
+
+JOBS = typer.Option(
+    None,
+    "--jobs",
+    "-j",
+    help="Worker processes [default: every core]. Results do not depend on it.",
+)
+
+
+def parse_counts(text: str | None) -> list[int] | None:
+    """``"5,6,7"`` or ``"5-10"`` -> a list of ints (None: the scenario's own counts)."""
+    from ..errors import InputError
+
+    if text is None:
+        return None
+    counts: list[int] = []
+    try:
+        for part in text.split(","):
+            if "-" in part:
+                low, high = (int(v) for v in part.split("-", 1))
+                counts += list(range(low, high + 1))
+            elif part.strip():
+                counts.append(int(part))
+    except ValueError:
+        raise InputError("--demos", "", f"cannot read {text!r} (write 5,6,7 or 5-10)") from None
+    if not counts:
+        raise InputError("--demos", "", "no demo count given")
+    return counts
+
+
+def shared_params(alpha, bin_length, bin_angle, experts) -> dict:
+    from ..library import Library
+
+    params = {"alpha": alpha, "bin_length": bin_length, "bin_angle": bin_angle}
+    params = {k: v for k, v in params.items() if v is not None}
+    if experts is not None:
+        params["library"] = Library.default().extended(experts)
+    return params
+
+
+def n_workers(jobs: int | None) -> int:
+    return jobs if jobs else max(1, os.cpu_count() or 1)
+
+
+@app.command("evaluate")
+def evaluate_command(
+    scenario: str = typer.Argument(..., help="A built-in scenario (imitrec simulate --list)."),
+    demos: str = typer.Option(
+        None, "--demos", help="Demo counts, e.g. 5,6,7 or 5-10 [default: the scenario's]."
+    ),
+    trials: int = typer.Option(500, "--trials", help="Test start states per demo count."),
+    method: str = typer.Option(
+        "paper", "--method", help="paper | robust | all-features | nearest | tpgmm | oracle."
+    ),
+    seed: int = typer.Option(0, "--seed", help="Seed of the pool, the subsets and the test cases."),
+    subsets: int = typer.Option(10, "--subsets", help="Random demo subsets per demo count."),
+    physics: bool = typer.Option(
+        False, "--physics", help="Also execute every reproduction in MuJoCo (imitrec[sim])."
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print exactly one JSON object."),
+    jobs: int = JOBS,
+    alpha: float = ALPHA,
+    bin_length: float = BIN_LENGTH,
+    bin_angle: float = BIN_ANGLE,
+    experts: Path = EXPERTS,
+) -> None:
+    """Success rate per demo count, how often each template was chosen, wall time."""
+    from ..errors import InputError
+    from ..evaluation import evaluate
+    from ..methods import method_names
+    from ..progress import progress_bar
+    from ..sim import get_scenario
+
+    sc = get_scenario(scenario)
+    if method not in [*method_names(), "oracle"]:
+        known = ", ".join([*method_names(), "oracle"])
+        raise InputError("--method", "", f"unknown method {method!r} (known: {known})")
+    counts = parse_counts(demos) or list(sc.demo_counts)
+    params = shared_params(alpha, bin_length, bin_angle, experts)
+    with progress_bar(trials * len(counts), f"{scenario} / {method}") as advance:
+        result = evaluate(
+            scenario,
+            method,
+            counts,
+            trials,
+            seed,
+            params,
+            subsets,
+            n_workers(jobs),
+            physics,
+            advance,
+        )
+    if as_json:
+        typer.echo(json.dumps(result.to_dict()))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{scenario}: {method} (seed {seed}, {trials} trials per count)")
+    table.add_column("demos", justify="right")
+    table.add_column("success", justify="right")
+    if physics:
+        table.add_column("physical", justify="right")
+    table.add_column("paper", justify="right")
+    table.add_column("templates chosen")
+    table.add_column("s", justify="right")
+    for r in result.results:
+        paper = sc.paper_success.get(r.demos)
+        row = [str(r.demos), f"{100 * r.success_rate:.1f} %"]
+        if physics:
+            row.append(f"{100 * r.physical_successes / r.trials:.1f} %")
+        row += [
+            f"{100 * paper:.1f} %" if paper is not None else "",
+            ", ".join(f"{k} {v}" for k, v in r.templates.items()),
+            f"{r.seconds:.1f}",
+        ]
+        table.add_row(*row)
+    Console().print(table)
+
+
+@app.command("paper")
+def paper_command(
+    output: Path = typer.Option(Path("report"), "-o", "--output", help="Directory of the report."),
+    trials: int = typer.Option(500, "--trials", help="Test start states per demo count."),
+    seed: int = typer.Option(0, "--seed", help="Seed of every pool, subset and test case."),
+    methods: str = typer.Option(
+        None, "--methods", help="Comma-separated methods [default: every method and the oracle]."
+    ),
+    scenarios: str = typer.Option(
+        None, "--scenarios", help="Comma-separated scenarios [default: every built-in scenario]."
+    ),
+    physics: bool = typer.Option(
+        False, "--physics", help="Add physical success from MuJoCo (imitrec[sim])."
+    ),
+    jobs: int = JOBS,
+) -> None:
+    """Reproduce the paper's whole evaluation (section V): tables and figures in DIR."""
+    from ..report import write_report
+
+    method_list = [m.strip() for m in methods.split(",")] if methods else None
+    scenario_list = [s.strip() for s in scenarios.split(",")] if scenarios else None
+    path = write_report(
+        output,
+        trials=trials,
+        seed=seed,
+        methods=method_list,
+        scenarios=scenario_list,
+        n_jobs=n_workers(jobs),
+        physics=physics,
+    )
+    typer.echo(f"wrote {path}")
