@@ -91,6 +91,8 @@ def no_held_object(candidate: Candidate, context: ExpertContext) -> bool:
 def features_change(sigma_length: float = 0.03, sigma_angle: float = 15.0) -> Condition:
     """Some feature of the candidate changes by more than sigma between start and end
     in some demonstration (angles on the circle; properties never change)."""
+    _check_sigma("sigma_length", sigma_length)
+    _check_sigma("sigma_angle", sigma_angle)
 
     def condition(candidate: Candidate, context: ExpertContext) -> bool:
         start, end, kinds = context.start_end(candidate)
@@ -106,6 +108,7 @@ def features_change(sigma_length: float = 0.03, sigma_angle: float = 15.0) -> Co
 
 def gripper_moves(sigma_length: float = 0.05) -> Condition:
     """The candidate's gripper travels more than sigma (start to end) in some demonstration."""
+    _check_sigma("sigma_length", sigma_length)
 
     def condition(candidate: Candidate, context: ExpertContext) -> bool:
         gripper = candidate.binding["gripper"]
@@ -118,6 +121,13 @@ def gripper_moves(sigma_length: float = 0.05) -> Condition:
 
     condition.__name__ = f"gripper_moves(sigma_length={sigma_length})"
     return condition
+
+
+def _check_sigma(name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if value < 0:
+        raise ValueError(f"{name} must not be negative, got {value!r}")
 
 
 CONDITIONS: dict[str, Callable[..., Condition]] = {
@@ -187,10 +197,22 @@ class Expert:
 
 def expert_from_dict(data: dict) -> Expert:
     rules = []
-    for rule in data.get("rules") or []:
+    listed = data.get("rules") or []
+    if not isinstance(listed, list):
+        raise ValueError("rules: expected a list of rules")
+    for r, rule in enumerate(listed):
+        if not isinstance(rule, dict):
+            raise ValueError(f"rules[{r}]: expected a mapping with 'templates' and 'when'")
         templates = rule.get("templates", "*")
+        if templates != "*" and not (
+            isinstance(templates, list) and all(isinstance(t, str) for t in templates)
+        ):
+            raise ValueError(f"rules[{r}].templates: expected \"*\" or a list of template names")
         templates = None if templates == "*" else tuple(templates)
-        conditions = tuple(condition_from_spec(s) for s in rule.get("when") or [])
+        when = rule.get("when") or []
+        if not isinstance(when, list):
+            raise ValueError(f"rules[{r}].when: expected a list of conditions")
+        conditions = tuple(condition_from_spec(s) for s in when)
         rules.append(Rule(templates, conditions))
     if not rules:
         raise ValueError(f"expert {data.get('name')!r} has no rules")

@@ -31,7 +31,8 @@ DEMONSTRATIONS_FORMAT = "imitrec/demonstrations@1"
 SCENE_FORMAT = "imitrec/scene@1"
 DECISION_FORMAT = "imitrec/decision@1"
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+# strict: a number, never a string or a boolean that looks like one
+Finite = Annotated[float, Field(allow_inf_nan=False, strict=True)]
 
 
 class _Model(BaseModel):
@@ -132,7 +133,9 @@ def _parse_text(text: str, source: str, yaml_ok: bool) -> Any:
         except yaml.YAMLError as error:
             mark = getattr(error, "problem_mark", None)
             where = f"line {mark.line + 1} column {mark.column + 1}" if mark else ""
-            raise InputError(source, where, f"broken YAML ({getattr(error, 'problem', error)})")
+            raise InputError(
+                source, where, f"broken YAML ({getattr(error, 'problem', error)})"
+            ) from None
     try:
         return json.loads(text, parse_constant=_reject_constant)
     except json.JSONDecodeError as error:
@@ -143,8 +146,10 @@ def _parse_text(text: str, source: str, yaml_ok: bool) -> Any:
         raise InputError(source, "", str(error)) from None
 
 
-def _reject_constant(name: str):
-    raise ValueError(f"{name} is not a number JSON allows")
+def _reject_constant(name: str) -> float:
+    # NaN and Infinity (not JSON, but Python writes them) are read as floats, so that
+    # validation rejects them at their place: ``poses.cup.position[0]: ... finite number``.
+    return float(name)
 
 
 def read_document(path: str | Path) -> Any:
@@ -298,10 +303,18 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
 
 
 def write_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
+    """Write ``text`` to ``path`` through a temporary file and a rename.
+
+    :class:`InputError` if ``path`` cannot be written (no such directory, no permission).
+    """
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    if path.is_dir():
+        raise InputError(str(path), "", "is a directory, not a file")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    except OSError as error:
+        raise InputError(str(path), "", f"cannot write ({error.strerror})") from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as handle:
             handle.write(text)

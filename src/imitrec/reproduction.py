@@ -87,7 +87,8 @@ def demonstration_distances(
     angle = kinds == ANGLE
     diff[:, angle] = wrap_angle(diff[:, angle])
     category = kinds == CATEGORY
-    diff[:, category] = (diff[:, category] != 0).astype(float)
+    cat = diff[:, category]
+    diff[:, category] = np.where(np.isnan(cat), np.nan, (cat != 0).astype(float))
     weights = np.exp(-np.asarray(entropies, dtype=float))
     squared = (weights * (diff / spread) ** 2).sum(axis=1)
     return np.where(np.isnan(squared), np.inf, np.sqrt(squared))

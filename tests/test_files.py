@@ -1,0 +1,279 @@
+"""The file formats of SPEC section 3 and their validation."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+from factories import place_on_coaster, place_scene, write_demonstrations
+
+from imitrec.errors import InputError
+from imitrec.files import (
+    demonstrations_from_dict,
+    demonstrations_to_dict,
+    iter_scenes,
+    load_demonstrations,
+    load_scene,
+    save_demonstrations,
+    save_scenes,
+    scene_from_dict,
+    scene_to_dict,
+)
+
+POSE = {"position": [0.5, 0.0, 0.1], "orientation": [0.0, 0.0, 0.0, 1.0]}
+
+
+def tiny_document() -> dict:
+    """Two demonstrations of two samples, hand written."""
+
+    def sample() -> dict:
+        return {"gripper": copy.deepcopy(POSE), "cup": copy.deepcopy(POSE)}
+
+    return {
+        "format": "imitrec/demonstrations@1",
+        "action": "tiny",
+        "frame": "torso",
+        "entities": {
+            "gripper": {"kind": "end_effector"},
+            "cup": {"kind": "object", "properties": {"color": "red", "size": 0.08}},
+        },
+        "demonstrations": [
+            {
+                "name": f"demo-{d}",
+                "samples": [
+                    {"time": 0.0, "poses": sample()},
+                    {"time": 1.0, "poses": sample()},
+                ],
+            }
+            for d in (1, 2)
+        ],
+    }
+
+
+def scene_document() -> dict:
+    return {"format": "imitrec/scene@1", "frame": "torso", "poses": {"gripper": POSE}}
+
+
+def test_example_file_loads(example_demos_path):
+    demos = load_demonstrations(example_demos_path)
+    assert demos.frame == "torso"
+    assert demos.entity_names == ["torso", "gripper", "cup", "coaster"]
+    assert demos.entities["cup"].properties == {"color": "red", "category": "cup"}
+    assert len(demos.demonstrations) == 6
+    for demo in demos.demonstrations:
+        assert np.all(np.diff(demo.times) > 0)
+        assert demo.poses["gripper"].shape == (len(demo.times), 7)
+
+
+def test_tiny_document_values():
+    demos = demonstrations_from_dict(tiny_document(), "tiny.json")
+    assert [d.name for d in demos.demonstrations] == ["demo-1", "demo-2"]
+    np.testing.assert_array_equal(demos.demonstrations[0].times, [0.0, 1.0])
+    np.testing.assert_array_equal(
+        demos.demonstrations[1].pose_at("cup", -1), [0.5, 0, 0.1, 0, 0, 0, 1]
+    )
+    stacked = demos.stacked(0)
+    assert stacked.shape == (2, 3, 7)
+    np.testing.assert_array_equal(stacked[:, 0], [[0, 0, 0, 0, 0, 0, 1]] * 2)  # the frame
+
+
+def test_quaternions_are_normalised_on_reading():
+    doc = tiny_document()
+    doc["demonstrations"][0]["samples"][0]["poses"]["cup"]["orientation"] = [0.0, 0.0, 0.0, 2.0]
+    demos = demonstrations_from_dict(doc, "tiny.json")
+    np.testing.assert_allclose(demos.demonstrations[0].pose_at("cup", 0)[3:], [0, 0, 0, 1])
+
+
+def test_an_entity_missing_from_a_sample_is_nan():
+    doc = tiny_document()
+    del doc["demonstrations"][1]["samples"][1]["poses"]["cup"]
+    demos = demonstrations_from_dict(doc, "tiny.json")
+    assert np.isnan(demos.demonstrations[1].pose_at("cup", 1)).all()
+    assert not np.isnan(demos.demonstrations[1].pose_at("cup", 0)).any()
+
+
+def test_round_trip_through_files(tmp_path, rng):
+    demos = place_on_coaster(rng, n=3)
+    save_demonstrations(demos, tmp_path / "demos.json")
+    back = load_demonstrations(tmp_path / "demos.json")
+    assert back.entity_names == demos.entity_names
+    for a, b in zip(demos.demonstrations, back.demonstrations, strict=True):
+        np.testing.assert_allclose(a.times, b.times)
+        for name in a.poses:
+            np.testing.assert_allclose(a.poses[name], b.poses[name], atol=1e-12)
+    scenes = [place_scene(rng) for _ in range(3)]
+    save_scenes(scenes, tmp_path / "scenes.jsonl")
+    read = list(iter_scenes(tmp_path / "scenes.jsonl"))
+    assert [s.where for s in read] == ["line 1", "line 2", "line 3"]
+    for a, b in zip(scenes, read, strict=True):
+        for name in a.poses:
+            np.testing.assert_allclose(a.poses[name], b.poses[name], atol=1e-12)
+
+
+def test_yaml_is_accepted(tmp_path):
+    import yaml
+
+    path = tmp_path / "demos.yaml"
+    path.write_text(yaml.safe_dump(tiny_document()), encoding="utf-8")
+    assert len(load_demonstrations(path).demonstrations) == 2
+
+
+def test_scene_and_its_own_entities(tmp_path):
+    doc = scene_document()
+    doc["entities"] = {"vase": {"kind": "object", "properties": {"color": "blue"}}}
+    doc["poses"]["vase"] = POSE
+    path = tmp_path / "scene.json"
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    scene = load_scene(path)
+    assert scene.entities["vase"].properties == {"color": "blue"}
+    assert scene_to_dict(scene)["entities"] == doc["entities"]
+    np.testing.assert_array_equal(scene.stacked(["torso", "gripper", "cup"])[2], np.full(7, np.nan))
+
+
+def test_jsonl_skips_blank_lines_and_names_the_bad_one(tmp_path):
+    path = tmp_path / "scenes.jsonl"
+    good = json.dumps(scene_document())
+    path.write_text(f"{good}\n\n{good}\n{{broken\n", encoding="utf-8")
+    scenes = iter_scenes(path)
+    assert next(scenes).where == "line 1"
+    assert next(scenes).where == "line 3"
+    with pytest.raises(InputError, match=r"scenes\.jsonl: line 4 column 2: broken JSON"):
+        next(scenes)
+
+
+# ------------------------------------------------------------------ bad input
+
+
+def set_in(doc, path, value):
+    target = doc
+    for key in path[:-1]:
+        target = target[key]
+    target[path[-1]] = value
+    return doc
+
+
+SAMPLE = ["demonstrations", 0, "samples", 1]
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"),
+    [
+        (
+            [*SAMPLE, "poses", "cup", "orientation"],
+            [0.0, 0.0, 0.0, 0.0],
+            r"demonstrations\[0\]\.samples\[1\]\.poses\.cup\.orientation: zero quaternion",
+        ),
+        (
+            [*SAMPLE, "poses", "cup", "position", 0],
+            float("nan"),
+            r"demonstrations\[0\]\.samples\[1\]\.poses\.cup\.position\[0\]: .*finite number",
+        ),
+        (
+            [*SAMPLE, "poses", "cup", "position", 2],
+            "0.1",
+            r"demonstrations\[0\]\.samples\[1\]\.poses\.cup\.position\[2\]: .*valid number",
+        ),
+        ([*SAMPLE, "time"], True, r"demonstrations\[0\]\.samples\[1\]\.time: .*valid number"),
+        ([*SAMPLE, "time"], 0.0, r"demonstrations\[0\]\.samples: times must increase"),
+        (
+            [*SAMPLE, "poses", "cup", "position"],
+            [1.0, 2.0],
+            r"demonstrations\[0\]\.samples\[1\]\.poses\.cup\.position: ",
+        ),
+        (
+            [*SAMPLE, "poses", "plate"],
+            POSE,
+            r"demonstrations\[0\]\.samples\[1\]\.poses\.plate: unknown entity 'plate'",
+        ),
+        (["entities", "cup", "kind"], "mug", r"entities\.cup\.kind: "),
+        (["entities", "gripper", "kind"], "object", r"entities: no entity of kind end_effector"),
+        (["entities", "torso"], {"kind": "object"}, r"entities\.torso: .*name of the frame"),
+        (["demonstrations", 1, "name"], "demo-1", r"demonstrations\[1\]\.name: duplicate name"),
+        (["demonstrations", 0, "samples"], [], r"demonstrations\[0\]\.samples: "),
+        (["format"], "imitrec/scene@1", r"format: not an imitrec file of this kind"),
+        (["colour"], "red", r"colour: unknown field"),
+    ],
+)
+def test_bad_demonstrations_name_the_place(path, value, message):
+    doc = set_in(tiny_document(), path, value)
+    with pytest.raises(InputError, match=rf"^tiny\.json: {message}"):
+        demonstrations_from_dict(doc, "tiny.json")
+
+
+def test_a_missing_field_is_named():
+    doc = tiny_document()
+    del doc["demonstrations"][0]["samples"][0]["time"]
+    with pytest.raises(InputError, match=r"demonstrations\[0\]\.samples\[0\]\.time: missing field"):
+        demonstrations_from_dict(doc, "tiny.json")
+
+
+def test_too_few_demonstrations():
+    doc = tiny_document()
+    doc["demonstrations"] = doc["demonstrations"][:1]
+    with pytest.raises(InputError, match=r"tiny\.json: demonstrations: too few demonstrations"):
+        demonstrations_from_dict(doc, "tiny.json")
+
+
+def test_nan_literal_in_a_json_file_names_the_place(tmp_path):
+    text = json.dumps(tiny_document()).replace('"time": 1.0', '"time": NaN', 1)
+    path = tmp_path / "demos.json"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(InputError, match=r"demos\.json: demonstrations\[0\]\.samples\[1\]\.time: "):
+        load_demonstrations(path)
+
+
+def test_unreadable_files(tmp_path):
+    with pytest.raises(InputError, match=r"nothing\.json: no such file"):
+        load_demonstrations(tmp_path / "nothing.json")
+    with pytest.raises(InputError, match=r"is a directory"):
+        load_demonstrations(tmp_path)
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"format": "imitrec/demonstrations@1",\n "frame": }', encoding="utf-8")
+    with pytest.raises(InputError, match=r"broken\.json: line 2 column 11: broken JSON"):
+        load_demonstrations(broken)
+    yaml_file = tmp_path / "broken.yaml"
+    yaml_file.write_text("format: [unclosed\nframe: torso\n", encoding="utf-8")
+    with pytest.raises(InputError, match=r"broken\.yaml: line \d+ column \d+: broken YAML"):
+        load_demonstrations(yaml_file)
+
+
+def test_bad_scenes():
+    doc = scene_document()
+    doc["poses"]["gripper"] = {"position": [0, 0, 0], "orientation": [0, 0, 0, 0]}
+    with pytest.raises(InputError, match=r"s\.json: line 3\.poses\.gripper\.orientation: zero"):
+        scene_from_dict(doc, "s.json", prefix="line 3")
+    with pytest.raises(InputError, match=r"s\.json: format: not an imitrec file"):
+        scene_from_dict(tiny_document(), "s.json")
+
+
+def test_writers_leave_no_partial_file(tmp_path, rng):
+    demos = place_on_coaster(rng, n=2)
+    demos.demonstrations[0].times[1] = np.nan  # cannot be written as JSON
+    target = tmp_path / "demos.json"
+    with pytest.raises(ValueError, match="Out of range float"):
+        save_demonstrations(demos, target)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_documents_are_json_serialisable(rng):
+    demos = place_on_coaster(rng, n=2)
+    doc = demonstrations_to_dict(demos)
+    assert demonstrations_from_dict(json.loads(json.dumps(doc))).entity_names == demos.entity_names
+
+
+def test_factory_files_load(tmp_path, rng):
+    path = write_demonstrations(tmp_path / "demos.json", place_on_coaster(rng, n=2))
+    assert load_demonstrations(path).action == "place_cup_on_coaster"
+
+
+def test_write_atomic_refuses_what_it_cannot_write(tmp_path):
+    from imitrec.files import write_atomic
+
+    with pytest.raises(InputError, match=r"nowhere/x\.json: cannot write"):
+        write_atomic(tmp_path / "nowhere" / "x.json", "{}")
+    with pytest.raises(InputError, match=r"is a directory"):
+        write_atomic(tmp_path, "{}")
+    write_atomic(tmp_path / "x.json", "{}\n")
+    assert [p.name for p in tmp_path.iterdir()] == ["x.json"]

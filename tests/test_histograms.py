@@ -1,0 +1,154 @@
+"""Histograms, conditional entropy and likelihood, Eq. (6)-(8), against hand-computed numbers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from imitrec.features import ANGLE, CATEGORY, LENGTH, NUMBER
+from imitrec.histograms import (
+    Quantisation,
+    conditional_column,
+    conditional_entropy,
+    log_likelihood,
+    same_bin_matrix,
+)
+
+Q = Quantisation(bin_length=0.02, bin_angle=10.0)
+
+
+def entropy_of(start_bins, end_bins, query_bins):
+    """H of the one-feature conditional end distribution, and whether the fallback was taken."""
+    start = np.asarray(start_bins, dtype=float)[:, None]
+    end = np.asarray(end_bins, dtype=float)[:, None]
+    members, fallback = conditional_column(start, end, np.array([query_bins], dtype=float))
+    return conditional_entropy(members, same_bin_matrix(end))[0], bool(fallback[0])
+
+
+# -------------------------------------------------------------- quantisation
+
+
+def test_length_bins_are_centred_on_zero():
+    values = np.array([0.0, 0.0099, -0.0099, 0.0101, -0.0101, 0.031, -0.031, 0.05])
+    bins = Q.bins(values[:, None], np.array([LENGTH]))[:, 0]
+    # bin k holds [(k - 1/2) w, (k + 1/2) w) with w = 2 cm
+    np.testing.assert_array_equal(bins, [0, 0, 0, 1, -1, 2, -2, 3])
+
+
+def test_angle_bins_are_centred_on_zero_and_wrap():
+    degrees = np.array([0.0, 4.9, -4.9, 5.1, -5.1, 179.0, -179.0, 180.0, -180.0, 174.9, 360.0])
+    bins = Q.bins(np.radians(degrees)[:, None], np.array([ANGLE]))[:, 0]
+    # 36 bins of 10 deg; bin 0 = [-5, 5) deg; bin 35 = [-15, -5) deg; bin 18 = [175, 185)
+    np.testing.assert_array_equal(bins, [0, 0, 0, 1, 35, 18, 18, 18, 18, 17, 0])
+
+
+def test_categories_keep_their_code_and_numbers_bin_like_lengths():
+    values = np.array([[2.0, 0.031, np.nan]])
+    bins = Q.bins(values, np.array([CATEGORY, NUMBER, LENGTH]))
+    np.testing.assert_array_equal(bins[0, :2], [2.0, 2.0])
+    assert np.isnan(bins[0, 2])  # a missing value has no bin
+
+
+def test_bin_widths_and_angle_bins():
+    assert Quantisation(bin_angle=7.0).angle_bins == 51  # rounded to tile the circle
+    np.testing.assert_allclose(
+        Q.widths(np.array([LENGTH, ANGLE, CATEGORY, NUMBER])), [0.02, np.radians(10), 1.0, 0.02]
+    )
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"bin_length": 0.0}, "bin_length must be a positive number"),
+        ({"bin_length": float("nan")}, "bin_length must be a positive number"),
+        ({"bin_angle": 0.0}, r"bin_angle must be in \(0, 360\]"),
+        ({"bin_angle": 400.0}, r"bin_angle must be in \(0, 360\]"),
+    ],
+)
+def test_bad_bin_widths(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        Quantisation(**kwargs)
+
+
+# ------------------------------------------------------------ Eq. (6)-(7)
+
+
+def test_entropy_of_a_known_column():
+    h, fallback = entropy_of([0, 0, 0], [0, 0, 1], 0)
+    assert not fallback
+    assert h == pytest.approx(-(2 / 3 * np.log(2 / 3) + 1 / 3 * np.log(1 / 3)))
+
+
+def test_entropy_of_a_concentrated_column_is_zero():
+    h, fallback = entropy_of([4, 4, 4, 4], [7, 7, 7, 7], 4)
+    assert h == 0.0 and not fallback
+
+
+def test_the_column_is_the_demonstrations_of_the_query_start_bin():
+    # start bins 0, 0, 1, 1; ends 5, 6, 7, 7
+    h0, _ = entropy_of([0, 0, 1, 1], [5, 6, 7, 7], 0)
+    h1, _ = entropy_of([0, 0, 1, 1], [5, 6, 7, 7], 1)
+    assert h0 == pytest.approx(np.log(2))
+    assert h1 == 0.0
+
+
+def test_fallback_when_no_demonstration_starts_in_the_query_bin():
+    # the query's start bin 3 was seen by no demonstration: the end distribution over
+    # all demonstrations, ends 5, 6, 7, 7 -> P = 1/4, 1/4, 1/2
+    h, fallback = entropy_of([0, 0, 1, 1], [5, 6, 7, 7], 3)
+    assert fallback
+    assert h == pytest.approx(-(2 * 0.25 * np.log(0.25) + 0.5 * np.log(0.5)))
+    # a missing query value falls back too
+    h_nan, fallback_nan = entropy_of([0, 0, 1, 1], [5, 6, 7, 7], np.nan)
+    assert fallback_nan and h_nan == pytest.approx(h)
+
+
+def test_a_demonstration_missing_the_feature_is_left_out():
+    # the third demonstration has no end value: neither in the column nor in the fallback
+    h, _ = entropy_of([0, 0, 0], [5, 6, np.nan], 0)
+    assert h == pytest.approx(np.log(2))
+    h, fallback = entropy_of([0, 0, np.nan], [5, 5, 6], 9)
+    assert fallback and h == 0.0
+    h, _ = entropy_of([np.nan, np.nan], [1, 2], 0)
+    assert np.isnan(h)  # nobody has the feature
+
+
+def test_entropy_from_values_through_the_quantisation():
+    # three demonstrations, one length feature: starts 0.0, 0.004, 0.061 m -> bins 0, 0, 3;
+    # ends 0.101, 0.099, 0.2 m -> bins 5, 5, 10
+    start = np.array([[0.0], [0.004], [0.061]])
+    end = np.array([[0.101], [0.099], [0.2]])
+    kinds = np.array([LENGTH])
+    start_bins, end_bins = Q.bins(start, kinds), Q.bins(end, kinds)
+    same = same_bin_matrix(end_bins)
+    for query, expected, fell_back in (
+        (0.009, 0.0, False),  # bin 0: ends 5, 5
+        (0.059, 0.0, False),  # bin 3: end 10
+        (0.041, -(2 / 3 * np.log(2 / 3) + 1 / 3 * np.log(1 / 3)), True),  # bin 2: fallback
+    ):
+        members, fallback = conditional_column(start_bins, end_bins, Q.bins([[query]], kinds))
+        assert conditional_entropy(members, same)[0, 0] == pytest.approx(expected)
+        assert bool(fallback[0, 0]) is fell_back
+
+
+def test_entropies_are_vectorised_over_features_and_queries():
+    start = np.array([[0, 0], [0, 1], [1, 1]], dtype=float)
+    end = np.array([[2, 2], [3, 2], [2, 2]], dtype=float)
+    queries = np.array([[0, 1], [1, 0]], dtype=float)
+    members, fallback = conditional_column(start, end, queries)
+    assert members.shape == (2, 3, 2)
+    h = conditional_entropy(members, same_bin_matrix(end))
+    # query [0, 1]: feature 0 column {0, 1} ends 2, 3 -> ln 2; feature 1 column {1, 2} ends 2, 2
+    # query [1, 0]: feature 0 column {2} -> 0; feature 1 column {0} -> 0
+    np.testing.assert_allclose(h, [[np.log(2), 0.0], [0.0, 0.0]], atol=1e-15)
+    np.testing.assert_array_equal(fallback, [[False, False], [False, False]])
+
+
+# ------------------------------------------------------------------- Eq. (8)
+
+
+def test_log_likelihood_is_minus_the_sum_of_entropies():
+    h = np.array([0.5, np.log(2), 0.0])
+    assert log_likelihood(h) == pytest.approx(-(0.5 + np.log(2)))
+    assert np.exp(log_likelihood(h)) == pytest.approx(np.prod(np.exp(-h)))
+    np.testing.assert_allclose(log_likelihood(np.array([[1.0, 2.0], [0.0, 0.5]])), [-3.0, -0.5])

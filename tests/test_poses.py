@@ -1,0 +1,101 @@
+"""Pose arrays ``[x, y, z, qx, qy, qz, qw]`` and their algebra."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from imitrec.poses import (
+    compose,
+    inverse,
+    pose_from_transform,
+    pose_from_xyz_yaw,
+    pose_is_missing,
+    relative_pose,
+    transform_from_pose,
+    weighted_mean_pose,
+    wrap_angle,
+    yaw_of,
+)
+
+SQRT_HALF = np.sqrt(0.5)
+
+
+def test_pose_from_xyz_yaw_is_scalar_last():
+    pose = pose_from_xyz_yaw([1.0, 2.0, 3.0], np.pi / 2)
+    np.testing.assert_allclose(pose, [1.0, 2.0, 3.0, 0.0, 0.0, SQRT_HALF, SQRT_HALF], atol=1e-12)
+
+
+def test_transform_round_trip(rng):
+    poses = np.concatenate([rng.normal(size=(20, 3)), Rotation.random(20, rng=rng).as_quat()], 1)
+    back = pose_from_transform(transform_from_pose(poses))
+    np.testing.assert_allclose(back[:, :3], poses[:, :3], atol=1e-12)
+    # q and -q are the same rotation
+    dots = np.abs(np.sum(back[:, 3:] * poses[:, 3:], axis=1))
+    np.testing.assert_allclose(dots, 1.0, atol=1e-12)
+
+
+def test_relative_pose_in_a_frame_rotated_90_degrees():
+    frame = pose_from_xyz_yaw([1.0, 2.0, 0.5], np.pi / 2)
+    pose = pose_from_xyz_yaw([0.5, 2.3, 0.7], np.radians(120))
+    rel = relative_pose(pose, frame)
+    # world offset (-0.5, 0.3, 0.2) seen from a frame turned +90 deg: (0.3, 0.5, 0.2)
+    np.testing.assert_allclose(rel[:3], [0.3, 0.5, 0.2], atol=1e-12)
+    assert yaw_of(rel[3:]) == pytest.approx(np.radians(30))
+
+
+def test_compose_and_inverse_hand_computed():
+    a = pose_from_xyz_yaw([1.0, 0.0, 0.0], np.pi / 2)
+    b = pose_from_xyz_yaw([1.0, 0.0, 0.0], 0.0)
+    ab = compose(a, b)
+    np.testing.assert_allclose(ab[:3], [1.0, 1.0, 0.0], atol=1e-12)
+    assert yaw_of(ab[3:]) == pytest.approx(np.pi / 2)
+    a_inv = inverse(a)
+    np.testing.assert_allclose(a_inv[:3], [0.0, 1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(compose(a, a_inv)[:3], 0.0, atol=1e-12)
+
+
+def test_missing_poses_propagate_as_nan():
+    missing = np.full(7, np.nan)
+    here = pose_from_xyz_yaw([1.0, 0.0, 0.0])
+    assert pose_is_missing(relative_pose(missing, here))
+    assert pose_is_missing(relative_pose(here, missing))
+    assert pose_is_missing(compose(here, missing))
+    assert pose_is_missing(inverse(missing))
+    np.testing.assert_array_equal(pose_is_missing(np.stack([here, missing])), [False, True])
+
+
+def test_yaw_of_is_about_the_reference_z_axis():
+    assert yaw_of(Rotation.from_euler("z", 170, degrees=True).as_quat()) == pytest.approx(
+        np.radians(170)
+    )
+    # pitching and rolling do not change the yaw
+    q = Rotation.from_euler("ZYX", [40, 20, -30], degrees=True).as_quat()
+    assert yaw_of(q) == pytest.approx(np.radians(40))
+    # the half-turn is +pi, never -pi
+    assert yaw_of(Rotation.from_euler("z", 180, degrees=True).as_quat()) == pytest.approx(np.pi)
+
+
+def test_wrap_angle_is_half_open_at_plus_pi():
+    np.testing.assert_allclose(
+        wrap_angle(np.radians([-190.0, -180.0, 0.0, 180.0, 190.0, 540.0])),
+        np.radians([170.0, -180.0, 0.0, -180.0, -170.0, -180.0]),
+        atol=1e-12,
+    )
+
+
+def test_weighted_mean_pose_fuses_two_frames_with_weights():
+    a = pose_from_xyz_yaw([0.0, 0.0, 0.0], 0.0)
+    b = pose_from_xyz_yaw([0.4, 0.8, 0.0], np.pi / 2)
+    fused = weighted_mean_pose(np.stack([a, b]), np.array([1.0, 3.0]))
+    np.testing.assert_allclose(fused[:3], [0.3, 0.6, 0.0], atol=1e-12)
+    # the chordal mean of rotations about z: atan2(sum w sin, sum w cos) = atan2(3, 1)
+    assert yaw_of(fused[3:]) == pytest.approx(np.arctan2(3.0, 1.0))
+    equal = weighted_mean_pose(np.stack([a, b]), np.array([2.0, 2.0]))
+    assert yaw_of(equal[3:]) == pytest.approx(np.pi / 4)
+
+
+def test_weighted_mean_pose_of_one_pose_is_that_pose():
+    pose = pose_from_xyz_yaw([0.1, 0.2, 0.3], 0.4)
+    np.testing.assert_array_equal(weighted_mean_pose(pose[None], np.array([0.7])), pose)

@@ -1,0 +1,209 @@
+"""Reproduction, Eq. (12): the nearest demonstration, frames, fusion and the warp."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from imitrec.features import ANGLE, CATEGORY, LENGTH
+from imitrec.poses import compose, pose_from_xyz_yaw, relative_pose, yaw_of
+from imitrec.reproduction import (
+    demonstration_distances,
+    frame_mappings,
+    grasp_in_scene,
+    map_goal,
+    map_trajectory,
+    nearest_demonstration,
+    start_spread,
+    warp,
+)
+
+LENGTHS = np.array([LENGTH, LENGTH])
+NAMES = ["A", "B", "C"]
+
+
+def angle_between(q1, q2) -> float:
+    return (Rotation.from_quat(q1).inv() * Rotation.from_quat(q2)).magnitude()
+
+
+# ------------------------------------------------------------------- Eq. (12)
+
+
+def test_start_spread_by_hand():
+    start = np.array([[0.0, 0.3], [0.2, 0.0], [1.0, 1.0]])
+    spread = start_spread(start, LENGTHS, np.array([0.02, 0.02]))
+    # feature 0: mean 0.4, deviations -0.4, -0.2, 0.6; feature 1: mean 1.3/3
+    m = 1.3 / 3
+    expected = [
+        np.sqrt((0.16 + 0.04 + 0.36) / 3),
+        np.sqrt(((0.3 - m) ** 2 + m**2 + (1 - m) ** 2) / 3),
+    ]
+    np.testing.assert_allclose(spread, expected)
+
+
+def test_start_spread_of_angles_is_on_the_circle_and_floored():
+    start = np.radians([[170.0, 1.0, 3.0], [-170.0, 1.0, 3.0]])
+    kinds = np.array([ANGLE, LENGTH, CATEGORY])
+    spread = start_spread(start, kinds, np.array([np.radians(10), 0.02, 1.0]))
+    # circular mean 180 deg, deviations +-10 deg -> 10 deg, not 170 deg
+    assert spread[0] == pytest.approx(np.radians(10))
+    assert spread[1] == 0.02  # never varied: floored at one bin
+    assert spread[2] == 1.0  # categories
+
+
+def test_the_weights_exp_minus_h_change_the_nearest_demonstration():
+    # three demonstrations, two length features; the new start is at the origin
+    start = np.array([[0.0, 0.3], [0.2, 0.0], [1.0, 1.0]])
+    query = np.array([0.0, 0.0])
+    spread = start_spread(start, LENGTHS, np.array([0.02, 0.02]))
+    s0, s1 = spread
+    plain = demonstration_distances(start, query, LENGTHS, np.zeros(2), spread)
+    np.testing.assert_allclose(plain, [0.3 / s1, 0.2 / s0, np.sqrt((1 / s0) ** 2 + (1 / s1) ** 2)])
+    assert nearest_demonstration(plain, NAMES) == 1  # B: 0.46 < A: 0.72
+    # feature 1 is uncertain (H = 2): its weight exp(-2) makes A the nearest
+    weighted = demonstration_distances(start, query, LENGTHS, np.array([0.0, 2.0]), spread)
+    np.testing.assert_allclose(
+        weighted,
+        [
+            np.sqrt(np.exp(-2) * (0.3 / s1) ** 2),
+            0.2 / s0,
+            np.sqrt((1 / s0) ** 2 + np.exp(-2) * (1 / s1) ** 2),
+        ],
+    )
+    assert nearest_demonstration(weighted, NAMES) == 0
+
+
+def test_the_spread_normalisation_changes_the_nearest_demonstration():
+    # feature 0 hardly varies over the demonstrations, feature 1 a lot
+    start = np.array([[0.03, 0.0], [0.0, 0.1], [0.0, 1.0]])
+    query = np.zeros(2)
+    raw = np.sqrt(((start - query) ** 2).sum(axis=1))
+    assert np.argmin(raw) == 0  # unnormalised, A (0.03) beats B (0.1)
+    spread = start_spread(start, LENGTHS, np.array([0.001, 0.001]))
+    distances = demonstration_distances(start, query, LENGTHS, np.zeros(2), spread)
+    np.testing.assert_allclose(distances[:2], [0.03 / spread[0], 0.1 / spread[1]])
+    assert nearest_demonstration(distances, NAMES) == 1
+
+
+def test_distances_wrap_angles_and_count_categories():
+    start = np.array([[np.radians(175), 0.0], [np.radians(-170), 1.0]])
+    query = np.array([np.radians(-175), 0.0])
+    kinds = np.array([ANGLE, CATEGORY])
+    d = demonstration_distances(start, query, kinds, np.zeros(2), np.array([np.radians(10), 1.0]))
+    np.testing.assert_allclose(d, [1.0, np.sqrt(0.5**2 + 1.0)])
+
+
+def test_a_demonstration_missing_a_dimension_is_infinitely_far():
+    start = np.array([[0.0, np.nan], [0.5, 1.0], [0.1, 0.0]])
+    kinds = np.array([LENGTH, CATEGORY])
+    d = demonstration_distances(start, np.zeros(2), kinds, np.zeros(2), np.ones(2))
+    assert d[0] == np.inf
+    np.testing.assert_allclose(d[1:], [np.sqrt(0.25 + 1.0), 0.1])
+
+
+def test_ties_go_to_the_smallest_name():
+    assert nearest_demonstration(np.array([0.5, 0.2, 0.2]), ["c", "b", "a"]) == 2
+    assert nearest_demonstration(np.array([0.2, 0.2 + 1e-14, 0.5]), ["b", "a", "c"]) == 1
+
+
+# --------------------------------------------------------- frames and goals
+
+
+def test_a_goal_mapped_into_a_frame_rotated_90_degrees():
+    # at the demonstration's end the coaster is at (0.5, 0, 0), yaw 0, and the gripper
+    # 10 cm past it and 10 cm up, yaw 20 deg
+    coaster_end = pose_from_xyz_yaw([0.5, 0.0, 0.0], 0.0)
+    gripper_end = pose_from_xyz_yaw([0.6, 0.0, 0.1], np.radians(20))
+    # in the new scene the coaster is at (1, 2, 0) turned 90 deg
+    coaster_now = pose_from_xyz_yaw([1.0, 2.0, 0.0], np.radians(90))
+    mappings = frame_mappings(coaster_end[None], coaster_now[None])
+    goal, held = map_goal(mappings, np.ones(1), gripper_end, None, None)
+    assert held is None
+    # (0.1, 0, 0.1) in the coaster frame -> (0, 0.1, 0.1) turned -> (1, 2.1, 0.1)
+    np.testing.assert_allclose(goal[:3], [1.0, 2.1, 0.1], atol=1e-12)
+    assert yaw_of(goal[3:]) == pytest.approx(np.radians(110))
+
+
+def test_two_frames_are_fused_with_their_weights():
+    gripper_end = pose_from_xyz_yaw([0.2, 0.0, 0.1], 0.0)
+    frames_end = np.stack([pose_from_xyz_yaw([0.0, 0.0, 0.0]), pose_from_xyz_yaw([0.4, 0.0, 0.0])])
+    # frame 1 has not moved; frame 2 moved by (0.4, 0.8, 0) and turned 90 deg about itself
+    frames_now = np.stack(
+        [pose_from_xyz_yaw([0.0, 0.0, 0.0]), pose_from_xyz_yaw([0.8, 0.8, 0.0], np.pi / 2)]
+    )
+    mappings = frame_mappings(frames_end, frames_now)
+    # through frame 1 the goal stays (0.2, 0, 0.1) yaw 0; through frame 2 the gripper,
+    # (-0.2, 0, 0.1) from it, lands at (0.8, 0.6, 0.1) yaw 90 deg
+    one, _ = map_goal(mappings[1:], np.ones(1), gripper_end, None, None)
+    np.testing.assert_allclose(one[:3], [0.8, 0.6, 0.1], atol=1e-12)
+    goal, _ = map_goal(mappings, np.array([1.0, 3.0]), gripper_end, None, None)
+    np.testing.assert_allclose(goal[:3], [(0.2 + 3 * 0.8) / 4, 3 * 0.6 / 4, 0.1], atol=1e-12)
+    assert yaw_of(goal[3:]) == pytest.approx(np.arctan2(3.0, 1.0))
+
+
+def test_the_held_objects_goal_is_mapped_and_the_gripper_follows_the_grasp():
+    coaster_end = pose_from_xyz_yaw([0.5, 0.0, 0.0])
+    cup_end = pose_from_xyz_yaw([0.5, 0.0, 0.06])
+    gripper_end = pose_from_xyz_yaw([0.5, 0.0, 0.13])
+    coaster_now = pose_from_xyz_yaw([0.7, -0.2, 0.0], np.pi / 2)
+    # in the new scene the cup hangs 8 cm below the gripper and 1 cm aside
+    gripper_now = pose_from_xyz_yaw([0.3, 0.3, 0.3])
+    cup_now = pose_from_xyz_yaw([0.31, 0.3, 0.22])
+    grasp = grasp_in_scene(gripper_now, cup_now)
+    np.testing.assert_allclose(grasp[:3], [0.01, 0.0, -0.08], atol=1e-12)
+    mappings = frame_mappings(coaster_end[None], coaster_now[None])
+    gripper_goal, cup_goal = map_goal(mappings, np.ones(1), gripper_end, cup_end, grasp)
+    np.testing.assert_allclose(cup_goal[:3], [0.7, -0.2, 0.06], atol=1e-12)
+    np.testing.assert_allclose(relative_pose(cup_goal, gripper_goal), grasp, atol=1e-12)
+    np.testing.assert_allclose(gripper_goal[:3], [0.7, -0.21, 0.14], atol=1e-12)
+    # without the held object's own goal, the cup rides along with the gripper
+    gripper_only, cup = map_goal(mappings, np.ones(1), gripper_end, None, grasp)
+    np.testing.assert_allclose(gripper_only[:3], [0.7, -0.2, 0.13], atol=1e-12)
+    np.testing.assert_allclose(cup, compose(gripper_only, grasp))
+
+
+# ---------------------------------------------------------------- trajectory
+
+
+def test_the_warp_begins_at_the_current_pose_and_ends_at_the_goal(rng):
+    times = np.linspace(0.0, 2.0, 9)
+    track = pose_from_xyz_yaw(
+        np.linspace([0.0, 0.0, 0.3], [0.5, 0.2, 0.1], 9), np.linspace(0.0, 1.0, 9)
+    )
+    begin = np.concatenate([[0.1, -0.1, 0.35], Rotation.random(rng=rng).as_quat()])
+    end = pose_from_xyz_yaw([0.7, 0.1, 0.12], -0.5)
+    out = warp(track, times, begin, end)
+    assert out.shape == track.shape
+    np.testing.assert_allclose(out[0, :3], begin[:3], atol=1e-12)
+    np.testing.assert_allclose(out[-1, :3], end[:3], atol=1e-12)
+    assert angle_between(out[0, 3:], begin[3:]) < 1e-9
+    assert angle_between(out[-1, 3:], end[3:]) < 1e-9
+    # in the middle, both corrections blend: halfway through, half of each
+    mid = out[4, :3] - track[4, :3]
+    np.testing.assert_allclose(
+        mid, 0.5 * (begin[:3] - track[0, :3]) + 0.5 * (end[:3] - track[-1, :3])
+    )
+    # a track already from begin to end is left alone
+    same = warp(track, times, track[0], track[-1])
+    np.testing.assert_allclose(same[:, :3], track[:, :3], atol=1e-12)
+
+
+def test_map_trajectory_maps_warps_and_drops_unseen_samples():
+    times = np.array([1.0, 1.5, 2.0, 3.0])
+    track = pose_from_xyz_yaw(
+        np.array([[0.0, 0, 0.3], [0.1, 0, 0.3], [0.2, 0, 0.2], [0.3, 0, 0.1]])
+    )
+    track[1] = np.nan
+    mapping = pose_from_xyz_yaw([1.0, 0.0, 0.0], np.pi / 2)[None]
+    current = pose_from_xyz_yaw([1.0, 0.05, 0.3], np.pi / 2)
+    goal = pose_from_xyz_yaw([1.0, 0.3, 0.1], np.pi / 2)
+    out_times, out = map_trajectory(mapping, np.ones(1), times, track, current, goal)
+    np.testing.assert_allclose(out_times, [0.0, 1.0, 2.0])
+    np.testing.assert_allclose(out[0], current, atol=1e-12)
+    np.testing.assert_allclose(out[-1, :3], goal[:3], atol=1e-12)
+    # the middle sample, (0.2, 0, 0.2) mapped to (1, 0.2, 0.2), plus the blended corrections
+    s = 0.5
+    w = s**3 * (10 - 15 * s + 6 * s**2)
+    expected = np.array([1.0, 0.2, 0.2]) + (1 - w) * np.array([0, 0.05, 0]) + w * np.zeros(3)
+    np.testing.assert_allclose(out[1, :3], expected, atol=1e-12)

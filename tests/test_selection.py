@@ -1,0 +1,67 @@
+"""Model selection, Eq. (10)-(11), and its documented tie-breaking."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from factories import reaching_scene
+
+from imitrec.method import WhatToImitate
+from imitrec.selection import DEFAULT_ALPHA, model_selection_score, ranking
+
+
+def test_beta_by_hand_for_two_candidates():
+    # candidate A: ln p = -1, L = 4; candidate B: ln p = -3, L = 8; |D| = 6
+    ll, dims = np.array([-1.0, -3.0]), np.array([4, 8])
+    beta = model_selection_score(ll, dims, 6, alpha=0.5)
+    np.testing.assert_allclose(beta, [2.0 - 2.0 * np.log(6), 6.0 - 4.0 * np.log(6)])
+    assert list(ranking(beta, dims, np.arange(2))) == [0, 1]  # the better fit wins
+    # with alpha = 1 the reward for more features wins
+    beta = model_selection_score(ll, dims, 6, alpha=1.0)
+    np.testing.assert_allclose(beta, [2.0 - 4.0 * np.log(6), 6.0 - 8.0 * np.log(6)])
+    assert list(ranking(beta, dims, np.arange(2))) == [1, 0]
+    # alpha = 0: the likelihood alone
+    np.testing.assert_allclose(model_selection_score(ll, dims, 6, alpha=0.0), [2.0, 6.0])
+
+
+def test_default_alpha_is_documented():
+    assert DEFAULT_ALPHA == 0.5
+    assert WhatToImitate().alpha == DEFAULT_ALPHA
+
+
+def test_ties_more_dimensions_win_then_library_order():
+    beta = np.array([1.0, 1.0, 1.0 + 1e-12, 0.5, 1.0])
+    dims = np.array([4, 8, 8, 4, 4])
+    order = np.array([0, 1, 2, 3, 4])
+    # 3 is best; 1 and 2 tie (to 1e-9) with 8 dimensions, 1 is earlier; then 0 before 4
+    assert list(ranking(beta, dims, order)) == [3, 1, 2, 0, 4]
+    # library order decides among equal scores and dimensions
+    assert list(ranking(np.array([2.0, 2.0]), np.array([4, 4]), np.array([1, 0]))) == [1, 0]
+
+
+def test_a_real_difference_is_not_a_tie():
+    beta = np.array([1.0, 1.0 - 1e-6])
+    assert list(ranking(beta, np.array([8, 4]), np.arange(2))) == [1, 0]
+
+
+def test_candidates_the_scene_cannot_instantiate_rank_last():
+    beta = np.array([np.nan, 3.0, -1.0])
+    assert list(ranking(beta, np.array([8, 4, 4]), np.arange(3))) == [2, 1, 0]
+
+
+def test_the_method_scores_with_eq_10(reaching_demos):
+    model = WhatToImitate(alpha=0.7).fit(reaching_demos)
+    decision = model.reproduce(reaching_scene(np.random.default_rng(11)))
+    n = len(reaching_demos.demonstrations)
+    for c in decision.candidates:
+        h = np.array([f.entropy for f in c.features])
+        assert c.dimensions == len(c.features)
+        assert c.log_likelihood == pytest.approx(-h.sum())
+        assert c.score == pytest.approx(-2 * c.log_likelihood - 0.7 * c.dimensions * np.log(n))
+    scores = [c.score for c in decision.candidates]
+    assert scores == sorted(scores)
+    assert decision.score == scores[0]
+    assert (decision.template, decision.binding) == (
+        decision.candidates[0].template,
+        decision.candidates[0].binding,
+    )
