@@ -1,0 +1,218 @@
+"""``imitrec import-bag`` and ``imitrec import-pbdlib``: demonstrations from recordings.
+
+Heavy imports (numpy, rosbags) happen inside the commands so ``imitrec --help``
+stays fast.  Bad input raises :class:`~imitrec.errors.InputError`, which
+:func:`imitrec.cli.main` prints as one line before exiting with status 2; nothing
+is written then.
+"""
+
+from __future__ import annotations
+
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..cli import app
+from ..errors import InputError
+
+
+def _warn(quiet: bool):
+    def warn(message: str) -> None:
+        if not quiet:
+            print(f"imitrec: warning: {message}", file=sys.stderr)
+
+    return warn
+
+
+def _check_output(output: Path) -> None:
+    parent = output.parent if str(output.parent) else Path(".")
+    if output.is_dir():
+        raise InputError(str(output), "", "is a directory; give a file name with -o")
+    if not parent.is_dir():
+        raise InputError(str(output), "", f"cannot write: no directory {parent}")
+
+
+def _positive(name: str, value: float, zero_ok: bool = False) -> None:
+    import math
+
+    if not math.isfinite(value) or value < 0 or (value == 0 and not zero_ok):
+        need = "zero or more" if zero_ok else "positive"
+        raise InputError(name, "", f"must be {need} (got {value:g})")
+
+
+@contextmanager
+def _progress_bar(enabled: bool):
+    """A ``progress(source, done, total)`` callback drawing a rich bar on stderr, or None."""
+    if not enabled:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    tasks: dict[str, int] = {}
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        transient=True,
+    ) as bar:
+
+        def progress(source: str, done: int, total: int) -> None:
+            if source not in tasks:
+                tasks[source] = bar.add_task(f"reading {Path(source).name}", total=total or None)
+            bar.update(tasks[source], completed=done, total=total or None)
+
+        yield progress
+
+
+@app.command("import-bag")
+def import_bag(
+    bags: Annotated[
+        list[Path],
+        typer.Argument(
+            help="ROS 1 .bag files and/or ROS 2 bag directories (sqlite3 or mcap); each is "
+            "one demonstration named after it unless --split cuts it.",
+            show_default=False,
+        ),
+    ],
+    map_file: Annotated[
+        Path,
+        typer.Option(
+            "--map",
+            "-m",
+            help="Map file (YAML or JSON): the reference frame and, per entity, its kind and "
+            "the tf frame, marker id or PoseStamped topic it is tracked by.",
+            show_default=False,
+        ),
+    ],
+    output: Annotated[
+        Path,
+        typer.Option(
+            "--output", "-o", help="Demonstrations file to write (JSON).", show_default=False
+        ),
+    ],
+    rate: Annotated[float, typer.Option(help="Resampling rate, Hz.")] = 10.0,
+    max_gap: Annotated[
+        float,
+        typer.Option(
+            help="Longest time (s) an entity may go unseen and be bridged by interpolation; "
+            "in longer gaps its poses are left out (with a warning)."
+        ),
+    ] = 1.0,
+    split: Annotated[
+        str,
+        typer.Option(
+            help="'none': one demonstration per bag; 'standstill': one per motion of the "
+            "end effector between standstills; or a ranges file (YAML/JSON list of "
+            "{name, start, end[, bag]}, seconds from the bag's start).",
+        ),
+    ] = "none",
+    standstill_speed: Annotated[
+        float, typer.Option(help="--split standstill: still below this speed, m/s.")
+    ] = 0.01,
+    standstill_duration: Annotated[
+        float, typer.Option(help="--split standstill: a standstill lasts at least this, s.")
+    ] = 1.0,
+    min_motion: Annotated[
+        float,
+        typer.Option(help="--split standstill: drop motions shorter than this, s."),
+    ] = 0.5,
+    tf_topic: Annotated[str, typer.Option(help="tf topic (tf2_msgs/TFMessage).")] = "/tf",
+    tf_static_topic: Annotated[str, typer.Option(help="Static tf topic.")] = "/tf_static",
+    marker_topic: Annotated[
+        str, typer.Option(help="ar_track_alvar_msgs/AlvarMarkers topic.")
+    ] = "/ar_pose_marker",
+    action: Annotated[
+        str | None,
+        typer.Option(help="Name of the action (default: the map's 'action', else empty)."),
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No warnings.")] = False,
+) -> None:
+    """Demonstrations from ROS bags (no ROS needed): tf, AlvarMarkers and PoseStamped."""
+    from ..files import save_demonstrations
+    from ..recordings.bags import BagOptions, import_bags
+    from ..recordings.mapping import load_map, load_ranges
+
+    _positive("--rate", rate)
+    _positive("--max-gap", max_gap, zero_ok=True)
+    _positive("--standstill-speed", standstill_speed)
+    _positive("--standstill-duration", standstill_duration, zero_ok=True)
+    _positive("--min-motion", min_motion, zero_ok=True)
+    _check_output(output)
+    mapping = load_map(map_file)
+    options = BagOptions(
+        rate=rate,
+        max_gap=max_gap,
+        tf_topic=tf_topic,
+        tf_static_topic=tf_static_topic,
+        marker_topic=marker_topic,
+        standstill_speed=standstill_speed,
+        standstill_duration=standstill_duration,
+        min_motion_duration=min_motion,
+    )
+    if split in ("none", "standstill"):
+        options.split = split
+    else:
+        options.split = "ranges"
+        options.ranges = load_ranges(split)
+        options.ranges_source = split
+    warnings: list[str] = []  # printed once the import succeeded: an error is one line
+    with _progress_bar(sys.stderr.isatty()) as progress:
+        demos = import_bags(
+            bags, mapping, options, action=action, warn=warnings.append, progress=progress
+        )
+    save_demonstrations(demos, output)
+    for message in warnings:
+        _warn(quiet)(message)
+    if not quiet:
+        samples = sum(len(d.times) for d in demos.demonstrations)
+        print(
+            f"imitrec: wrote {len(demos.demonstrations)} demonstrations ({samples} samples; "
+            f"{', '.join(demos.entities)} in {demos.frame}) to {output}",
+            file=sys.stderr,
+        )
+
+
+@app.command("import-pbdlib")
+def import_pbdlib_command(
+    file: Annotated[
+        Path,
+        typer.Argument(help="pbdlib-python demonstration file (.npy pickle).", show_default=False),
+    ],
+    output: Annotated[
+        Path,
+        typer.Option(
+            "--output", "-o", help="Demonstrations file to write (JSON).", show_default=False
+        ),
+    ],
+    rate: Annotated[
+        float, typer.Option(help="Samples per second (sample k is at k / rate s).")
+    ] = 20.0,
+    scale: Annotated[
+        float, typer.Option(help="Multiply positions by this (1: the drawing's own units).")
+    ] = 1.0,
+    action: Annotated[
+        str | None, typer.Option(help="Name of the action (default: the file's stem).")
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No summary line.")] = False,
+) -> None:
+    """Demonstrations from a pbdlib-python .npy file: the point and its task frames, in 'canvas'."""
+    from ..files import save_demonstrations
+    from ..recordings.pbdlib import import_pbdlib
+
+    _positive("--rate", rate)
+    _positive("--scale", scale)
+    _check_output(output)
+    demos = import_pbdlib(file, rate=rate, scale=scale, action=action)
+    save_demonstrations(demos, output)
+    if not quiet:
+        print(
+            f"imitrec: wrote {len(demos.demonstrations)} demonstrations "
+            f"({', '.join(demos.entities)} in {demos.frame}) to {output}",
+            file=sys.stderr,
+        )
