@@ -260,3 +260,13 @@ def test_reordering_demonstrations_changes_nothing(seed):
         np.testing.assert_allclose(theirs[key][1], entropies, atol=1e-9)
     for name, goal in before.goal.items():
         assert_same_pose(after.goal[name], goal)
+
+
+def test_a_demonstration_without_its_frame_at_the_end_is_not_reproduced():
+    rng = np.random.default_rng(0)
+    demos, scene = place_on_coaster(rng, n=4), place_scene(rng)
+    nearest = WhatToImitate().fit(demos).reproduce(scene).demonstration
+    next(d for d in demos.demonstrations if d.name == nearest).poses["coaster"][-1] = np.nan
+    decision = WhatToImitate().fit(demos).reproduce(scene)
+    assert decision.demonstration != nearest
+    assert np.isfinite(decision.goal["cup"]).all()

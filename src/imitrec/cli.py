@@ -60,5 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # python -m imitrec.cli: run the registered app, not a copy
+    from imitrec.cli import main as installed_main
+
+    sys.exit(installed_main())

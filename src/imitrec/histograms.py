@@ -158,13 +158,67 @@ def conditional_entropy(members: np.ndarray, same: np.ndarray) -> np.ndarray:
         NaN for a feature with no member demonstration.
     """
     members = np.asarray(members, dtype=bool)
-    # counts[..., d, i] = number of members d' in the same end bin as d
-    counts = np.einsum("...ei,dei->...di", members.astype(np.float64), same.astype(np.float64))
     n = members.sum(axis=-2)
     with np.errstate(divide="ignore", invalid="ignore"):
-        share = np.where(members, counts / n[..., None, :], 1.0)
-        entropy = -(np.where(members, np.log(share), 0.0)).sum(axis=-2) / n
-    return np.where(n > 0, entropy, np.nan) + 0.0
+        weights = members / n[..., None, :]
+    return np.where(n > 0, weighted_entropy(np.nan_to_num(weights), same), np.nan) + 0.0
+
+
+def weighted_entropy(weights: np.ndarray, same: np.ndarray) -> np.ndarray:
+    """Entropy of an end distribution given as weights on demonstrations.
+
+    Demonstration ``d`` carries probability ``w_d`` on its end bin, so a bin's
+    probability is ``P_d = sum_e same[d, e] w_e`` and
+    ``H = -sum_bins P ln P = -sum_d w_d ln P_d`` (Eq. 7).
+
+    Parameters
+    ----------
+    weights : ndarray, shape (..., D, F)
+        Non-negative, summing to 1 over ``D`` for every feature.
+    same : ndarray of bool, shape (D, D, F)
+
+    Returns
+    -------
+    ndarray, shape (..., F)
+    """
+    mass = np.einsum("...ei,dei->...di", weights, same.astype(np.float64))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(weights > 0, weights * np.log(mass), 0.0)
+    return -terms.sum(axis=-2) + 0.0
+
+
+def smoothed_weights(
+    members: np.ndarray, valid: np.ndarray, smoothing: float
+) -> np.ndarray:
+    """The column of Eq. (6) smoothed towards the end distribution of all demonstrations.
+
+    A symmetric Dirichlet-style prior whose mean is the marginal end distribution:
+    ``P(e | s*) = (c_column(e) + a P_all(e)) / (n_column + a)`` with pseudo-count
+    ``a = smoothing``.  A column holding a single demonstration no longer has zero
+    entropy unless every demonstration ends in the same bin.  ``a = 0`` is the
+    paper's estimate (with its fallback, which ``members`` already carries).
+
+    Parameters
+    ----------
+    members : ndarray of bool, shape (..., D, F)
+        From :func:`conditional_column`.
+    valid : ndarray of bool, shape (D, F)
+        Demonstrations with both a start and an end value.
+    smoothing : float
+
+    Returns
+    -------
+    ndarray, shape (..., D, F)
+        Weights summing to 1 over ``D`` (0 where a feature has no data).
+    """
+    members = np.asarray(members, dtype=float)
+    valid = np.asarray(valid, dtype=float)
+    n = members.sum(axis=-2, keepdims=True)
+    n_all = valid.sum(axis=0, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        prior = np.where(n_all > 0, valid / n_all, 0.0)
+        weights = (members + smoothing * prior) / (n + smoothing * (n_all > 0))
+    return np.nan_to_num(weights)
 
 
 def log_likelihood(entropies: np.ndarray, axis: int = -1) -> np.ndarray:

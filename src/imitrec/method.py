@@ -15,7 +15,6 @@ import numpy as np
 from .decision import CandidateScore, Decision, FeatureScore
 from .errors import InputError
 from .experts import ExpertContext, rating_matrix
-from .features import FeatureTable
 from .held import HeldDetection
 from .histograms import (
     DEFAULT_BIN_ANGLE,
@@ -24,9 +23,12 @@ from .histograms import (
     conditional_column,
     conditional_entropy,
     same_bin_matrix,
+    smoothed_weights,
+    weighted_entropy,
 )
 from .library import Library
-from .poses import compose, pose_is_missing
+from .features import ANGLE, LENGTH, Feature, FeatureTable
+from .poses import compose, inverse, pose_is_missing, weighted_mean_pose, wrap_angle
 from .reproduction import (
     demonstration_distances,
     frame_mappings,
@@ -39,6 +41,8 @@ from .reproduction import (
 from .scene import DemonstrationSet, Scene, scene_poses
 from .selection import DEFAULT_ALPHA, model_selection_score, ranking
 from .templates import Candidate, instantiate
+
+POSE_KINDS = ("x", "y", "z", "yaw")
 
 
 class WhatToImitate:
@@ -56,6 +60,21 @@ class WhatToImitate:
         Templates and experts; the shipped defaults if omitted.
     held_detection : HeldDetection, optional
         Tolerances of the held-object test.
+    smoothing : float
+        Improvement, 0 in the paper: pseudo-count of the marginal end distribution
+        mixed into every column of Eq. (6) (:func:`~imitrec.histograms.smoothed_weights`).
+    bin_scale : float, optional
+        Improvement, None in the paper: length bins of ``bin_scale`` times the
+        median spread of the length features' start values, instead of
+        ``bin_length`` -- bins in the data's own units.
+    context_weight : float
+        Improvement, 0 in the paper: weight of the *context* in the distance of
+        Eq. (12) -- every other object's start pose relative to the candidate's
+        frames, in bins -- so that the demonstration chosen was made in the same
+        arrangement (the fork on the same side).
+    neighbours : int
+        Improvement, 1 in the paper: the goal is the mean of the goals mapped from
+        this many nearest demonstrations.
 
     Attributes
     ----------
@@ -82,12 +101,20 @@ class WhatToImitate:
         bin_angle: float = DEFAULT_BIN_ANGLE,
         library: Library | None = None,
         held_detection: HeldDetection | None = None,
+        smoothing: float = 0.0,
+        bin_scale: float | None = None,
+        context_weight: float = 0.0,
+        neighbours: int = 1,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
         self.bin_angle = bin_angle
         self.library = library
         self.held_detection = held_detection
+        self.smoothing = smoothing
+        self.bin_scale = bin_scale
+        self.context_weight = context_weight
+        self.neighbours = neighbours
 
     # ------------------------------------------------------------------ fit
 
@@ -100,7 +127,6 @@ class WhatToImitate:
             raise InputError(demos.source, "demonstrations", "too few demonstrations (need 2)")
         library = self.library or Library.default()
         self.library_ = library
-        self.quantisation_ = Quantisation(self.bin_length, self.bin_angle)
         self.demonstrations_ = demos
         self.entity_names_ = demos.entity_names
         self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
@@ -140,6 +166,16 @@ class WhatToImitate:
         self.end_poses_ = demos.stacked(-1)
         self.start_values_ = self.table_.values(self.start_poses_)
         self.end_values_ = self.table_.values(self.end_poses_)
+        self.bin_length_ = self.bin_length
+        if self.bin_scale is not None:
+            length = self.kinds_ == LENGTH
+            with np.errstate(invalid="ignore"):
+                spread = np.nanstd(self.start_values_[:, length], axis=0)
+            scale = float(np.nanmedian(spread)) if length.any() else np.nan
+            if np.isfinite(scale) and scale > 0:
+                self.bin_length_ = self.bin_scale * scale
+        self.quantisation_ = Quantisation(self.bin_length_, self.bin_angle)
+        self.valid_ = ~np.isnan(self.start_values_) & ~np.isnan(self.end_values_)
         self.start_bins_ = self.quantisation_.bins(self.start_values_, self.kinds_)
         self.end_bins_ = self.quantisation_.bins(self.end_values_, self.kinds_)
         self.same_end_ = same_bin_matrix(self.end_bins_)
@@ -162,6 +198,27 @@ class WhatToImitate:
         self.order_ = np.arange(len(self.candidates_))
         self.n_demonstrations_ = len(demos.demonstrations)
         self.demo_names_ = [d.name for d in demos.demonstrations]
+        if self.context_weight > 0:
+            self._fit_context()
+
+    def _fit_context(self) -> None:
+        """Context features: every other object's pose relative to each candidate frame."""
+        demos = self.demonstrations_
+        objects = [n for n, e in demos.entities.items() if e.kind == "object"]
+        per_candidate = []
+        for candidate in self.candidates_:
+            others = [o for o in objects if o not in candidate.entities]
+            per_candidate.append(
+                [Feature(c, o, f) for f in candidate.frames for o in others for c in POSE_KINDS]
+            )
+        union = sorted({f for group in per_candidate for f in group})
+        column = {f: i for i, f in enumerate(union)}
+        self.context_features_ = union
+        self.context_columns_ = [np.array([column[f] for f in g], dtype=int) for g in per_candidate]
+        self.context_table_ = FeatureTable(union, self.entity_names_, {})
+        self.context_start_ = self.context_table_.values(self.start_poses_)
+        self.context_widths_ = self.quantisation_.widths(self.context_table_.kind_array)
+        self.context_kinds_ = self.context_table_.kind_array
 
     # ------------------------------------------------------------ reproduce
 
@@ -183,6 +240,10 @@ class WhatToImitate:
         """
         query_bins = self.quantisation_.bins(query_values, self.kinds_)
         members, fallback = conditional_column(self.start_bins_, self.end_bins_, query_bins)
+        if self.smoothing > 0:
+            weights = smoothed_weights(members, self.valid_, self.smoothing)
+            entropy = np.where(self.valid_.any(axis=0), weighted_entropy(weights, self.same_end_), np.nan)
+            return entropy, fallback
         return conditional_entropy(members, self.same_end_), fallback
 
     def score(self, scene: Scene):
@@ -212,7 +273,12 @@ class WhatToImitate:
         )
         order = ranking(beta, self.dimensions_, self.order_)
         order = order[valid[order]]
+        if self.context_weight > 0:
+            context = self.context_table_.values(poses)
+        else:
+            context = None
         return {
+            "context": context,
             "poses": poses,
             "present": present,
             "query": query,
@@ -273,6 +339,20 @@ class WhatToImitate:
             scored["entropy"][cols],
             self.spread_[cols],
         )
+        if self.context_weight > 0 and len(self.context_columns_[c]):
+            ctx = self.context_columns_[c]
+            diff = self.context_start_[:, ctx] - scored["context"][ctx]
+            angle = self.context_kinds_[ctx] == ANGLE
+            diff[:, angle] = wrap_angle(diff[:, angle])
+            squared = np.nansum((diff / self.context_widths_[ctx]) ** 2, axis=1)
+            distances = np.sqrt(distances**2 + self.context_weight * squared)
+        # a demonstration lacking the choice's features or frames at its end cannot be mapped
+        candidate = self.candidates_[c]
+        needed = [self.entity_index_[n] for n in candidate.entities if n in self.entity_index_]
+        unusable = np.isnan(self.end_values_[:, cols]).any(axis=1) | pose_is_missing(
+            self.end_poses_[:, needed]
+        ).any(axis=1)
+        distances = np.where(unusable, np.inf, distances)
         if not np.isfinite(distances).any():
             raise InputError(
                 self.demonstrations_.source, "", "no demonstration has every feature of the choice"
@@ -294,7 +374,7 @@ class WhatToImitate:
     def reproduce_candidate(self, scene: Scene, scored, c: int) -> Decision:
         """Reproduce candidate ``c`` (an index into ``candidates_``) in ``scene``."""
         candidate = self.candidates_[c]
-        k, _ = self.nearest(c, scored)
+        k, distances = self.nearest(c, scored)
         demo = self.demonstrations_.demonstrations[k]
         poses = scored["poses"]
         idx = self.entity_index_
@@ -308,16 +388,29 @@ class WhatToImitate:
         if held_name is not None and not pose_is_missing(poses[idx[held_name]]):
             grasp = grasp_in_scene(gripper, poses[idx[held_name]])
         frames = [idx[f] for f in candidate.frames]
-        mappings = frame_mappings(self.end_poses_[k, frames], poses[frames])
         weights = self.frame_weights(c, scored)
-        demo_held = (
-            self.end_poses_[k, idx[held_name]]
-            if candidate.template.moves_held and grasp is not None
-            else None
-        )
-        gripper_goal, held_goal = map_goal(
-            mappings, weights, self.end_poses_[k, idx[gripper_name]], demo_held, grasp
-        )
+        uses_held = candidate.template.moves_held and grasp is not None
+
+        def goal_from(j: int):
+            mapping = frame_mappings(self.end_poses_[j, frames], poses[frames])
+            held_end = self.end_poses_[j, idx[held_name]] if uses_held else None
+            goals = map_goal(mapping, weights, self.end_poses_[j, idx[gripper_name]], held_end, grasp)
+            return mapping, goals
+
+        mappings, (gripper_goal, held_goal) = goal_from(k)
+        if self.neighbours > 1:
+            finite = np.flatnonzero(np.isfinite(distances))
+            ranked = sorted(finite, key=lambda j: (round(distances[j], 12), self.demo_names_[j]))
+            chosen = ranked[: self.neighbours]
+            goals = [goal_from(j)[1] for j in chosen]
+            equal = np.ones(len(chosen))
+            gripper_goal = weighted_mean_pose(np.array([g for g, _ in goals]), equal)
+            if held_goal is not None:
+                if uses_held:
+                    held_goal = weighted_mean_pose(np.array([h for _, h in goals]), equal)
+                    gripper_goal = compose(held_goal, inverse(grasp))
+                else:
+                    held_goal = compose(gripper_goal, grasp)
         times, track = map_trajectory(
             mappings, weights, demo.times, demo.poses[gripper_name], gripper, gripper_goal
         )

@@ -31,6 +31,7 @@ def _load() -> None:
     from .method import WhatToImitate
 
     register("paper", "the paper's method, faithful (Abdo et al., ICRA 2014)")(WhatToImitate)
+    from . import robust  # noqa: F401  (it registers)
     from .baselines import all_features, nearest, tpgmm  # noqa: F401  (they register)
 
 

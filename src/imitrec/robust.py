@@ -1,0 +1,46 @@
+"""``--method robust``: the paper's method with the project's improvements switched on.
+
+Every improvement is a named option of :class:`~imitrec.method.WhatToImitate`
+(off there, so ``--method paper`` stays faithful); this class only changes their
+defaults.  What each one fixes (measured in the README and the report):
+
+* ``smoothing=1`` -- a column of Eq. (6) holding one demonstration had zero
+  entropy whatever the feature meant; the column is now smoothed towards the
+  end distribution of all demonstrations (Dirichlet pseudo-count 1).
+* ``bin_scale=0.1`` -- fixed 2 cm bins depend on units and scale; length bins are
+  a tenth of the median spread of the start values, in the data's own units.
+* ``context_weight=1`` -- two-sided goals (the cup opposite the fork) need the
+  arrangement of the other objects: the nearest demonstration of Eq. (12) is now
+  the nearest in context too (other objects relative to the candidate's frames).
+* ``neighbours=3`` -- one demonstration's end carries its marker noise into the
+  goal; the goal is the mean of the goals mapped from the three nearest.
+"""
+
+from __future__ import annotations
+
+from .histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH
+from .method import WhatToImitate
+from .methods import register
+from .selection import DEFAULT_ALPHA
+
+
+@register("robust", "the project's improved method: smoothing, scaled bins, context, averaging")
+class RobustWhatToImitate(WhatToImitate):
+    name = "robust"
+
+    def __init__(
+        self,
+        alpha: float = DEFAULT_ALPHA,
+        bin_length: float = DEFAULT_BIN_LENGTH,
+        bin_angle: float = DEFAULT_BIN_ANGLE,
+        library=None,
+        held_detection=None,
+        smoothing: float = 1.0,
+        bin_scale: float | None = 0.1,
+        context_weight: float = 1.0,
+        neighbours: int = 3,
+    ):
+        super().__init__(
+            alpha, bin_length, bin_angle, library, held_detection, smoothing, bin_scale,
+            context_weight, neighbours,
+        )
