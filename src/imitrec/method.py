@@ -15,6 +15,7 @@ import numpy as np
 from .decision import CandidateScore, Decision, FeatureScore
 from .errors import InputError
 from .experts import ExpertContext, rating_matrix
+from .denoising import denoise
 from .held import HeldDetection
 from .histograms import (
     DEFAULT_BIN_ANGLE,
@@ -74,7 +75,13 @@ class WhatToImitate:
         arrangement (the fork on the same side).
     neighbours : int
         Improvement, 1 in the paper: the goal is the mean of the goals mapped from
-        this many nearest demonstrations.
+        up to this many nearest demonstrations -- those whose goal lands within two
+        length bins of the nearest one's (so the two sides of a two-sided goal are
+        never averaged).
+    denoise : bool
+        Improvement, off in the paper: static objects' poses averaged over each
+        demonstration and held objects re-attached to the gripper with their mean
+        grasp (:mod:`imitrec.denoising`).
 
     Attributes
     ----------
@@ -105,6 +112,7 @@ class WhatToImitate:
         bin_scale: float | None = None,
         context_weight: float = 0.0,
         neighbours: int = 1,
+        denoise: bool = False,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
@@ -115,6 +123,7 @@ class WhatToImitate:
         self.bin_scale = bin_scale
         self.context_weight = context_weight
         self.neighbours = neighbours
+        self.denoise = denoise
 
     # ------------------------------------------------------------------ fit
 
@@ -130,7 +139,11 @@ class WhatToImitate:
         self.demonstrations_ = demos
         self.entity_names_ = demos.entity_names
         self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
-        self.held_ = (self.held_detection or HeldDetection()).detect(demos)
+        detection = self.held_detection or HeldDetection()
+        self.held_ = detection.detect(demos)
+        if self.denoise:
+            demos = denoise(demos, self.held_, detection)
+            self.demonstrations_ = demos
 
         end_effectors = [n for n, e in demos.entities.items() if e.kind == "end_effector"]
         objects = [n for n, e in demos.entities.items() if e.kind == "object"]
@@ -183,7 +196,9 @@ class WhatToImitate:
             self.start_values_, self.kinds_, self.quantisation_.widths(self.kinds_)
         )
         column = {f: i for i, f in enumerate(features)}
-        self.candidate_columns_ = [np.array([column[f] for f in c.features]) for c in self.candidates_]
+        self.candidate_columns_ = [
+            np.array([column[f] for f in c.features]) for c in self.candidates_
+        ]
         width = max(len(c) for c in self.candidate_columns_)
         self.column_matrix_ = np.zeros((len(self.candidates_), width), dtype=int)
         self.column_mask_ = np.zeros((len(self.candidates_), width), dtype=bool)
@@ -242,7 +257,9 @@ class WhatToImitate:
         members, fallback = conditional_column(self.start_bins_, self.end_bins_, query_bins)
         if self.smoothing > 0:
             weights = smoothed_weights(members, self.valid_, self.smoothing)
-            entropy = np.where(self.valid_.any(axis=0), weighted_entropy(weights, self.same_end_), np.nan)
+            entropy = np.where(
+                self.valid_.any(axis=0), weighted_entropy(weights, self.same_end_), np.nan
+            )
             return entropy, fallback
         return conditional_entropy(members, self.same_end_), fallback
 
@@ -394,16 +411,27 @@ class WhatToImitate:
         def goal_from(j: int):
             mapping = frame_mappings(self.end_poses_[j, frames], poses[frames])
             held_end = self.end_poses_[j, idx[held_name]] if uses_held else None
-            goals = map_goal(mapping, weights, self.end_poses_[j, idx[gripper_name]], held_end, grasp)
+            goals = map_goal(
+                mapping, weights, self.end_poses_[j, idx[gripper_name]], held_end, grasp
+            )
             return mapping, goals
 
         mappings, (gripper_goal, held_goal) = goal_from(k)
         if self.neighbours > 1:
             finite = np.flatnonzero(np.isfinite(distances))
             ranked = sorted(finite, key=lambda j: (round(distances[j], 12), self.demo_names_[j]))
-            chosen = ranked[: self.neighbours]
-            goals = [goal_from(j)[1] for j in chosen]
-            equal = np.ones(len(chosen))
+            anchor = (held_goal if uses_held else gripper_goal)[:3]
+            goals = []
+            for j in ranked:
+                goal = goal_from(j)[1]
+                if (
+                    np.linalg.norm((goal[1] if uses_held else goal[0])[:3] - anchor)
+                    <= 2 * self.bin_length_
+                ):
+                    goals.append(goal)
+                if len(goals) == self.neighbours:
+                    break
+            equal = np.ones(len(goals))
             gripper_goal = weighted_mean_pose(np.array([g for g, _ in goals]), equal)
             if held_goal is not None:
                 if uses_held:

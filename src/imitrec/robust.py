@@ -13,7 +13,10 @@ defaults.  What each one fixes (measured in the README and the report):
   arrangement of the other objects: the nearest demonstration of Eq. (12) is now
   the nearest in context too (other objects relative to the candidate's frames).
 * ``neighbours=3`` -- one demonstration's end carries its marker noise into the
-  goal; the goal is the mean of the goals mapped from the three nearest.
+  goal; the goal is the mean of the goals mapped from the three nearest that
+  agree with the nearest one (never across the two sides of a two-sided goal).
+* ``denoise=True`` -- marker noise on objects at rest and on the held object is
+  averaged out over each demonstration (:mod:`imitrec.denoising`).
 """
 
 from __future__ import annotations
@@ -39,8 +42,17 @@ class RobustWhatToImitate(WhatToImitate):
         bin_scale: float | None = 0.1,
         context_weight: float = 1.0,
         neighbours: int = 3,
+        denoise: bool = True,
     ):
         super().__init__(
-            alpha, bin_length, bin_angle, library, held_detection, smoothing, bin_scale,
-            context_weight, neighbours,
+            alpha,
+            bin_length,
+            bin_angle,
+            library,
+            held_detection,
+            smoothing,
+            bin_scale,
+            context_weight,
+            neighbours,
+            denoise,
         )
