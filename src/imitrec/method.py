@@ -13,9 +13,10 @@ from __future__ import annotations
 import numpy as np
 
 from .decision import CandidateScore, Decision, FeatureScore
+from .denoising import denoise
 from .errors import InputError
 from .experts import ExpertContext, rating_matrix
-from .denoising import denoise
+from .features import ANGLE, LENGTH, Feature, FeatureTable
 from .held import HeldDetection
 from .histograms import (
     DEFAULT_BIN_ANGLE,
@@ -28,7 +29,6 @@ from .histograms import (
     weighted_entropy,
 )
 from .library import Library
-from .features import ANGLE, LENGTH, Feature, FeatureTable
 from .poses import compose, inverse, pose_is_missing, weighted_mean_pose, wrap_angle
 from .reproduction import (
     demonstration_distances,
@@ -66,8 +66,8 @@ class WhatToImitate:
         mixed into every column of Eq. (6) (:func:`~imitrec.histograms.smoothed_weights`).
     bin_scale : float, optional
         Improvement, None in the paper: length bins of ``bin_scale`` times the
-        median spread of the length features' start values, instead of
-        ``bin_length`` -- bins in the data's own units.
+        median spread of the (varying) length features' start and end values,
+        instead of ``bin_length`` -- bins in the data's own units.
     context_weight : float
         Improvement, 0 in the paper: weight of the *context* in the distance of
         Eq. (12) -- every other object's start pose relative to the candidate's
@@ -82,6 +82,11 @@ class WhatToImitate:
         Improvement, off in the paper: static objects' poses averaged over each
         demonstration and held objects re-attached to the gripper with their mean
         grasp (:mod:`imitrec.denoising`).
+    drop_unobserved_yaw : bool
+        Improvement, off in the paper: an entity whose orientation is the same at
+        every sample of every demonstration (a tracked point, such as a drawn
+        cursor) has no measured yaw; its ``yaw`` features are dropped instead of
+        mirroring the reference frame's rotation.
 
     Attributes
     ----------
@@ -113,6 +118,7 @@ class WhatToImitate:
         context_weight: float = 0.0,
         neighbours: int = 1,
         denoise: bool = False,
+        drop_unobserved_yaw: bool = False,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
@@ -124,6 +130,7 @@ class WhatToImitate:
         self.context_weight = context_weight
         self.neighbours = neighbours
         self.denoise = denoise
+        self.drop_unobserved_yaw = drop_unobserved_yaw
 
     # ------------------------------------------------------------------ fit
 
@@ -150,6 +157,8 @@ class WhatToImitate:
         candidates: list[Candidate] = []
         for template in library.templates:
             candidates += instantiate(template, end_effectors, objects, self.held_, demos.frame)
+        if self.drop_unobserved_yaw:
+            candidates = without_unobserved_yaw(candidates, demos)
         self.all_candidates_ = candidates
         self.expert_names_ = [e.name for e in library.experts]
         context = ExpertContext(demos, self.held_)
@@ -183,8 +192,11 @@ class WhatToImitate:
         if self.bin_scale is not None:
             length = self.kinds_ == LENGTH
             with np.errstate(invalid="ignore"):
-                spread = np.nanstd(self.start_values_[:, length], axis=0)
-            scale = float(np.nanmedian(spread)) if length.any() else np.nan
+                pooled = np.concatenate([self.start_values_, self.end_values_])[:, length]
+                spread = np.nanstd(pooled, axis=0)
+            # features that never vary (a table height) say nothing about the scale
+            spread = spread[np.isfinite(spread) & (spread > 1e-9 * np.nanmax(spread, initial=0))]
+            scale = float(np.median(spread)) if len(spread) else np.nan
             if np.isfinite(scale) and scale > 0:
                 self.bin_length_ = self.bin_scale * scale
         self.quantisation_ = Quantisation(self.bin_length_, self.bin_angle)
@@ -459,3 +471,24 @@ class WhatToImitate:
             trajectory=trajectory,
             candidates=candidates,
         )
+
+
+def without_unobserved_yaw(candidates: list[Candidate], demos: DemonstrationSet) -> list[Candidate]:
+    """The candidates without yaw features of entities whose orientation never changes."""
+    frozen = set()
+    for name in demos.entities:
+        quats = [d.poses[name][:, 3:] for d in demos.demonstrations if name in d.poses]
+        quats = np.concatenate(quats) if quats else np.empty((0, 4))
+        quats = quats[~np.isnan(quats).any(axis=1)]
+        if len(quats) > 1 and np.ptp(quats, axis=0).max() < 1e-12:
+            frozen.add(name)
+    if not frozen:
+        return candidates
+    out = []
+    for candidate in candidates:
+        kept = tuple(
+            f for f in candidate.features if not (f.function == "yaw" and f.entity in frozen)
+        )
+        if kept:
+            out.append(Candidate(candidate.template, candidate.binding, kept, candidate.frames))
+    return out

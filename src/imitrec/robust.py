@@ -17,6 +17,9 @@ defaults.  What each one fixes (measured in the README and the report):
   agree with the nearest one (never across the two sides of a two-sided goal).
 * ``denoise=True`` -- marker noise on objects at rest and on the held object is
   averaged out over each demonstration (:mod:`imitrec.denoising`).
+* ``drop_unobserved_yaw=True`` -- a tracked point (the pbdlib drawings) has no
+  orientation; its yaw relative to a turning frame only mirrors that frame's
+  rotation and made every frame look uncertain.
 """
 
 from __future__ import annotations
@@ -43,16 +46,18 @@ class RobustWhatToImitate(WhatToImitate):
         context_weight: float = 1.0,
         neighbours: int = 3,
         denoise: bool = True,
+        drop_unobserved_yaw: bool = True,
     ):
         super().__init__(
-            alpha,
-            bin_length,
-            bin_angle,
-            library,
-            held_detection,
-            smoothing,
-            bin_scale,
-            context_weight,
-            neighbours,
-            denoise,
+            alpha=alpha,
+            bin_length=bin_length,
+            bin_angle=bin_angle,
+            library=library,
+            held_detection=held_detection,
+            smoothing=smoothing,
+            bin_scale=bin_scale,
+            context_weight=context_weight,
+            neighbours=neighbours,
+            denoise=denoise,
+            drop_unobserved_yaw=drop_unobserved_yaw,
         )
