@@ -92,3 +92,75 @@ class HeldDetection:
                         best, best_deviation = obj, mean
             out[gripper] = best
         return out
+
+
+@dataclass(frozen=True)
+class GraspPrior:
+    """What the demonstrations say about how the held object sits in the gripper.
+
+    Attributes
+    ----------
+    mean : ndarray, shape (7,)
+        Mean grasp (the object's pose in the gripper frame) over the demonstrations.
+    between : ndarray, shape (4,)
+        Variance of the per-demonstration grasps: x, y, z (m^2) and angle (rad^2).
+    noise : ndarray, shape (4,)
+        Variance of one observation around its demonstration's grasp (marker noise),
+        from the sample-to-sample scatter within the demonstrations.
+    """
+
+    mean: np.ndarray
+    between: np.ndarray
+    noise: np.ndarray
+
+    def fuse(self, observed: np.ndarray) -> np.ndarray:
+        """The grasp ``(7,)`` given one observation: precision-weighted with the prior.
+
+        Per position axis ``g = (g_obs / noise + g_prior / between) / (1/noise + 1/between)``;
+        the rotation is the weighted mean of the two with the angle precisions.
+        """
+        floor = 1e-12
+        w_obs = 1.0 / np.maximum(self.noise, floor)
+        w_prior = 1.0 / np.maximum(self.between, floor)
+        position = (observed[:3] * w_obs[:3] + self.mean[:3] * w_prior[:3]) / (
+            w_obs[:3] + w_prior[:3]
+        )
+        rotations = Rotation.from_quat(np.stack([observed[3:], self.mean[3:]]))
+        rotation = rotations.mean(weights=[w_obs[3], w_prior[3]])
+        return np.concatenate([position, rotation.as_quat()])
+
+
+def grasp_prior(demos: DemonstrationSet, gripper: str, held: str) -> GraspPrior | None:
+    """Statistics of the grasp of ``held`` by ``gripper`` over the raw demonstrations.
+
+    ``None`` with fewer than two demonstrations that show both for two samples.
+    """
+    means, positions, angles = [], [], []
+    for demo in demos.demonstrations:
+        track, hand = demo.poses.get(held), demo.poses.get(gripper)
+        if track is None or hand is None:
+            continue
+        seen = ~pose_is_missing(track) & ~pose_is_missing(hand)
+        if seen.sum() < 2:
+            continue
+        rel = relative_pose(track[seen], hand[seen])
+        rotations = Rotation.from_quat(rel[:, 3:])
+        mean_rotation = rotations.mean()
+        means.append(np.concatenate([rel[:, :3].mean(axis=0), mean_rotation.as_quat()]))
+        positions.append(rel[:, :3] - rel[:, :3].mean(axis=0))
+        angles.append((mean_rotation.inv() * rotations).magnitude())
+    if len(means) < 2:
+        return None
+    means = np.array(means)
+    rotations = Rotation.from_quat(means[:, 3:])
+    mean_rotation = rotations.mean()
+    between = np.concatenate(
+        [means[:, :3].var(axis=0), [((mean_rotation.inv() * rotations).magnitude() ** 2).mean()]]
+    )
+    residual = np.concatenate(positions)
+    scatter = np.concatenate(angles)
+    noise = np.concatenate([(residual**2).mean(axis=0), [(scatter**2).mean() / 3.0]])
+    # a rotation's angle error spreads over three axes; compare like with like
+    between[3] = between[3] / 3.0
+    mean = np.concatenate([means[:, :3].mean(axis=0), mean_rotation.as_quat()])
+    return GraspPrior(mean, between, noise)

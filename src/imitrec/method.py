@@ -18,6 +18,7 @@ from .errors import InputError
 from .experts import ExpertContext, rating_matrix
 from .features import ANGLE, LENGTH, Feature, FeatureTable
 from .held import HeldDetection
+from .held import grasp_prior as estimate_grasp_prior
 from .histograms import (
     DEFAULT_BIN_ANGLE,
     DEFAULT_BIN_LENGTH,
@@ -87,6 +88,10 @@ class WhatToImitate:
         every sample of every demonstration (a tracked point, such as a drawn
         cursor) has no measured yaw; its ``yaw`` features are dropped instead of
         mirroring the reference frame's rotation.
+    grasp_prior : bool
+        Improvement, off in the paper: the held object's grasp in the new scene is
+        one noisy observation; it is fused with the grasps of the demonstrations,
+        each weighted by its precision (:class:`~imitrec.held.GraspPrior`).
 
     Attributes
     ----------
@@ -119,6 +124,7 @@ class WhatToImitate:
         neighbours: int = 1,
         denoise: bool = False,
         drop_unobserved_yaw: bool = False,
+        grasp_prior: bool = False,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
@@ -131,6 +137,7 @@ class WhatToImitate:
         self.neighbours = neighbours
         self.denoise = denoise
         self.drop_unobserved_yaw = drop_unobserved_yaw
+        self.grasp_prior = grasp_prior
 
     # ------------------------------------------------------------------ fit
 
@@ -148,6 +155,11 @@ class WhatToImitate:
         self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
         detection = self.held_detection or HeldDetection()
         self.held_ = detection.detect(demos)
+        self.grasp_priors_ = {}
+        if self.grasp_prior:
+            for gripper, obj in self.held_.items():
+                if obj is not None:
+                    self.grasp_priors_[gripper] = estimate_grasp_prior(demos, gripper, obj)
         if self.denoise:
             demos = denoise(demos, self.held_, detection)
             self.demonstrations_ = demos
@@ -416,6 +428,9 @@ class WhatToImitate:
         grasp = None
         if held_name is not None and not pose_is_missing(poses[idx[held_name]]):
             grasp = grasp_in_scene(gripper, poses[idx[held_name]])
+            prior = self.grasp_priors_.get(gripper_name)
+            if prior is not None:
+                grasp = prior.fuse(grasp)
         frames = [idx[f] for f in candidate.frames]
         weights = self.frame_weights(c, scored)
         uses_held = candidate.template.moves_held and grasp is not None

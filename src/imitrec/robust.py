@@ -20,6 +20,8 @@ defaults.  What each one fixes (measured in the README and the report):
 * ``drop_unobserved_yaw=True`` -- a tracked point (the pbdlib drawings) has no
   orientation; its yaw relative to a turning frame only mirrors that frame's
   rotation and made every frame look uncertain.
+* ``grasp_prior=True`` -- the grasp seen in the new scene is a single noisy marker
+  observation; it is fused with the demonstrations' grasps by precision.
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ class RobustWhatToImitate(WhatToImitate):
         neighbours: int = 3,
         denoise: bool = True,
         drop_unobserved_yaw: bool = True,
+        grasp_prior: bool = True,
     ):
         super().__init__(
             alpha=alpha,
@@ -60,4 +63,5 @@ class RobustWhatToImitate(WhatToImitate):
             neighbours=neighbours,
             denoise=denoise,
             drop_unobserved_yaw=drop_unobserved_yaw,
+            grasp_prior=grasp_prior,
         )
