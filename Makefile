@@ -9,11 +9,14 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev,bags]'
+	$(BIN)/pip install --quiet -e '.[dev,bags,sim]'
 	touch $(STAMP)
 
-demo: $(STAMP)  ## the main job: the paper's evaluation on the built-in simulator
-	$(BIN)/imitrec reproduce examples/place_cup_on_coaster.json examples/scene.json --explain
+# pbdlib's real drawings ship beside the repository in shared/ (not in the package)
+PBDLIB := $(wildcard ../shared/data/pbdlib/reach_target.npy)
+
+demo: $(STAMP)  ## the main job: the paper's evaluation (section V) -> report/report.md
+	$(BIN)/imitrec paper -o report $(if $(PBDLIB),--pbdlib $(PBDLIB))
 
 example: $(STAMP)  ## the shipped example, explained
 	$(BIN)/imitrec reproduce examples/place_cup_on_coaster.json examples/scene.json --explain

@@ -184,12 +184,11 @@ def weighted_entropy(weights: np.ndarray, same: np.ndarray) -> np.ndarray:
     mass = np.einsum("...ei,dei->...di", weights, same.astype(np.float64))
     with np.errstate(divide="ignore", invalid="ignore"):
         terms = np.where(weights > 0, weights * np.log(mass), 0.0)
-    return -terms.sum(axis=-2) + 0.0
+    # rounding can leave -1e-16 where the distribution is a single bin
+    return np.maximum(-terms.sum(axis=-2), 0.0)
 
 
-def smoothed_weights(
-    members: np.ndarray, valid: np.ndarray, smoothing: float
-) -> np.ndarray:
+def smoothed_weights(members: np.ndarray, valid: np.ndarray, smoothing: float) -> np.ndarray:
     """The column of Eq. (6) smoothed towards the end distribution of all demonstrations.
 
     A symmetric Dirichlet-style prior whose mean is the marginal end distribution:

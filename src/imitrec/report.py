@@ -207,8 +207,14 @@ def write_report(
     scenarios: list[str] | None = None,
     n_jobs: int = 1,
     physics: bool = False,
+    pbdlib: str | Path | None = None,
 ) -> Path:
-    """Run the evaluation and write ``output/report.md``, ``results.json`` and figures."""
+    """Run the evaluation and write ``output/report.md``, ``results.json`` and figures.
+
+    With ``pbdlib`` (a pbdlib-python ``.npy`` file of real human demonstrations),
+    the report also holds a leave-one-out comparison on them
+    (:mod:`imitrec.leave_one_out`).
+    """
     from .errors import InputError
     from .progress import progress_bar
     from .sim import SCENARIOS, get_scenario
@@ -273,6 +279,27 @@ def write_report(
             "![feature distributions](fig2_feature_distributions.png)",
             "",
         ]
+    if physics:
+        from .physics import render_trials
+
+        shown = "paper" if "paper" in methods else methods[0]
+        lines += [
+            "## Physics: start and settled states",
+            "",
+            f"The first trials of each scenario executed in MuJoCo by `{shown}` with the most "
+            "demonstrations: the planned gripper path in yellow and the goal of the held cup "
+            "translucent at the start; what physics left after the release and settling.",
+            "",
+        ]
+        for scenario in chosen:
+            lines += [f"### {scenario.name}", ""]
+            for start, settled in render_trials(scenario.name, output, seed, n=3, method=shown):
+                lines.append(f"![start]({start.name}) ![settled]({settled.name})")
+            lines.append("")
+    loo_document = None
+    if pbdlib is not None:
+        section, loo_document = pbdlib_section(pbdlib)
+        lines += section
     write_atomic(output / "report.md", "\n".join(lines) + "\n")
     document = {
         "trials": trials,
@@ -280,5 +307,48 @@ def write_report(
         "seconds": elapsed,
         "evaluations": [e.to_dict() for e in evaluations],
     }
+    if loo_document is not None:
+        document["pbdlib_leave_one_out"] = loo_document
     write_atomic(output / "results.json", json.dumps(document, indent=1) + "\n")
     return output / "report.md"
+
+
+PBDLIB_METHODS = ("paper", "robust", "tpgmm", "nearest")
+PBDLIB_TOLERANCE = 4.0  # the drawing's units; its positions span about +-50
+
+
+def pbdlib_section(path: str | Path) -> tuple[list[str], dict]:
+    """Leave-one-out on pbdlib's real drawings: a Markdown section and its numbers."""
+    from .leave_one_out import leave_one_out
+    from .recordings.pbdlib import import_pbdlib
+
+    demos = import_pbdlib(path)
+    results = [leave_one_out(demos, method) for method in PBDLIB_METHODS]
+    lines = [
+        "## Real human demonstrations: pbdlib's `reach_target`, leave-one-out",
+        "",
+        f"Nine 2-D movements drawn by a person ({Path(path).name}, from pbdlib-python); for "
+        "each, the methods learn from the other eight and reproduce from its start. Error: "
+        "distance from the reproduced goal to where the person ended, in the drawing's units "
+        f"(positions span about ±50); 'within' counts errors ≤ {PBDLIB_TOLERANCE:g}.",
+        "",
+        "| demonstration | " + " | ".join(r.method for r in results) + " |",
+        "|---|" + "---:|" * len(results),
+    ]
+    for k, name in enumerate(results[0].demonstrations):
+        lines.append(f"| {name} | " + " | ".join(f"{r.errors[k]:.2f}" for r in results) + " |")
+    lines.append(
+        "| median | " + " | ".join(f"{float(np.median(r.errors)):.2f}" for r in results) + " |"
+    )
+    lines.append(
+        f"| within {PBDLIB_TOLERANCE:g} | "
+        + " | ".join(f"{r.within(PBDLIB_TOLERANCE)}/{len(r.errors)}" for r in results)
+        + " |"
+    )
+    lines.append("")
+    document = {
+        "file": str(path),
+        "tolerance": PBDLIB_TOLERANCE,
+        "results": [r.to_dict() | {"within": r.within(PBDLIB_TOLERANCE)} for r in results],
+    }
+    return lines, document

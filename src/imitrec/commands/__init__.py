@@ -7,7 +7,11 @@ from pathlib import Path
 import typer
 
 # Options shared by every command that decides (SPEC section 4).
-METHOD = typer.Option("paper", "--method", help="paper | robust | all-features | nearest | tpgmm.")
+METHOD = typer.Option(
+    "robust",
+    "--method",
+    help="robust (the default: the paper's method improved) | paper (faithful) | all-features | nearest | tpgmm.",
+)
 ALPHA = typer.Option(
     None, "--alpha", help="Weight of the reward for more features in Eq. (10) [default: 0.5]."
 )
@@ -32,7 +36,9 @@ def build_method(method: str, alpha, bin_length, bin_angle, experts: Path | None
     from ..methods import make_method, method_names
 
     if method not in method_names():
-        raise InputError("--method", "", f"unknown method {method!r} (known: {', '.join(method_names())})")
+        raise InputError(
+            "--method", "", f"unknown method {method!r} (known: {', '.join(method_names())})"
+        )
     for flag, value in (("--bin-length", bin_length), ("--bin-angle", bin_angle)):
         if value is not None and not value > 0:
             raise InputError(flag, "", f"must be a positive number, got {value}")

@@ -144,6 +144,12 @@ def paper_command(
     physics: bool = typer.Option(
         False, "--physics", help="Add physical success from MuJoCo (imitrec[sim])."
     ),
+    pbdlib: Path = typer.Option(
+        None,
+        "--pbdlib",
+        metavar="FILE",
+        help="Also compare methods leave-one-out on a pbdlib-python .npy file of real drawings.",
+    ),
     jobs: int = JOBS,
 ) -> None:
     """Reproduce the paper's whole evaluation (section V): tables and figures in DIR."""
@@ -159,5 +165,6 @@ def paper_command(
         scenarios=scenario_list,
         n_jobs=n_workers(jobs),
         physics=physics,
+        pbdlib=pbdlib,
     )
     typer.echo(f"wrote {path}")
