@@ -34,6 +34,7 @@ def _register() -> None:
     from .commands import recordings  # noqa: F401
     from .commands import simulate  # noqa: F401
     from .commands import evaluate  # noqa: F401
+    from .commands import show  # noqa: F401
     from .commands import leave_one_out  # noqa: F401
 
 

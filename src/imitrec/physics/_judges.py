@@ -1,0 +1,156 @@
+"""Physical success: one judge per scenario family, on the state physics leaves.
+
+A judge sees the scenario, the true start state and the :class:`~._execute.Outcome`
+and decides on the *settled* poses (objects that were pushed are judged where they
+ended).  Every judge requires the objects it names to be at rest (slower than
+2 cm/s and 0.5 rad/s) and a cup to stand upright (tilt at most 20°, the
+scenarios' own rule).
+
+=====================  ========  ==================================================
+family                 release   success on the settled state
+=====================  ========  ==================================================
+place_on_coaster,      yes       the cup's centre within the coaster's radius (5 cm)
+heavy_noise                      of the coaster's centre, horizontally; its bottom
+                                 within 3 mm of the coaster's top (resting on it)
+set_table,             yes       the cup on the table (bottom within 5 mm of the
+set_table_no_fork                top) and in the scenario's band beside the settled
+                                 plate, opposite the settled fork (either side
+                                 without a fork)
+align_with_box         yes       the cup on the table, its centre within 3 cm of
+                                 the spot 15 cm along the settled box's x axis
+place_in_robot_frame   no        a hand-over: the cup, still held, within 3 cm of
+                                 the drop-off point
+reach_red_cup,         --        the gripper ends within the scenario's tolerances
+distractors                      (3 cm) of the pre-grasp pose above the red cup's
+                                 true start, and the red cup is untouched: moved
+                                 less than 1 cm, still upright
+=====================  ========  ==================================================
+
+:data:`JUDGES` maps each scenario class to its :class:`Judge`; a subclass without
+an entry of its own inherits its parent's (looked up along the class's MRO).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..poses import relative_pose
+from ..sim.place import AlignWithBox, PlaceInRobotFrame, PlaceOnCoaster
+from ..sim.reach import ReachRedCup
+from ..sim.scenario import GRIPPER
+from ..sim.table_setting import SetTable
+from ..sim.tabletop import COASTER, CUP, horizontal_distance, tilt_deg
+from ._execute import Outcome
+
+MAX_TILT = 20.0  # degrees
+ON_SUPPORT = 0.003  # m: a cup's bottom within this of the coaster's top rests on it
+ON_TABLE = 0.005  # m: a cup's bottom within this of the table top stands on the table
+UNTOUCHED = 0.01  # m: a target moved less than this was not disturbed
+
+
+@dataclass(frozen=True)
+class Judge:
+    """How a family's reproduction is executed (``release``) and judged (``rule``)."""
+
+    rule: Callable[[object, object, Outcome], bool]
+    release: bool = True
+
+
+def upright(pose: np.ndarray) -> bool:
+    """Tilt of ``pose`` ``(7,)`` at most :data:`MAX_TILT` degrees."""
+    return tilt_deg(pose) <= MAX_TILT
+
+
+def _standing_cup(outcome: Outcome, name: str) -> np.ndarray | None:
+    """The settled pose of cup ``name`` if it is at rest and upright, else None."""
+    cup = outcome.settled[name]
+    return cup if outcome.at_rest(name) and upright(cup) else None
+
+
+def cup_on_coaster(scenario, truth, outcome: Outcome) -> bool:
+    """The held cup rests upright on the coaster (within the coaster's radius)."""
+    cup = _standing_cup(outcome, truth.held)
+    if cup is None:
+        return False
+    coaster = outcome.settled["coaster"]
+    return (
+        horizontal_distance(cup, coaster) <= COASTER.radius
+        and abs(CUP.bottom_z(cup) - COASTER.top_z(coaster)) <= ON_SUPPORT
+    )
+
+
+def _on_table(cup: np.ndarray, outcome: Outcome) -> bool:
+    return abs(CUP.bottom_z(cup) - outcome.table_z) <= ON_TABLE
+
+
+def cup_beside_plate(scenario, truth, outcome: Outcome) -> bool:
+    """The cup stands on the table in the scenario's band beside the settled plate."""
+    cup = _standing_cup(outcome, truth.held)
+    if cup is None or not _on_table(cup, outcome):
+        return False
+    plate = outcome.settled["plate"]
+    x, y = relative_pose(cup, plate)[:2]
+    low, high = scenario.side_band
+    if "fork" in outcome.settled:
+        side = np.sign(relative_pose(outcome.settled["fork"], plate)[1])
+        beside = low <= -side * y <= high
+    else:
+        beside = low <= abs(y) <= high
+    return bool(beside and abs(x) < scenario.along_tolerance)
+
+
+def cup_by_box(scenario, truth, outcome: Outcome) -> bool:
+    """The cup stands on the table within tolerance of the spot along the settled box."""
+    cup = _standing_cup(outcome, truth.held)
+    if cup is None or not _on_table(cup, outcome):
+        return False
+    spot = scenario.spot(outcome.settled["box"])
+    return horizontal_distance(cup, spot) <= scenario.horizontal_tolerance
+
+
+def cup_handed_over(scenario, truth, outcome: Outcome) -> bool:
+    """The cup, still held and upright, within tolerance (3-D) of the drop-off point."""
+    cup = outcome.settled[truth.held]
+    distance = np.linalg.norm(cup[:3] - np.asarray(scenario.dropoff))
+    return bool(distance <= scenario.tolerance and upright(cup))
+
+
+def gripper_at_target(scenario, truth, outcome: Outcome) -> bool:
+    """The gripper at the pre-grasp pose above the target, the target undisturbed."""
+    target = scenario.target
+    start, end = outcome.start[target], outcome.settled[target]
+    moved = np.linalg.norm(end[:3] - start[:3])
+    if moved >= UNTOUCHED or not upright(end) or not outcome.at_rest(target):
+        return False
+    gripper, cup = outcome.settled[GRIPPER], truth.poses[target]
+    return bool(
+        horizontal_distance(gripper, cup) <= scenario.horizontal_tolerance
+        and abs(gripper[2] - cup[2] - scenario.approach_height) <= scenario.vertical_tolerance
+    )
+
+
+JUDGES: dict[type, Judge] = {
+    PlaceOnCoaster: Judge(cup_on_coaster),
+    SetTable: Judge(cup_beside_plate),
+    AlignWithBox: Judge(cup_by_box),
+    PlaceInRobotFrame: Judge(cup_handed_over, release=False),
+    ReachRedCup: Judge(gripper_at_target, release=False),
+}
+"""The physical judge of every scenario family, by scenario class."""
+
+
+def judge_for(scenario) -> Judge:
+    """The :class:`Judge` of ``scenario``'s family (nearest class in its MRO).
+
+    Raises
+    ------
+    ValueError
+        If no class of the scenario has a judge.
+    """
+    for cls in type(scenario).__mro__:
+        if cls in JUDGES:
+            return JUDGES[cls]
+    raise ValueError(f"scenario {scenario.name!r}: no physical judge for {type(scenario).__name__}")
