@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -32,7 +33,9 @@ class CandidateScore:
     experts: list[str] = field(default_factory=list)
 
     def label(self) -> str:
-        free = ", ".join(f"{k}={v}" for k, v in self.binding.items() if k not in ("gripper", "held"))
+        free = ", ".join(
+            f"{k}={v}" for k, v in self.binding.items() if k not in ("gripper", "held")
+        )
         return f"{self.template}({free})" if free else self.template
 
     def to_dict(self) -> dict[str, Any]:
@@ -50,6 +53,40 @@ class CandidateScore:
         }
 
 
+class LazyCandidates(Sequence):
+    """The candidate scores of a decision, built on first use.
+
+    Most callers of ``reproduce`` (a robot's loop, the evaluation) look at the choice
+    and the goal only; with many objects ``Theta`` holds thousands of candidates.
+    ``build`` is called at most once.  Pickles as a plain list.
+    """
+
+    def __init__(self, build: Callable[[], list[CandidateScore]]):
+        self._build: Callable[[], list[CandidateScore]] | None = build
+        self._items: list[CandidateScore] | None = None
+
+    def _list(self) -> list[CandidateScore]:
+        if self._items is None:
+            self._items = list(self._build())
+            self._build = None
+        return self._items
+
+    def __getitem__(self, index):
+        return self._list()[index]
+
+    def __len__(self) -> int:
+        return len(self._list())
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Sequence) and self._list() == list(other)
+
+    def __repr__(self) -> str:
+        return repr(self._list())
+
+    def __reduce__(self):
+        return list, (self._list(),)
+
+
 @dataclass
 class Decision:
     """The decision for one scene.
@@ -62,8 +99,9 @@ class Decision:
         Seconds from the start of the reproduction.
     trajectory : dict of str to ndarray, shape (T, 7)
         Per moving entity, its pose along the reproduced trajectory.
-    candidates : list of CandidateScore
-        Every candidate scored, best first; ``candidates[0]`` is the choice.
+    candidates : sequence of CandidateScore
+        Every candidate scored, best first; ``candidates[0]`` is the choice (a
+        list, or :class:`LazyCandidates` built on first use).
     """
 
     method: str
@@ -74,7 +112,7 @@ class Decision:
     goal: dict[str, np.ndarray]
     times: np.ndarray
     trajectory: dict[str, np.ndarray]
-    candidates: list[CandidateScore]
+    candidates: Sequence[CandidateScore]
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -83,12 +121,19 @@ class Decision:
 
     def to_dict(self) -> dict[str, Any]:
         """The ``imitrec/decision@1`` document."""
+        # whole arrays to Python floats at once (tolist), then sliced per sample
+        tracks = {
+            name: np.asarray(track, dtype=float).tolist() for name, track in self.trajectory.items()
+        }
         trajectory = [
             {
-                "time": float(t),
-                "poses": {name: pose_to_dict(track[s]) for name, track in self.trajectory.items()},
+                "time": t,
+                "poses": {
+                    name: {"position": rows[s][:3], "orientation": rows[s][3:]}
+                    for name, rows in tracks.items()
+                },
             }
-            for s, t in enumerate(self.times)
+            for s, t in enumerate(np.asarray(self.times, dtype=float).tolist())
         ]
         out = {
             "format": DECISION_FORMAT,

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .decision import CandidateScore, Decision, FeatureScore
+from .decision import CandidateScore, Decision, FeatureScore, LazyCandidates
 from .denoising import denoise
 from .errors import InputError
 from .experts import ExpertContext, rating_matrix
@@ -474,7 +474,7 @@ class WhatToImitate:
         if held_goal is not None:
             goal[held_name] = held_goal
             trajectory[held_name] = compose(track, grasp)
-        candidates = self.candidate_scores(scored)
+        candidates = LazyCandidates(lambda: self.candidate_scores(scored))
         return Decision(
             method=self.name,
             template=candidate.template.name,
