@@ -260,8 +260,8 @@ def iter_scenes(path: str | Path) -> Iterator[Scene]:
 
 
 def pose_to_dict(pose: np.ndarray) -> dict[str, list[float]]:
-    pose = np.asarray(pose, dtype=float)
-    return {"position": [float(v) for v in pose[:3]], "orientation": [float(v) for v in pose[3:]]}
+    values = np.asarray(pose, dtype=float).tolist()
+    return {"position": values[:3], "orientation": values[3:]}
 
 
 def _entity_to_dict(entity: Entity) -> dict[str, Any]:

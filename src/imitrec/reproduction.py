@@ -18,10 +18,20 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .features import ANGLE, CATEGORY
-from .poses import compose, inverse, relative_pose, weighted_mean_pose, wrap_angle
+from .poses import (
+    IDENTITY_POSE,
+    invert_matrix,
+    matrix_from_pose,
+    matrix_from_rotvec,
+    pose_from_matrix,
+    pose_is_missing,
+    relative_pose,
+    rotvec_from_matrix,
+    weighted_mean_matrix,
+    wrap_angle,
+)
 
 
 def start_spread(start: np.ndarray, kinds: np.ndarray, floor: np.ndarray) -> np.ndarray:
@@ -113,7 +123,8 @@ def frame_mappings(demo_frames_end: np.ndarray, scene_frames: np.ndarray) -> np.
     scene_frames : ndarray, shape (K, 7)
         Each frame's pose in the new scene.
     """
-    return compose(scene_frames, inverse(demo_frames_end))
+    both = matrix_from_pose(np.stack([demo_frames_end, scene_frames]))
+    return pose_from_matrix(both[1] @ invert_matrix(both[0]))
 
 
 def map_goal(
@@ -144,17 +155,47 @@ def map_goal(
     gripper_goal : ndarray, shape (7,)
     held_goal : ndarray, shape (7,) or None
     """
-    if demo_held_end is not None and grasp is not None:
-        held = weighted_mean_pose(compose(mappings, demo_held_end), weights)
-        return compose(held, inverse(grasp)), held
-    gripper = weighted_mean_pose(compose(mappings, demo_gripper_end), weights)
-    held = None if grasp is None else compose(gripper, grasp)
-    return gripper, held
+    held_moves = demo_held_end is not None and grasp is not None
+    end = demo_held_end if held_moves else demo_gripper_end
+    grasp_pose = IDENTITY_POSE if grasp is None else grasp
+    matrices = matrix_from_pose(np.concatenate([mappings, [end, grasp_pose]]))
+    mapped, grasp_matrix = matrices[:-2] @ matrices[-2], matrices[-1]
+    if held_moves:
+        held = weighted_mean_matrix(mapped, weights)
+        gripper = held @ invert_matrix(grasp_matrix)
+    else:
+        gripper = weighted_mean_matrix(mapped, weights)
+        held = gripper @ grasp_matrix
+    gripper_goal, held_goal = pose_from_matrix(np.stack([gripper, held]))
+    return gripper_goal, (None if grasp is None else held_goal)
 
 
 def _smoothstep(s: np.ndarray) -> np.ndarray:
     """Minimum-jerk blend ``10 s^3 - 15 s^4 + 6 s^5`` from 0 to 1."""
     return s**3 * (10 - 15 * s + 6 * s**2)
+
+
+def warp_matrix(
+    track: np.ndarray, times: np.ndarray, begin: np.ndarray, end: np.ndarray
+) -> np.ndarray:
+    """:func:`warp` on matrices: ``track`` ``(T, 4, 4)``, ``begin`` and ``end`` ``(4, 4)``."""
+    s = (times - times[0]) / max(times[-1] - times[0], 1e-12)
+    w = _smoothstep(s)[:, None]
+    out = np.empty_like(track)
+    out[:, :3, 3] = (
+        track[:, :3, 3]
+        + (1 - w) * (begin[:3, 3] - track[0, :3, 3])
+        + w * (end[:3, 3] - track[-1, :3, 3])
+    )
+    rotations = track[:, :3, :3]
+    # log(R_b R_0^-1) and log(R_e R_T^-1), then their fading shares at every sample
+    fixes = rotvec_from_matrix(
+        np.stack([begin[:3, :3] @ rotations[0].T, end[:3, :3] @ rotations[-1].T])
+    )
+    fade_out, fade_in = matrix_from_rotvec(np.stack([(1 - w) * fixes[0], w * fixes[1]]))
+    out[:, :3, :3] = fade_out @ fade_in @ rotations
+    out[:, 3] = (0.0, 0.0, 0.0, 1.0)
+    return out
 
 
 def warp(track: np.ndarray, times: np.ndarray, begin: np.ndarray, end: np.ndarray) -> np.ndarray:
@@ -175,16 +216,8 @@ def warp(track: np.ndarray, times: np.ndarray, begin: np.ndarray, end: np.ndarra
     -------
     ndarray, shape (T, 7)
     """
-    s = (times - times[0]) / max(times[-1] - times[0], 1e-12)
-    w = _smoothstep(s)[:, None]
-    position = (
-        track[:, :3] + (1 - w) * (begin[:3] - track[0, :3]) + w * (end[:3] - track[-1, :3])
-    )
-    rotations = Rotation.from_quat(track[:, 3:])
-    fix_begin = (Rotation.from_quat(begin[3:]) * rotations[0].inv()).as_rotvec()
-    fix_end = (Rotation.from_quat(end[3:]) * rotations[-1].inv()).as_rotvec()
-    correction = Rotation.from_rotvec((1 - w) * fix_begin) * Rotation.from_rotvec(w * fix_end)
-    return np.concatenate([position, (correction * rotations).as_quat()], axis=1)
+    matrices = matrix_from_pose(np.concatenate([track, [begin, end]]))
+    return pose_from_matrix(warp_matrix(matrices[:-2], times, matrices[-2], matrices[-1]))
 
 
 def map_trajectory(
@@ -207,11 +240,16 @@ def map_trajectory(
         Seconds from the start of the reproduction.
     track : ndarray, shape (T', 7)
     """
-    seen = ~np.isnan(gripper_track).any(axis=1)
+    seen = ~pose_is_missing(gripper_track)
     times, gripper_track = times[seen], gripper_track[seen]
-    mapped = compose(mappings[:, None, :], gripper_track[None, :, :])
-    fused = weighted_mean_pose(mapped, weights)
-    return times - times[0], warp(fused, times, current_gripper, gripper_goal)
+    k = len(mappings)
+    matrices = matrix_from_pose(
+        np.concatenate([mappings, [current_gripper, gripper_goal], gripper_track])
+    )
+    mapped = matrices[:k, None] @ matrices[None, k + 2 :]
+    fused = weighted_mean_matrix(mapped, weights)
+    track = warp_matrix(fused, times, matrices[k], matrices[k + 1])
+    return times - times[0], pose_from_matrix(track)
 
 
 def grasp_in_scene(gripper: np.ndarray, held: np.ndarray) -> np.ndarray:
