@@ -66,13 +66,23 @@ class ExpertContext:
         """
         key = candidate.features
         if key not in self._cache:
-            demos = self.demonstrations
-            properties = {n: dict(e.properties) for n, e in demos.entities.items()}
-            table = FeatureTable(list(candidate.features), demos.entity_names, properties)
-            start = table.values(demos.stacked(0))
-            end = table.values(demos.stacked(-1))
-            self._cache[key] = (start, end, table.kind_array)
+            if not all(f in self._cache.get("columns", ({},))[0] for f in key):
+                self.prepare([candidate])
+            column, start, end, kinds = self._cache["columns"]
+            cols = [column[f] for f in key]
+            self._cache[key] = (start[:, cols], end[:, cols], kinds[cols])
         return self._cache[key]
+
+    def prepare(self, candidates: list[Candidate]) -> None:
+        """Evaluate every feature of ``candidates`` in one go; :meth:`start_end` slices them."""
+        demos = self.demonstrations
+        features = sorted({f for c in candidates for f in c.features})
+        properties = {n: dict(e.properties) for n, e in demos.entities.items()}
+        table = FeatureTable(features, demos.entity_names, properties)
+        start = table.values(demos.stacked(0))
+        end = table.values(demos.stacked(-1))
+        column = {f: i for i, f in enumerate(features)}
+        self._cache["columns"] = (column, start, end, table.kind_array)
 
 
 Condition = Callable[[Candidate, ExpertContext], bool]
@@ -232,6 +242,7 @@ def rating_matrix(
 ) -> np.ndarray:
     """The binary rating matrix ``E`` of Eq. (9), shape ``(candidates, experts)``."""
     out = np.zeros((len(candidates), len(experts)), dtype=bool)
+    context.prepare(candidates)
     for c, candidate in enumerate(candidates):
         for e, expert in enumerate(experts):
             out[c, e] = expert.recommends(candidate, context)

@@ -121,8 +121,11 @@ class FeatureTable:
         self._pose_columns = np.array([i for i, _ in pose_features], dtype=int)
         pairs = sorted({(index[f.entity], index[f.reference]) for _, f in pose_features})
         pair_index = {pair: p for p, pair in enumerate(pairs)}
-        self._a = np.array([a for a, _ in pairs], dtype=int)
-        self._b = np.array([b for _, b in pairs], dtype=int)
+        # only the entities some pair needs are turned into matrices
+        self._used = np.array(sorted({e for pair in pairs for e in pair}), dtype=int)
+        local = {e: i for i, e in enumerate(self._used)}
+        self._a = np.array([local[a] for a, _ in pairs], dtype=int)
+        self._b = np.array([local[b] for _, b in pairs], dtype=int)
         self._pair = np.array(
             [pair_index[(index[f.entity], index[f.reference])] for _, f in pose_features], dtype=int
         )
@@ -160,12 +163,12 @@ class FeatureTable:
         poses = np.asarray(poses, dtype=float)
         out = np.full(poses.shape[:-2] + (len(self.features),), np.nan)
         if len(self._pose_columns):
-            matrices = matrix_from_pose(poses)
+            matrices = matrix_from_pose(poses[..., self._used, :])
             # only the ordered pairs some feature needs: T_b^-1 T_a
             relative = invert_matrix(matrices[..., self._b, :, :]) @ matrices[..., self._a, :, :]
             components = pose_feature_components(relative)
             out[..., self._pose_columns] = components[..., self._pair, self._c]
-        present = ~pose_is_missing(poses)
+        present = ~pose_is_missing(poses) if self._property_columns else None
         for column in self._property_columns:
             value = self._property_values[column]
             if properties is not None:
