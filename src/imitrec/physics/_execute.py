@@ -7,8 +7,9 @@ Protocol of one trial (:func:`execute`):
    decision's trajectory starts (the robot's own pose), and the held object hangs
    from it with the *true* grasp (``T_held = T_gripper T_grasp``).
 2. The gripper (a mocap body) follows ``decision.trajectory["gripper"]`` at the
-   physics time step: positions interpolated by a shape-preserving cubic (PCHIP,
-   no overshoot between samples), orientations by slerp, over ``decision.times``.
+   physics time step over ``decision.times``: positions by a shape-preserving
+   cubic (PCHIP, no overshoot between samples), orientations by normalised linear
+   interpolation of the quaternions between consecutive samples.
    A carried cup that meets the table or another object on the way is pushed by
    it and pushes back: the weld is a soft constraint, so the collision is
    simulated, not hidden.
@@ -36,7 +37,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
-from scipy.spatial.transform import Rotation, Slerp
 
 from ..poses import compose
 from ..sim.scenario import GRIPPER
@@ -134,8 +134,17 @@ def _track(times: np.ndarray, poses: np.ndarray, dt: float):
     if len(times) < 2:
         return np.repeat(poses[-1:], steps, axis=0)
     position = PchipInterpolator(times, poses[:, :3], axis=0)(t)
-    rotation = Slerp(times, Rotation.from_quat(poses[:, 3:]))(t)
-    return np.concatenate([position, rotation.as_quat()], axis=1)
+    # Quaternions: normalised linear interpolation between consecutive samples, signs
+    # aligned first; for the small turns between samples it equals slerp (an error
+    # of about theta^3 / 32 for a turn of theta radians) at a fraction of the cost.
+    q = poses[:, 3:].copy()
+    flip = np.cumprod(np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1.0, 1.0))
+    q[1:] *= flip[:, None]
+    k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+    w = ((t - times[k]) / (times[k + 1] - times[k]))[:, None]
+    rotation = (1 - w) * q[k] + w * q[k + 1]
+    rotation /= np.linalg.norm(rotation, axis=1, keepdims=True)
+    return np.concatenate([position, rotation], axis=1)
 
 
 def _valid(track: np.ndarray) -> bool:
@@ -221,7 +230,12 @@ def execute(scenario, case, decision, release: bool = True, on_frame=None) -> Ou
     truth = case.truth
     trajectory = np.asarray(decision.trajectory.get(GRIPPER, np.empty((0, 7))), dtype=float)
     times = np.asarray(decision.times, dtype=float)
-    if not _valid(trajectory) or len(times) != len(trajectory) or not np.isfinite(times).all():
+    if (
+        not _valid(trajectory)
+        or len(times) != len(trajectory)
+        or not np.isfinite(times).all()
+        or (np.diff(times) <= 0).any()
+    ):
         empty: dict = {}
         return Outcome(
             dict(truth.poses),
