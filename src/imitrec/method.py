@@ -30,13 +30,20 @@ from .histograms import (
     weighted_entropy,
 )
 from .library import Library
-from .poses import compose, inverse, pose_is_missing, weighted_mean_pose, wrap_angle
+from .poses import (
+    invert_matrix,
+    matrix_from_pose,
+    pose_from_matrix,
+    pose_is_missing,
+    weighted_mean_matrix,
+    wrap_angle,
+)
 from .reproduction import (
     demonstration_distances,
-    frame_mappings,
+    frame_mappings_matrix,
     grasp_in_scene,
-    map_goal,
-    map_trajectory,
+    map_goal_matrix,
+    map_trajectory_matrix,
     nearest_demonstration,
     start_spread,
 )
@@ -198,6 +205,12 @@ class WhatToImitate:
         self.kinds_ = self.table_.kind_array
         self.start_poses_ = demos.stacked(0)
         self.end_poses_ = demos.stacked(-1)
+        self.end_matrices_ = matrix_from_pose(self.end_poses_)
+        self.tracks_ = {  # end effector -> its track in every demonstration, as matrices
+            name: [matrix_from_pose(d.poses[name]) for d in demos.demonstrations]
+            for name, e in demos.entities.items()
+            if e.kind == "end_effector"
+        }
         self.start_values_ = self.table_.values(self.start_poses_)
         self.end_values_ = self.table_.values(self.end_poses_)
         self.bin_length_ = self.bin_length
@@ -434,46 +447,53 @@ class WhatToImitate:
         frames = [idx[f] for f in candidate.frames]
         weights = self.frame_weights(c, scored)
         uses_held = candidate.template.moves_held and grasp is not None
+        # the algebra below is on matrices (..., 4, 4); poses come back at the end
+        scene_matrices = matrix_from_pose(poses)
+        grasp = None if grasp is None else matrix_from_pose(grasp)
+        ends = self.end_matrices_
 
         def goal_from(j: int):
-            mapping = frame_mappings(self.end_poses_[j, frames], poses[frames])
-            held_end = self.end_poses_[j, idx[held_name]] if uses_held else None
-            goals = map_goal(
-                mapping, weights, self.end_poses_[j, idx[gripper_name]], held_end, grasp
-            )
+            mapping = frame_mappings_matrix(ends[j, frames], scene_matrices[frames])
+            held_end = ends[j, idx[held_name]] if uses_held else None
+            goals = map_goal_matrix(mapping, weights, ends[j, idx[gripper_name]], held_end, grasp)
             return mapping, goals
 
         mappings, (gripper_goal, held_goal) = goal_from(k)
         if self.neighbours > 1:
             finite = np.flatnonzero(np.isfinite(distances))
             ranked = sorted(finite, key=lambda j: (round(distances[j], 12), self.demo_names_[j]))
-            anchor = (held_goal if uses_held else gripper_goal)[:3]
+            anchor = (held_goal if uses_held else gripper_goal)[:3, 3]
             goals = []
             for j in ranked:
                 goal = goal_from(j)[1]
                 if (
-                    np.linalg.norm((goal[1] if uses_held else goal[0])[:3] - anchor)
+                    np.linalg.norm((goal[1] if uses_held else goal[0])[:3, 3] - anchor)
                     <= 2 * self.bin_length_
                 ):
                     goals.append(goal)
                 if len(goals) == self.neighbours:
                     break
             equal = np.ones(len(goals))
-            gripper_goal = weighted_mean_pose(np.array([g for g, _ in goals]), equal)
+            gripper_goal = weighted_mean_matrix(np.array([g for g, _ in goals]), equal)
             if held_goal is not None:
                 if uses_held:
-                    held_goal = weighted_mean_pose(np.array([h for _, h in goals]), equal)
-                    gripper_goal = compose(held_goal, inverse(grasp))
+                    held_goal = weighted_mean_matrix(np.array([h for _, h in goals]), equal)
+                    gripper_goal = held_goal @ invert_matrix(grasp)
                 else:
-                    held_goal = compose(gripper_goal, grasp)
-        times, track = map_trajectory(
-            mappings, weights, demo.times, demo.poses[gripper_name], gripper, gripper_goal
+                    held_goal = gripper_goal @ grasp
+        times, track = map_trajectory_matrix(
+            mappings,
+            weights,
+            demo.times,
+            self.tracks_[gripper_name][k],
+            scene_matrices[idx[gripper_name]],
+            gripper_goal,
         )
-        goal = {gripper_name: gripper_goal}
-        trajectory = {gripper_name: track}
+        goal = {gripper_name: pose_from_matrix(gripper_goal)}
+        trajectory = {gripper_name: pose_from_matrix(track)}
         if held_goal is not None:
-            goal[held_name] = held_goal
-            trajectory[held_name] = compose(track, grasp)
+            goal[held_name] = pose_from_matrix(held_goal)
+            trajectory[held_name] = pose_from_matrix(track @ grasp)
         candidates = LazyCandidates(lambda: self.candidate_scores(scored))
         return Decision(
             method=self.name,

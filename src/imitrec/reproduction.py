@@ -13,6 +13,10 @@
    grasp seen in the new scene.
 4. :func:`map_trajectory` -- the demonstration's samples mapped the same way and
    warped to begin at the current end-effector pose and end at the goal.
+
+Steps 2-4 take and return pose arrays ``(..., 7)``; each has a ``*_matrix`` twin on
+homogeneous matrices ``(..., 4, 4)`` that holds the formula, so that a decision
+converts its poses once rather than at every step.
 """
 
 from __future__ import annotations
@@ -21,12 +25,10 @@ import numpy as np
 
 from .features import ANGLE, CATEGORY
 from .poses import (
-    IDENTITY_POSE,
     invert_matrix,
     matrix_from_pose,
     matrix_from_rotvec,
     pose_from_matrix,
-    pose_is_missing,
     relative_pose,
     rotvec_from_matrix,
     weighted_mean_matrix,
@@ -123,8 +125,14 @@ def frame_mappings(demo_frames_end: np.ndarray, scene_frames: np.ndarray) -> np.
     scene_frames : ndarray, shape (K, 7)
         Each frame's pose in the new scene.
     """
-    both = matrix_from_pose(np.stack([demo_frames_end, scene_frames]))
-    return pose_from_matrix(both[1] @ invert_matrix(both[0]))
+    return pose_from_matrix(
+        frame_mappings_matrix(matrix_from_pose(demo_frames_end), matrix_from_pose(scene_frames))
+    )
+
+
+def frame_mappings_matrix(demo_frames_end: np.ndarray, scene_frames: np.ndarray) -> np.ndarray:
+    """:func:`frame_mappings` on matrices ``(..., K, 4, 4)``."""
+    return scene_frames @ invert_matrix(demo_frames_end)
 
 
 def map_goal(
@@ -155,19 +163,33 @@ def map_goal(
     gripper_goal : ndarray, shape (7,)
     held_goal : ndarray, shape (7,) or None
     """
-    held_moves = demo_held_end is not None and grasp is not None
-    end = demo_held_end if held_moves else demo_gripper_end
-    grasp_pose = IDENTITY_POSE if grasp is None else grasp
-    matrices = matrix_from_pose(np.concatenate([mappings, [end, grasp_pose]]))
-    mapped, grasp_matrix = matrices[:-2] @ matrices[-2], matrices[-1]
-    if held_moves:
-        held = weighted_mean_matrix(mapped, weights)
-        gripper = held @ invert_matrix(grasp_matrix)
-    else:
-        gripper = weighted_mean_matrix(mapped, weights)
-        held = gripper @ grasp_matrix
-    gripper_goal, held_goal = pose_from_matrix(np.stack([gripper, held]))
-    return gripper_goal, (None if grasp is None else held_goal)
+    gripper, held = map_goal_matrix(
+        matrix_from_pose(mappings),
+        weights,
+        matrix_from_pose(demo_gripper_end),
+        _matrix_or_none(demo_held_end),
+        _matrix_or_none(grasp),
+    )
+    return pose_from_matrix(gripper), (None if held is None else pose_from_matrix(held))
+
+
+def _matrix_or_none(pose: np.ndarray | None) -> np.ndarray | None:
+    return None if pose is None else matrix_from_pose(pose)
+
+
+def map_goal_matrix(
+    mappings: np.ndarray,
+    weights: np.ndarray,
+    demo_gripper_end: np.ndarray,
+    demo_held_end: np.ndarray | None,
+    grasp: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`map_goal` on matrices: ``mappings`` ``(K, 4, 4)``, the others ``(4, 4)``."""
+    if demo_held_end is not None and grasp is not None:
+        held = weighted_mean_matrix(mappings @ demo_held_end, weights)
+        return held @ invert_matrix(grasp), held
+    gripper = weighted_mean_matrix(mappings @ demo_gripper_end, weights)
+    return gripper, (None if grasp is None else gripper @ grasp)
 
 
 def _smoothstep(s: np.ndarray) -> np.ndarray:
@@ -216,8 +238,9 @@ def warp(track: np.ndarray, times: np.ndarray, begin: np.ndarray, end: np.ndarra
     -------
     ndarray, shape (T, 7)
     """
-    matrices = matrix_from_pose(np.concatenate([track, [begin, end]]))
-    return pose_from_matrix(warp_matrix(matrices[:-2], times, matrices[-2], matrices[-1]))
+    return pose_from_matrix(
+        warp_matrix(matrix_from_pose(track), times, matrix_from_pose(begin), matrix_from_pose(end))
+    )
 
 
 def map_trajectory(
@@ -240,16 +263,31 @@ def map_trajectory(
         Seconds from the start of the reproduction.
     track : ndarray, shape (T', 7)
     """
-    seen = ~pose_is_missing(gripper_track)
-    times, gripper_track = times[seen], gripper_track[seen]
-    k = len(mappings)
-    matrices = matrix_from_pose(
-        np.concatenate([mappings, [current_gripper, gripper_goal], gripper_track])
+    times, track = map_trajectory_matrix(
+        matrix_from_pose(mappings),
+        weights,
+        times,
+        matrix_from_pose(gripper_track),
+        matrix_from_pose(current_gripper),
+        matrix_from_pose(gripper_goal),
     )
-    mapped = matrices[:k, None] @ matrices[None, k + 2 :]
-    fused = weighted_mean_matrix(mapped, weights)
-    track = warp_matrix(fused, times, matrices[k], matrices[k + 1])
-    return times - times[0], pose_from_matrix(track)
+    return times, pose_from_matrix(track)
+
+
+def map_trajectory_matrix(
+    mappings: np.ndarray,
+    weights: np.ndarray,
+    times: np.ndarray,
+    gripper_track: np.ndarray,
+    current_gripper: np.ndarray,
+    gripper_goal: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`map_trajectory` on matrices: ``mappings`` ``(K, 4, 4)``, the track
+    ``(T, 4, 4)`` (NaN where unseen), the current gripper and its goal ``(4, 4)``."""
+    seen = ~np.isnan(gripper_track[:, :3, 3]).any(axis=1)
+    times, gripper_track = times[seen], gripper_track[seen]
+    fused = weighted_mean_matrix(mappings[:, None] @ gripper_track[None], weights)
+    return times - times[0], warp_matrix(fused, times, current_gripper, gripper_goal)
 
 
 def grasp_in_scene(gripper: np.ndarray, held: np.ndarray) -> np.ndarray:
