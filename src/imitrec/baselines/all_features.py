@@ -77,6 +77,10 @@ class AllFeatures(Baseline):
             [i for i, f in enumerate(self.features_) if f.entity in moving or f.reference in moving],
             dtype=int,
         )
+        # the least-squares fit evaluates only the constraints on the moving entities
+        self.goal_table_ = FeatureTable(
+            [self.features_[i] for i in self.goal_columns_], names, properties
+        )
 
     def reproduce(self, scene: Scene):
         poses = self.scene_poses(scene)
@@ -99,7 +103,8 @@ class AllFeatures(Baseline):
         return self.decide(scene, poses, k, goal)
 
     def _constrained_goal(self, poses, initial, usable) -> np.ndarray:
-        columns = np.array([c for c in self.goal_columns_ if usable[c]], dtype=int)
+        keep = usable[self.goal_columns_]
+        columns = self.goal_columns_[keep]
         if len(columns) == 0:
             return initial
         g = self.entity_index_[self.gripper_]
@@ -117,7 +122,7 @@ class AllFeatures(Baseline):
             trial[g] = pose_of(params)
             if h is not None:
                 trial[h] = compose(trial[g], grasp)
-            values = self.table_.values(trial)[columns]
+            values = self.goal_table_.values(trial)[keep]
             diff = values - self.target_[columns]
             diff[angle] = wrap_angle(diff[angle])
             return np.nan_to_num(diff / self.widths_[columns])

@@ -31,6 +31,7 @@ def leave_one_out_command(
     For each demonstration in turn: the distance between the reproduced end-effector
     goal and where the teacher really ended, in the unit of the file's poses.
     """
+    import numpy as np
     from rich.console import Console
     from rich.table import Table
 
@@ -62,11 +63,8 @@ def leave_one_out_command(
         table.add_column(r.method, justify="right")
     for k, name in enumerate(results[0].demonstrations):
         table.add_row(name, *[f"{r.errors[k]:.3g}" for r in results])
-    table.add_row(
-        "median", *[f"{float(sorted(r.errors)[len(r.errors) // 2]):.3g}" for r in results]
-    )
+    table.add_row("median", *[f"{float(np.median(r.errors)):.3g}" for r in results])
     if tolerance is not None:
-        table.add_row(
-            f"within {tolerance:g}", *[f"{r.within(tolerance)}/{len(r.errors)}" for r in results]
-        )
+        within = [f"{r.within(tolerance)}/{len(r.errors)}" for r in results]
+        table.add_row(f"within {tolerance:g}", *within)
     Console().print(table)
