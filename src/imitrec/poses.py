@@ -106,7 +106,7 @@ def cross_matrix(v: np.ndarray) -> np.ndarray:
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
+    return v / np.sqrt((v * v).sum(axis=-1, keepdims=True))
 
 
 def matrix_from_quat(quat: np.ndarray) -> np.ndarray:
@@ -117,7 +117,7 @@ def matrix_from_quat(quat: np.ndarray) -> np.ndarray:
     """
     q = np.asarray(quat, dtype=float)
     products = (q[..., :, None] * q[..., None, :]).reshape(q.shape[:-1] + (16,))
-    r = (products @ _RODRIGUES) / np.sum(q * q, axis=-1, keepdims=True)
+    r = (products @ _RODRIGUES) / (q * q).sum(axis=-1, keepdims=True)
     return r.reshape(q.shape[:-1] + (3, 3))
 
 
@@ -136,7 +136,7 @@ def quat_from_matrix(matrix: np.ndarray) -> np.ndarray:
     squares = outer.reshape(shape + (16,))[..., ::5]
     # the row of the largest q_c^2 (the sum of the rows if several tie: each is a
     # positive multiple of q)
-    largest = (squares == np.max(squares, axis=-1, keepdims=True)).astype(float)
+    largest = (squares == squares.max(axis=-1, keepdims=True)).astype(float)
     return _unit((outer @ largest[..., None])[..., 0])
 
 
@@ -144,19 +144,19 @@ def rotvec_from_matrix(matrix: np.ndarray) -> np.ndarray:
     """Rotation vectors ``(..., 3)`` (axis times angle, in ``[0, pi]``) of rotation matrices."""
     q = quat_from_matrix(matrix)
     q = np.where(q[..., 3:] < 0, -q, q)
-    sine = np.sqrt(np.sum(q[..., :3] ** 2, axis=-1, keepdims=True))  # sin(angle / 2)
+    sine = np.sqrt((q[..., :3] ** 2).sum(axis=-1, keepdims=True))  # sin(angle / 2)
     angle = 2.0 * np.arctan2(sine, q[..., 3:])
-    scale = np.divide(angle, sine, out=np.full_like(angle, 2.0), where=sine > 0)
+    scale = np.divide(angle, sine, out=angle * 0.0 + 2.0, where=sine > 0)
     return scale * q[..., :3]
 
 
 def matrix_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
     """Rotation matrices ``(..., 3, 3)`` of rotation vectors ``(..., 3)``, via their quaternion."""
     rotvec = np.asarray(rotvec, dtype=float)
-    angle = np.sqrt(np.sum(rotvec * rotvec, axis=-1, keepdims=True))
-    # sin(angle / 2) / angle, smooth through 0: np.sinc(x) = sin(pi x) / (pi x)
-    half_sine = 0.5 * np.sinc(angle / (2.0 * np.pi))
-    return matrix_from_quat(np.concatenate([half_sine * rotvec, np.cos(angle / 2.0)], axis=-1))
+    angle = np.sqrt((rotvec * rotvec).sum(axis=-1, keepdims=True))
+    # sin(angle / 2) / angle, 1/2 in the limit of 0
+    scale = np.divide(np.sin(angle / 2.0), angle, out=angle * 0.0 + 0.5, where=angle > 0)
+    return matrix_from_quat(np.concatenate([scale * rotvec, np.cos(angle / 2.0)], axis=-1))
 
 
 def matrix_from_pose(pose: np.ndarray) -> np.ndarray:
@@ -166,7 +166,7 @@ def matrix_from_pose(pose: np.ndarray) -> np.ndarray:
     out[..., :3, :3] = matrix_from_quat(pose[..., 3:])
     out[..., :3, 3] = pose[..., :3]
     out[..., 3, 3] = 1.0
-    missing = pose_is_missing(pose)
+    missing = np.isnan(pose).any(axis=-1)
     if missing.any():
         out[missing] = np.nan
     return out
@@ -176,7 +176,7 @@ def pose_from_matrix(matrix: np.ndarray) -> np.ndarray:
     """Poses ``(..., 7)`` from homogeneous matrices ``(..., 4, 4)``; NaN stays NaN."""
     matrix = np.asarray(matrix, dtype=float)
     out = np.concatenate([matrix[..., :3, 3], quat_from_matrix(matrix)], axis=-1)
-    missing = pose_is_missing(out)
+    missing = np.isnan(out).any(axis=-1)
     if missing.any():
         out[missing] = np.nan
     return out
