@@ -99,3 +99,64 @@ def test_weighted_mean_pose_fuses_two_frames_with_weights():
 def test_weighted_mean_pose_of_one_pose_is_that_pose():
     pose = pose_from_xyz_yaw([0.1, 0.2, 0.3], 0.4)
     np.testing.assert_array_equal(weighted_mean_pose(pose[None], np.array([0.7])), pose)
+
+
+# ------------------------------------------- closed-form conversions vs scipy
+
+
+def test_quaternion_matrix_conversions_match_scipy(rng):
+    from imitrec.poses import matrix_from_quat, quat_from_matrix
+
+    rotations = Rotation.random(2000, rng=rng)
+    # about the axes and half-turns too: where Shepperd's method changes its row
+    special = Rotation.from_euler(
+        "xyz", [[180, 0, 0], [0, 180, 0], [0, 0, 180], [0, 0, 90]], degrees=True
+    )
+    rotations = Rotation.concatenate([rotations, special, Rotation.identity()])
+    np.testing.assert_allclose(
+        matrix_from_quat(rotations.as_quat()), rotations.as_matrix(), atol=1e-14
+    )
+    # unnormalised quaternions are normalised
+    np.testing.assert_allclose(
+        matrix_from_quat(3.0 * rotations.as_quat()), rotations.as_matrix(), atol=1e-14
+    )
+    # the same quaternion as scipy's, sign included (the largest component positive)
+    quat = quat_from_matrix(rotations.as_matrix())
+    np.testing.assert_allclose(
+        quat, Rotation.from_matrix(rotations.as_matrix()).as_quat(), atol=1e-14
+    )
+
+
+def test_rotation_vector_conversions_match_scipy(rng):
+    from imitrec.poses import matrix_from_rotvec, rotvec_from_matrix
+
+    rotations = Rotation.random(2000, rng=rng)
+    np.testing.assert_allclose(
+        rotvec_from_matrix(rotations.as_matrix()), rotations.as_rotvec(), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        matrix_from_rotvec(rotations.as_rotvec()), rotations.as_matrix(), atol=1e-14
+    )
+    tiny = rng.normal(size=(20, 3)) * 1e-10
+    np.testing.assert_allclose(
+        matrix_from_rotvec(tiny), Rotation.from_rotvec(tiny).as_matrix(), atol=1e-15
+    )
+    np.testing.assert_allclose(
+        rotvec_from_matrix(Rotation.from_rotvec(tiny).as_matrix()), tiny, atol=1e-15
+    )
+    np.testing.assert_array_equal(matrix_from_rotvec(np.zeros(3)), np.eye(3))
+
+
+def test_weighted_mean_matches_scipys_chordal_mean(rng):
+    from imitrec.poses import matrix_from_pose, weighted_mean_matrix
+
+    for spread in (0.1, 1.0, 3.0):
+        rotations = Rotation.from_rotvec(rng.normal(size=(3, 5, 3)) * spread)
+        poses = np.concatenate([rng.normal(size=(3, 5, 3)), rotations.as_quat()], axis=-1)
+        weights = rng.random(3)
+        mean = weighted_mean_matrix(matrix_from_pose(poses), weights)
+        expected = rotations.mean(weights=np.repeat(weights[:, None], 5, axis=1), axis=0)
+        np.testing.assert_allclose(mean[..., :3, :3], expected.as_matrix(), atol=1e-12)
+        np.testing.assert_allclose(
+            mean[..., :3, 3], np.einsum("k,kji->ji", weights / weights.sum(), poses[..., :3])
+        )
