@@ -36,6 +36,7 @@ def _register() -> None:
     from .commands import evaluate  # noqa: F401
     from .commands import show  # noqa: F401
     from .commands import leave_one_out  # noqa: F401
+    from .commands import sweep  # noqa: F401
 
 
 @app.callback()
