@@ -48,7 +48,7 @@ OPTIONS = {
     "context_weight": (0.0, 1.0),
     "neighbours": (1, 3),
     "denoise": (False, True),
-    "drop_unobserved_yaw": (False, True),
+    "drop_unobserved_yaw": (False, False),  # measured no gain: robust leaves it off
     "grasp_prior": (False, True),
 }
 

@@ -17,9 +17,8 @@ defaults.  What each one fixes (measured in the README and the report):
   agree with the nearest one (never across the two sides of a two-sided goal).
 * ``denoise=True`` -- marker noise on objects at rest and on the held object is
   averaged out over each demonstration (:mod:`imitrec.denoising`).
-* ``drop_unobserved_yaw=True`` -- a tracked point (the pbdlib drawings) has no
-  orientation; its yaw relative to a turning frame only mirrors that frame's
-  rotation and made every frame look uncertain.
+* ``drop_unobserved_yaw`` stays off: dropping the yaw of a point without
+  orientation (pbdlib's drawings) measured no gain once the bins are scaled.
 * ``grasp_prior=True`` -- the grasp seen in the new scene is a single noisy marker
   observation; it is fused with the demonstrations' grasps by precision.
 """
@@ -48,7 +47,7 @@ class RobustWhatToImitate(WhatToImitate):
         context_weight: float = 1.0,
         neighbours: int = 3,
         denoise: bool = True,
-        drop_unobserved_yaw: bool = True,
+        drop_unobserved_yaw: bool = False,
         grasp_prior: bool = True,
     ):
         super().__init__(
