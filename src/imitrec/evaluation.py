@@ -43,6 +43,7 @@ class CountResult:
     templates: dict[str, int]
     seconds: float
     physical_successes: int | None = None
+    physical_trials: int = 0
 
     @property
     def success_rate(self) -> float:
@@ -57,7 +58,8 @@ class CountResult:
             "seconds": round(self.seconds, 3),
         }
         if self.physical_successes is not None:
-            out["physical_success_rate"] = self.physical_successes / self.trials
+            out["physical_success_rate"] = self.physical_successes / self.physical_trials
+            out["physical_trials"] = self.physical_trials
         return out
 
 
@@ -113,23 +115,28 @@ def run_chunk(
     pool: DemonstrationSet,
     indices: np.ndarray,
     cases: list,
-    physics: bool = False,
+    physics: bool | list[bool] = False,
 ) -> list[tuple[bool, str, bool | None]]:
-    """Fit once on ``pool[indices]`` and decide every case: ``(success, template, physical)``."""
+    """Fit once on ``pool[indices]`` and decide every case: ``(success, template, physical)``.
+
+    ``physics`` (one flag, or one per case) says which cases are also executed in
+    MuJoCo; ``physical`` is ``None`` for the others.
+    """
     from .sim import get_scenario
 
     scenario = get_scenario(scenario_name)
     estimator = make_estimator(method, scenario, params).fit(subset(pool, indices))
+    flags = physics if isinstance(physics, list) else [physics] * len(cases)
     out = []
-    for case in cases:
+    for case, execute in zip(cases, flags, strict=True):
         try:
             decision = estimator.reproduce(case.scene)
         except InputError:
-            out.append((False, NO_DECISION, False if physics else None))
+            out.append((False, NO_DECISION, False if execute else None))
             continue
         ok = bool(scenario.success(case, decision.goal))
         physical = None
-        if physics:
+        if execute:
             from .physics import physical_success
 
             physical = bool(physical_success(scenario, case, decision))
@@ -145,6 +152,11 @@ class Spec:
     method: str
     params: dict[str, Any] = field(default_factory=dict)
     demo_counts: list[int] | None = None
+    #: Execute in MuJoCo only the first ``physics_trials`` trials (None: as ``physics``
+    #: of :func:`evaluate_many` says, every trial or none) ...
+    physics_trials: int | None = None
+    #: ... of these demo counts (None: every count).
+    physics_counts: list[int] | None = None
 
 
 def draw(scenario, trials: int, seed: int):
@@ -185,19 +197,25 @@ def evaluate_many(
         if spec.scenario not in drawn:
             drawn[spec.scenario] = draw(scenario, trials, seed)
         pool, cases = drawn[spec.scenario]
+        limit = (
+            spec.physics_trials if spec.physics_trials is not None else (trials if physics else 0)
+        )
         for n in counts:
+            executed = spec.physics_counts is None or n in spec.physics_counts
             for j in range(n_subsets):
-                members = [cases[t] for t in range(j, trials, n_subsets)]
+                chosen = list(range(j, trials, n_subsets))
+                members = [cases[t] for t in chosen]
+                flags = [executed and t < limit for t in chosen]
                 indices = subset_indices(seed, scenario.pool_size, n, j)
                 jobs.append(
-                    (s, n, (spec.scenario, spec.method, spec.params, pool, indices, members))
+                    (s, n, (spec.scenario, spec.method, spec.params, pool, indices, members, flags))
                 )
 
     started = time.perf_counter()
     outputs: list = []
     if n_jobs == 1:
         for job in jobs:
-            outputs.append(run_chunk(*job[2], physics))
+            outputs.append(run_chunk(*job[2]))
             if progress:
                 progress(len(job[2][5]))
     else:
@@ -205,7 +223,7 @@ def evaluate_many(
 
         runner = Parallel(n_jobs=n_jobs, return_as="generator")
         for job, result in zip(
-            jobs, runner(delayed(run_chunk)(*job[2], physics) for job in jobs), strict=True
+            jobs, runner(delayed(run_chunk)(*job[2]) for job in jobs), strict=True
         ):
             outputs.append(result)
             if progress:
@@ -221,6 +239,7 @@ def evaluate_many(
                 r for job, out in zip(jobs, outputs, strict=True) if job[:2] == (s, n) for r in out
             ]
             templates = Counter(template for _, template, _ in rows)
+            executed = [p for _, _, p in rows if p is not None]
             evaluation.results.append(
                 CountResult(
                     demos=n,
@@ -228,7 +247,8 @@ def evaluate_many(
                     successes=sum(ok for ok, _, _ in rows),
                     templates=dict(sorted(templates.items(), key=lambda kv: (-kv[1], kv[0]))),
                     seconds=elapsed * len(rows) / max(1, total),
-                    physical_successes=sum(bool(p) for _, _, p in rows) if physics else None,
+                    physical_successes=sum(executed) if executed else None,
+                    physical_trials=len(executed),
                 )
             )
         evaluations.append(evaluation)

@@ -168,10 +168,11 @@ def _percent(value: float | None) -> str:
 def scenario_table(scenario, evaluations: list[Evaluation]) -> list[str]:
     """Markdown rows: demo count x method success rates, the paper's figure last."""
     methods = [e.method for e in evaluations]
-    physical = any(r.physical_successes is not None for e in evaluations for r in e.results)
+    executed = [e for e in evaluations if any(r.physical_successes is not None for r in e.results)]
+    physical = bool(executed)
     header = ["demos", *methods]
     if physical:
-        header += [f"{m} (physics)" for m in methods]
+        header += [f"{e.method} (physics)" for e in executed]
     header.append("paper (reported)")
     lines = ["| " + " | ".join(header) + " |", "|" + "---:|" * len(header)]
     for k, n in enumerate(evaluations[0].results):
@@ -179,10 +180,10 @@ def scenario_table(scenario, evaluations: list[Evaluation]) -> list[str]:
         row += [_percent(e.results[k].success_rate) for e in evaluations]
         if physical:
             row += [
-                _percent(e.results[k].physical_successes / e.results[k].trials)
+                _percent(e.results[k].physical_successes / e.results[k].physical_trials)
                 if e.results[k].physical_successes is not None
                 else ""
-                for e in evaluations
+                for e in executed
             ]
         row.append(_percent(scenario.paper_success.get(n.demos)))
         lines.append("| " + " | ".join(row) + " |")
@@ -208,8 +209,14 @@ def write_report(
     n_jobs: int = 1,
     physics: bool = False,
     pbdlib: str | Path | None = None,
+    physics_trials: int = 100,
+    physics_methods: tuple[str, ...] = ("paper", "robust"),
 ) -> Path:
     """Run the evaluation and write ``output/report.md``, ``results.json`` and figures.
+
+    With ``physics``, the first ``physics_trials`` trials of ``physics_methods`` at the
+    smallest and the largest demo count of every scenario are also executed in MuJoCo
+    (:mod:`imitrec.physics`): a physical success rate beside the geometric one.
 
     With ``pbdlib`` (a pbdlib-python ``.npy`` file of real human demonstrations),
     the report also holds a leave-one-out comparison on them
@@ -228,7 +235,14 @@ def write_report(
                 "--methods", "", f"unknown method {method!r} (known: {', '.join(sorted(known))})"
             )
     chosen = [get_scenario(name) for name in names]
-    specs = [Spec(s.name, m) for s in chosen for m in methods]
+    specs = []
+    for s in chosen:
+        for m in methods:
+            spec = Spec(s.name, m)
+            if physics:
+                spec.physics_trials = physics_trials if m in physics_methods else 0
+                spec.physics_counts = sorted({s.demo_counts[0], s.demo_counts[-1]})
+            specs.append(spec)
     total = sum(trials * len(s.demo_counts) for s in chosen) * len(methods)
     output = Path(output)
     output.mkdir(parents=True, exist_ok=True)

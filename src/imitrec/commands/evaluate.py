@@ -120,7 +120,7 @@ def evaluate_command(
         paper = sc.paper_success.get(r.demos)
         row = [str(r.demos), f"{100 * r.success_rate:.1f} %"]
         if physics:
-            row.append(f"{100 * r.physical_successes / r.trials:.1f} %")
+            row.append(f"{100 * r.physical_successes / r.physical_trials:.1f} %")
         row += [
             f"{100 * paper:.1f} %" if paper is not None else "",
             ", ".join(f"{k} {v}" for k, v in r.templates.items()),
@@ -144,6 +144,12 @@ def paper_command(
     physics: bool = typer.Option(
         False, "--physics", help="Add physical success from MuJoCo (imitrec[sim])."
     ),
+    physics_trials: int = typer.Option(
+        100,
+        "--physics-trials",
+        help="With --physics: how many trials of paper and robust, at the smallest and "
+        "largest demo count, are executed in MuJoCo.",
+    ),
     pbdlib: Path = typer.Option(
         None,
         "--pbdlib",
@@ -166,5 +172,6 @@ def paper_command(
         n_jobs=n_workers(jobs),
         physics=physics,
         pbdlib=pbdlib,
+        physics_trials=physics_trials,
     )
     typer.echo(f"wrote {path}")
