@@ -161,19 +161,31 @@ class FeatureTable:
         declarations); properties do not change over time.
         """
         poses = np.asarray(poses, dtype=float)
-        out = np.full(poses.shape[:-2] + (len(self.features),), np.nan)
+        used = matrix_from_pose(poses[..., self._used, :]) if len(self._pose_columns) else None
+        present = ~pose_is_missing(poses) if self._property_columns else None
+        return self._values(poses.shape[:-2], used, present, properties)
+
+    def values_from_matrices(
+        self, matrices: np.ndarray, properties: dict | None = None
+    ) -> np.ndarray:
+        """:meth:`values` from homogeneous matrices ``(..., E, 4, 4)`` (NaN where missing)."""
+        present = ~np.isnan(matrices[..., :3, 3]).any(axis=-1)
+        used = matrices[..., self._used, :, :]
+        return self._values(matrices.shape[:-3], used, present, properties)
+
+    def _values(self, shape, used, present, properties) -> np.ndarray:
+        out = np.full(shape + (len(self.features),), np.nan)
         if len(self._pose_columns):
-            matrices = matrix_from_pose(poses[..., self._used, :])
             # only the ordered pairs some feature needs: T_b^-1 T_a
-            relative = invert_matrix(matrices[..., self._b, :, :]) @ matrices[..., self._a, :, :]
+            relative = invert_matrix(used[..., self._b, :, :]) @ used[..., self._a, :, :]
             components = pose_feature_components(relative)
             out[..., self._pose_columns] = components[..., self._pair, self._c]
-        present = ~pose_is_missing(poses) if self._property_columns else None
         for column in self._property_columns:
             value = self._property_values[column]
             if properties is not None:
                 f = self.features[column]
-                value = properties.get(f.entity, {}).get(f.function.removeprefix("property:"), value)
+                key = f.function.removeprefix("property:")
+                value = properties.get(f.entity, {}).get(key, value)
             code = self._property_code(column, value)
             out[..., column] = np.where(present[..., self._entity_index[column]], code, np.nan)
         return out

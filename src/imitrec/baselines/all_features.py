@@ -19,12 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.spatial.transform import Rotation
 
 from ..features import ANGLE, Feature, FeatureTable
 from ..histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH, Quantisation
 from ..methods import register
-from ..poses import compose, pose_is_missing, wrap_angle
+from ..poses import matrix_from_pose, pose_from_matrix, pose_is_missing, wrap_angle
 from ..reproduction import demonstration_distances, start_spread
 from ..scene import Scene
 from .common import Baseline
@@ -110,23 +109,30 @@ class AllFeatures(Baseline):
         g = self.entity_index_[self.gripper_]
         held, grasp = self.held_grasp(poses)
         h = None if held is None else self.entity_index_[held]
-        base = Rotation.from_quat(initial[3:])
+        # the residuals run many times per goal: on matrices, converted once
+        scene = matrix_from_pose(poses)
+        base = matrix_from_pose(initial)[:3, :3]
+        grasp = None if grasp is None else matrix_from_pose(grasp)
         angle = self.kinds_[columns] == ANGLE
 
-        def pose_of(params):
-            rotation = Rotation.from_euler("z", params[3]) * base
-            return np.concatenate([params[:3], rotation.as_quat()])
+        def gripper_of(params):
+            """The gripper at ``params[:3]``, turned by ``params[3]`` about z from ``base``."""
+            c, s = np.cos(params[3]), np.sin(params[3])
+            out = np.eye(4)
+            out[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ base
+            out[:3, 3] = params[:3]
+            return out
 
         def residuals(params):
-            trial = poses.copy()
-            trial[g] = pose_of(params)
+            trial = scene.copy()
+            trial[g] = gripper_of(params)
             if h is not None:
-                trial[h] = compose(trial[g], grasp)
-            values = self.goal_table_.values(trial)[keep]
+                trial[h] = trial[g] @ grasp
+            values = self.goal_table_.values_from_matrices(trial)[keep]
             diff = values - self.target_[columns]
             diff[angle] = wrap_angle(diff[angle])
             return np.nan_to_num(diff / self.widths_[columns])
 
         fit = least_squares(residuals, np.concatenate([initial[:3], [0.0]]), x_scale="jac")
-        goal = pose_of(fit.x)
+        goal = pose_from_matrix(gripper_of(fit.x))
         return initial if pose_is_missing(goal) else goal
