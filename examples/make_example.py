@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from imitrec.files import save_demonstrations, scene_to_dict, write_atomic, dumps
+from imitrec.files import dumps, save_demonstrations, scene_to_dict, write_atomic
 from imitrec.poses import compose, pose_from_xyz_yaw
 from imitrec.scene import Demonstration, DemonstrationSet, Entity, Scene
 

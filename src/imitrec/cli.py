@@ -30,13 +30,15 @@ def fail(error: InputError | str) -> None:
 
 
 def _register() -> None:
-    from .commands import reproduce  # noqa: F401
-    from .commands import recordings  # noqa: F401
-    from .commands import simulate  # noqa: F401
-    from .commands import evaluate  # noqa: F401
-    from .commands import show  # noqa: F401
-    from .commands import leave_one_out  # noqa: F401
-    from .commands import sweep  # noqa: F401
+    from .commands import (
+        evaluate,  # noqa: F401
+        leave_one_out,  # noqa: F401
+        recordings,  # noqa: F401
+        reproduce,  # noqa: F401
+        show,  # noqa: F401
+        simulate,  # noqa: F401
+        sweep,  # noqa: F401
+    )
 
 
 @app.callback()

@@ -151,7 +151,10 @@ PLAIN_CONDITIONS: dict[str, Condition] = {
 
 
 def condition_from_spec(spec) -> Condition:
-    """A condition from its declarative form: a name, ``{name: {options}}`` or ``"module:function"``."""
+    """A condition from its declarative form.
+
+    A name, ``{name: {options}}`` or ``"module:function"``.
+    """
     if isinstance(spec, str):
         if spec in PLAIN_CONDITIONS:
             return PLAIN_CONDITIONS[spec]
@@ -181,7 +184,10 @@ def condition_from_spec(spec) -> Condition:
 
 @dataclass(frozen=True)
 class Rule:
-    """A relevance function: applies to some templates (``None``: all), true iff all conditions hold."""
+    """A relevance function: applies to some templates (``None``: all).
+
+    True iff all its conditions hold.
+    """
 
     templates: tuple[str, ...] | None
     conditions: tuple[Condition, ...]
@@ -217,7 +223,7 @@ def expert_from_dict(data: dict) -> Expert:
         if templates != "*" and not (
             isinstance(templates, list) and all(isinstance(t, str) for t in templates)
         ):
-            raise ValueError(f"rules[{r}].templates: expected \"*\" or a list of template names")
+            raise ValueError(f'rules[{r}].templates: expected "*" or a list of template names')
         templates = None if templates == "*" else tuple(templates)
         when = rule.get("when") or []
         if not isinstance(when, list):

@@ -32,7 +32,8 @@ def explain_decision(estimator, decision, scene, console: Console | None = None)
             table.add_row(candidate.label(), *marks, "yes" if row.any() else "no")
         console.print(table)
     ranked = Table(
-        title=f"Candidates for {scene.source}{' ' + scene.where if scene.where else ''}, best first "
+        title=f"Candidates for {scene.source}{' ' + scene.where if scene.where else ''}, "
+        "best first "
         "(β = -2 ln p - α L ln|D|, Eq. 10)",
         title_justify="left",
     )
@@ -51,17 +52,21 @@ def explain_decision(estimator, decision, scene, console: Console | None = None)
         )
         style = "bold green" if rank == 1 else None
         ranked.add_row(
-            str(rank), c.label(), f"{c.score:.2f}", f"{c.log_likelihood:.2f}", str(c.dimensions),
-            features, style=style,
+            str(rank),
+            c.label(),
+            f"{c.score:.2f}",
+            f"{c.log_likelihood:.2f}",
+            str(c.dimensions),
+            features,
+            style=style,
         )
     console.print(ranked)
     binding = ", ".join(f"{k}={v}" for k, v in decision.binding.items())
     console.print(
-        f"[bold]Decision[/bold] ({decision.method}): [green]{decision.template}[/green] ({binding}), "
+        f"[bold]Decision[/bold] ({decision.method}): "
+        f"[green]{decision.template}[/green] ({binding}), "
         f"score {decision.score:.2f}, reproducing [bold]{decision.demonstration}[/bold]"
     )
     for name, pose in decision.goal.items():
         console.print(f"  goal of {name}: {_pose_text(pose)}")
-    console.print(
-        f"  trajectory: {len(decision.times)} samples over {decision.times[-1]:.2f} s"
-    )
+    console.print(f"  trajectory: {len(decision.times)} samples over {decision.times[-1]:.2f} s")

@@ -44,5 +44,5 @@ def make_method(name: str, **params):
     """A fresh, unfitted estimator of the method ``name``; ``KeyError`` if unknown."""
     _load()
     cls = METHODS[name]
-    accepted = getattr(cls, "__init__").__code__.co_varnames
+    accepted = cls.__init__.__code__.co_varnames
     return cls(**{k: v for k, v in params.items() if k in accepted and v is not None})

@@ -48,8 +48,9 @@ class Baseline:
         distance = np.nansum((diff**2).sum(axis=-1), axis=1)
         names = [d.name for d in self.demonstrations_.demonstrations]
         best = np.round(distance, 12).min()
-        return min((k for k in range(len(names)) if round(distance[k], 12) == best),
-                   key=lambda k: names[k])
+        return min(
+            (k for k in range(len(names)) if round(distance[k], 12) == best), key=lambda k: names[k]
+        )
 
     def decide(self, scene: Scene, poses: np.ndarray, k: int, gripper_goal: np.ndarray) -> Decision:
         """A decision reproducing demonstration ``k`` towards ``gripper_goal``."""

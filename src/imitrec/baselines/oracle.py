@@ -34,5 +34,7 @@ class Oracle(WhatToImitate):
                 self._fit_features()
                 return self
         raise InputError(
-            demonstrations.source, "", f"the oracle's candidate {self.template}{wanted} does not exist"
+            demonstrations.source,
+            "",
+            f"the oracle's candidate {self.template}{wanted} does not exist",
         )

@@ -52,7 +52,9 @@ class TaskParameterizedGaussian(Baseline):
         m = self.entity_index_[self.moving_]
         end = self.end_poses_
         self.frames_ = [
-            j for j, name in enumerate(self.entity_names_) if name not in (self.gripper_, self.moving_)
+            j
+            for j, name in enumerate(self.entity_names_)
+            if name not in (self.gripper_, self.moving_)
             and self.demonstrations_.entity(name).kind != "end_effector"
         ]
         self.means_, self.covariances_, self.usable_ = [], [], []

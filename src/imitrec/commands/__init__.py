@@ -10,7 +10,8 @@ import typer
 METHOD = typer.Option(
     "robust",
     "--method",
-    help="robust (the default: the paper's method improved) | paper (faithful) | all-features | nearest | tpgmm.",
+    help="robust (the default: the paper's method improved) | paper (faithful) | "
+    "all-features | nearest | tpgmm.",
 )
 ALPHA = typer.Option(
     None, "--alpha", help="Weight of the reward for more features in Eq. (10) [default: 0.5]."

@@ -13,12 +13,18 @@ from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS, METHOD, build_method
 
 @app.command("reproduce")
 def reproduce(
-    demos: Path = typer.Argument(..., help="Demonstrations file (imitrec/demonstrations@1, JSON or YAML)."),
+    demos: Path = typer.Argument(
+        ..., help="Demonstrations file (imitrec/demonstrations@1, JSON or YAML)."
+    ),
     scene: str = typer.Argument(
-        ..., help="Scene file, JSON Lines file of scenes (.jsonl), or - for scenes on standard input."
+        ...,
+        help="Scene file, JSON Lines file of scenes (.jsonl), or - for scenes on standard input.",
     ),
     output: Path = typer.Option(
-        None, "-o", "--output", help="Write the decisions here (one JSON per line) instead of stdout."
+        None,
+        "-o",
+        "--output",
+        help="Write the decisions here (one JSON per line) instead of stdout.",
     ),
     explain: bool = typer.Option(
         False, "--explain", help="Print a readable explanation instead of JSON."
