@@ -109,30 +109,43 @@ class AllFeatures(Baseline):
         g = self.entity_index_[self.gripper_]
         held, grasp = self.held_grasp(poses)
         h = None if held is None else self.entity_index_[held]
-        # the residuals run many times per goal: on matrices, converted once
+        # the residuals run many times per goal: on matrices, converted once, and for
+        # every finite-difference step of the Jacobian in one batch (``workers``)
         scene = matrix_from_pose(poses)
         base = matrix_from_pose(initial)[:3, :3]
         grasp = None if grasp is None else matrix_from_pose(grasp)
         angle = self.kinds_[columns] == ANGLE
 
         def gripper_of(params):
-            """The gripper at ``params[:3]``, turned by ``params[3]`` about z from ``base``."""
-            c, s = np.cos(params[3]), np.sin(params[3])
-            out = np.eye(4)
-            out[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ base
-            out[:3, 3] = params[:3]
+            """Grippers ``(N, 4, 4)`` at ``params[:, :3]``, turned by ``params[:, 3]`` about z."""
+            c, s = np.cos(params[:, 3]), np.sin(params[:, 3])
+            turn = np.zeros((len(params), 3, 3))
+            turn[:, 0, 0], turn[:, 0, 1], turn[:, 1, 0], turn[:, 1, 1] = c, -s, s, c
+            turn[:, 2, 2] = 1.0
+            out = np.zeros((len(params), 4, 4))
+            out[:, :3, :3] = turn @ base
+            out[:, :3, 3] = params[:, :3]
+            out[:, 3, 3] = 1.0
             return out
 
-        def residuals(params):
-            trial = scene.copy()
-            trial[g] = gripper_of(params)
+        def residuals_of(params):
+            """Residuals ``(N, K)`` of parameter vectors ``(N, 4)``."""
+            trial = np.repeat(scene[None], len(params), axis=0)
+            trial[:, g] = gripper_of(params)
             if h is not None:
-                trial[h] = trial[g] @ grasp
-            values = self.goal_table_.values_from_matrices(trial)[keep]
+                trial[:, h] = trial[:, g] @ grasp
+            values = self.goal_table_.values_from_matrices(trial)[:, keep]
             diff = values - self.target_[columns]
-            diff[angle] = wrap_angle(diff[angle])
-            return np.nan_to_num(diff / self.widths_[columns])
+            diff[:, angle] = wrap_angle(diff[:, angle])
+            diff /= self.widths_[columns]
+            diff[np.isnan(diff)] = 0.0
+            return diff
 
-        fit = least_squares(residuals, np.concatenate([initial[:3], [0.0]]), x_scale="jac")
-        goal = pose_from_matrix(gripper_of(fit.x))
+        fit = least_squares(
+            lambda params: residuals_of(params[None])[0],
+            np.concatenate([initial[:3], [0.0]]),
+            x_scale="jac",
+            workers=lambda _, steps: list(residuals_of(np.array(list(steps)))),
+        )
+        goal = pose_from_matrix(gripper_of(fit.x[None])[0])
         return initial if pose_is_missing(goal) else goal
