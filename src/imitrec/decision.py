@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -87,6 +87,39 @@ class LazyCandidates(Sequence):
         return list, (self._list(),)
 
 
+class LazyTrajectory(Mapping):
+    """A decision's trajectory (entity -> poses ``(T, 7)``), mapped and warped on first use.
+
+    The evaluation judges the goal only; the trajectory is built when someone reads
+    it.  ``build`` is called at most once.  Pickles as a plain dict.
+    """
+
+    def __init__(self, build: Callable[[], dict[str, np.ndarray]]):
+        self._build: Callable[[], dict[str, np.ndarray]] | None = build
+        self._items: dict[str, np.ndarray] | None = None
+
+    def _dict(self) -> dict[str, np.ndarray]:
+        if self._items is None:
+            self._items = dict(self._build())
+            self._build = None
+        return self._items
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._dict()[name]
+
+    def __iter__(self):
+        return iter(self._dict())
+
+    def __len__(self) -> int:
+        return len(self._dict())
+
+    def __repr__(self) -> str:
+        return repr(self._dict())
+
+    def __reduce__(self):
+        return dict, (self._dict(),)
+
+
 @dataclass
 class Decision:
     """The decision for one scene.
@@ -97,8 +130,9 @@ class Decision:
         The goal pose of the end effector (and of the held object).
     times : ndarray, shape (T,)
         Seconds from the start of the reproduction.
-    trajectory : dict of str to ndarray, shape (T, 7)
-        Per moving entity, its pose along the reproduced trajectory.
+    trajectory : mapping of str to ndarray, shape (T, 7)
+        Per moving entity, its pose along the reproduced trajectory (a dict, or
+        :class:`LazyTrajectory` built on first use).
     candidates : sequence of CandidateScore
         Every candidate scored, best first; ``candidates[0]`` is the choice (a
         list, or :class:`LazyCandidates` built on first use).
@@ -111,7 +145,7 @@ class Decision:
     demonstration: str
     goal: dict[str, np.ndarray]
     times: np.ndarray
-    trajectory: dict[str, np.ndarray]
+    trajectory: Mapping[str, np.ndarray]
     candidates: Sequence[CandidateScore]
     extra: dict[str, Any] = field(default_factory=dict)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .decision import CandidateScore, Decision, FeatureScore, LazyCandidates
+from .decision import CandidateScore, Decision, FeatureScore, LazyCandidates, LazyTrajectory
 from .denoising import denoise
 from .errors import InputError
 from .experts import ExpertContext, rating_matrix
@@ -45,6 +45,7 @@ from .reproduction import (
     map_goal_matrix,
     map_trajectory_matrix,
     nearest_demonstration,
+    seen_samples,
     start_spread,
 )
 from .scene import DemonstrationSet, Scene, scene_poses
@@ -481,19 +482,22 @@ class WhatToImitate:
                     gripper_goal = held_goal @ invert_matrix(grasp)
                 else:
                     held_goal = gripper_goal @ grasp
-        times, track = map_trajectory_matrix(
-            mappings,
-            weights,
-            demo.times,
-            self.tracks_[gripper_name][k],
-            scene_matrices[idx[gripper_name]],
-            gripper_goal,
-        )
         goal = {gripper_name: pose_from_matrix(gripper_goal)}
-        trajectory = {gripper_name: pose_from_matrix(track)}
         if held_goal is not None:
             goal[held_name] = pose_from_matrix(held_goal)
-            trajectory[held_name] = pose_from_matrix(track @ grasp)
+        demo_track = self.tracks_[gripper_name][k]
+        times = demo.times[seen_samples(demo_track)]
+
+        def trajectory():  # built when it is read (the evaluation only judges goals)
+            current = scene_matrices[idx[gripper_name]]
+            _, track = map_trajectory_matrix(
+                mappings, weights, demo.times, demo_track, current, gripper_goal
+            )
+            out = {gripper_name: pose_from_matrix(track)}
+            if held_goal is not None:
+                out[held_name] = pose_from_matrix(track @ grasp)
+            return out
+
         candidates = LazyCandidates(lambda: self.candidate_scores(scored))
         return Decision(
             method=self.name,
@@ -502,8 +506,8 @@ class WhatToImitate:
             score=float(scored["beta"][c]),
             demonstration=demo.name,
             goal=goal,
-            times=times,
-            trajectory=trajectory,
+            times=times - times[0],
+            trajectory=LazyTrajectory(trajectory),
             candidates=candidates,
         )
 

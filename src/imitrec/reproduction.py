@@ -284,10 +284,15 @@ def map_trajectory_matrix(
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`map_trajectory` on matrices: ``mappings`` ``(K, 4, 4)``, the track
     ``(T, 4, 4)`` (NaN where unseen), the current gripper and its goal ``(4, 4)``."""
-    seen = ~np.isnan(gripper_track[:, :3, 3]).any(axis=1)
+    seen = seen_samples(gripper_track)
     times, gripper_track = times[seen], gripper_track[seen]
     fused = weighted_mean_matrix(mappings[:, None] @ gripper_track[None], weights)
     return times - times[0], warp_matrix(fused, times, current_gripper, gripper_goal)
+
+
+def seen_samples(track: np.ndarray) -> np.ndarray:
+    """The samples ``(T,)`` of a track of matrices ``(T, 4, 4)`` where the entity was seen."""
+    return ~np.isnan(track[:, :3, 3]).any(axis=1)
 
 
 def grasp_in_scene(gripper: np.ndarray, held: np.ndarray) -> np.ndarray:
