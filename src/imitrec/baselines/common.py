@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..decision import Decision
+from ..decision import Decision, LazyTrajectory
 from ..errors import InputError
 from ..held import HeldDetection
 from ..poses import compose, pose_is_missing
@@ -63,14 +63,20 @@ class Baseline:
         track = demo.poses[self.gripper_]
         seen = ~pose_is_missing(track)
         times = demo.times[seen]
-        moved = warp(track[seen], times, current, gripper_goal)
         goal = {self.gripper_: gripper_goal}
-        trajectory = {self.gripper_: moved}
         held = self.held_.get(self.gripper_)
+        grasp = None
         if held is not None and not pose_is_missing(poses[self.entity_index_[held]]):
             grasp = grasp_in_scene(current, poses[self.entity_index_[held]])
             goal[held] = compose(gripper_goal, grasp)
-            trajectory[held] = compose(moved, grasp)
+
+        def trajectory():  # built when it is read (the evaluation only judges goals)
+            moved = warp(track[seen], times, current, gripper_goal)
+            out = {self.gripper_: moved}
+            if grasp is not None:
+                out[held] = compose(moved, grasp)
+            return out
+
         return Decision(
             method=self.name,
             template=self.name,
@@ -79,7 +85,7 @@ class Baseline:
             demonstration=demo.name,
             goal=goal,
             times=times - times[0],
-            trajectory=trajectory,
+            trajectory=LazyTrajectory(trajectory),
             candidates=[],
         )
 
