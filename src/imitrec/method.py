@@ -258,16 +258,31 @@ class WhatToImitate:
         """Context features: every other object's pose relative to each candidate frame."""
         demos = self.demonstrations_
         objects = [n for n, e in demos.entities.items() if e.kind == "object"]
-        per_candidate = []
-        for candidate in self.candidates_:
-            others = [o for o in objects if o not in candidate.entities]
-            per_candidate.append(
-                [Feature(c, o, f) for f in candidate.frames for o in others for c in POSE_KINDS]
-            )
-        union = sorted({f for group in per_candidate for f in group})
-        column = {f: i for i, f in enumerate(union)}
+        object_index = {o: i for i, o in enumerate(objects)}
+        frames = sorted({f for c in self.candidates_ for f in c.frames})
+        frame_index = {f: i for i, f in enumerate(frames)}
+        # per candidate: its frames, and the objects that are not its entities
+        candidate_frames = [[frame_index[f] for f in c.frames] for c in self.candidates_]
+        others = np.ones((len(self.candidates_), len(objects)), dtype=bool)
+        for c, candidate in enumerate(self.candidates_):
+            others[c, [object_index[n] for n in candidate.entities if n in object_index]] = False
+        used = np.zeros((len(frames), len(objects)), dtype=bool)
+        for c, mine in enumerate(candidate_frames):
+            used[mine] |= others[c]
+        union = sorted(
+            Feature(kind, objects[o], frames[f])
+            for f, o in np.argwhere(used)
+            for kind in POSE_KINDS
+        )
+        # column of (frame, object, kind) in the union; a candidate's columns in the order
+        # frame, object, kind
+        grid = np.full((len(frames), len(objects), len(POSE_KINDS)), -1, dtype=int)
+        for i, f in enumerate(union):
+            grid[frame_index[f.reference], object_index[f.entity], POSE_KINDS.index(f.function)] = i
         self.context_features_ = union
-        self.context_columns_ = [np.array([column[f] for f in g], dtype=int) for g in per_candidate]
+        self.context_columns_ = [
+            grid[mine][:, others[c]].ravel() for c, mine in enumerate(candidate_frames)
+        ]
         self.context_table_ = FeatureTable(union, self.entity_names_, {})
         self.context_start_ = self.context_table_.values(self.start_poses_)
         self.context_widths_ = self.quantisation_.widths(self.context_table_.kind_array)
