@@ -157,9 +157,13 @@ def on_table(outline: np.ndarray) -> bool:
 
 
 def _edge_normals(polygon: np.ndarray) -> np.ndarray:
-    edges = np.roll(polygon, -1, axis=0) - polygon
-    normals = np.stack([-edges[:, 1], edges[:, 0]], axis=1)
-    return normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    # (layouts test many pairs: plain indexing and ufuncs rather than roll, stack, norm)
+    edges = np.concatenate([polygon[1:], polygon[:1]]) - polygon
+    normals = edges[:, ::-1] * _PERPENDICULAR
+    return normals / np.sqrt((normals * normals).sum(axis=1, keepdims=True))
+
+
+_PERPENDICULAR = np.array([-1.0, 1.0])  # (x, y) -> (-y, x) after swapping the columns
 
 
 def separated(a: np.ndarray, b: np.ndarray, clearance: float = 0.0) -> bool:
@@ -168,7 +172,7 @@ def separated(a: np.ndarray, b: np.ndarray, clearance: float = 0.0) -> bool:
     Apart means: along some edge normal the gap between their projections is at
     least ``clearance`` (so their distance is at least ``clearance``).
     """
-    axes = np.vstack([_edge_normals(a), _edge_normals(b)])
+    axes = np.concatenate([_edge_normals(a), _edge_normals(b)])
     pa, pb = a @ axes.T, b @ axes.T
     gap = np.maximum(pa.min(axis=0) - pb.max(axis=0), pb.min(axis=0) - pa.max(axis=0))
     return bool((gap >= clearance).any())
