@@ -23,7 +23,7 @@ whose start bin equals ``bin(s*)``.  Everything is vectorised over features.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -49,6 +49,7 @@ class Quantisation:
 
     bin_length: float = DEFAULT_BIN_LENGTH
     bin_angle: float = DEFAULT_BIN_ANGLE
+    _widths: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if not (np.isfinite(self.bin_length) and self.bin_length > 0):
@@ -64,6 +65,13 @@ class Quantisation:
     def widths(self, kinds: np.ndarray) -> np.ndarray:
         """Bin width per feature ``(F,)`` (radians for angles, 1 for categories)."""
         kinds = np.asarray(kinds)
+        key = (kinds.shape, kinds.dtype.str, kinds.tobytes())
+        if key not in self._widths:  # the same kinds come at every decision
+            self._widths[key] = self._widths_of(kinds)
+            self._widths[key].flags.writeable = False
+        return self._widths[key]
+
+    def _widths_of(self, kinds: np.ndarray) -> np.ndarray:
         out = np.ones(kinds.shape)
         out[(kinds == LENGTH) | (kinds == NUMBER)] = self.bin_length
         out[kinds == ANGLE] = 2 * np.pi / self.angle_bins
@@ -159,9 +167,8 @@ def conditional_entropy(members: np.ndarray, same: np.ndarray) -> np.ndarray:
     """
     members = np.asarray(members, dtype=bool)
     n = members.sum(axis=-2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        weights = members / n[..., None, :]
-    return np.where(n > 0, weighted_entropy(np.nan_to_num(weights), same), np.nan) + 0.0
+    weights = members / np.maximum(n, 1)[..., None, :]  # all 0 where there is no member
+    return np.where(n > 0, weighted_entropy(weights, same), np.nan) + 0.0
 
 
 def weighted_entropy(weights: np.ndarray, same: np.ndarray) -> np.ndarray:
