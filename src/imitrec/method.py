@@ -375,25 +375,29 @@ class WhatToImitate:
         return self.reproduce_candidate(scene, scored, int(order[0]))
 
     def candidate_scores(self, scored) -> list[CandidateScore]:
+        # one FeatureScore per feature, shared by every candidate that has the feature
+        features = [
+            FeatureScore(name, entropy, fallback)
+            for name, entropy, fallback in zip(
+                self.feature_names_,
+                scored["entropy"].tolist(),
+                scored["fallback"].tolist(),
+                strict=True,
+            )
+        ]
+        beta, log_likelihood = scored["beta"].tolist(), scored["log_likelihood"].tolist()
+        dimensions = self.dimensions_.tolist()
         out = []
-        for c in scored["ranking"]:
+        for c in scored["ranking"].tolist():
             candidate = self.candidates_[c]
-            cols = self.candidate_columns_[c]
             out.append(
                 CandidateScore(
                     template=candidate.template.name,
                     binding={k: v for k, v in candidate.binding.items() if k != "robot"},
-                    score=float(scored["beta"][c]),
-                    log_likelihood=float(scored["log_likelihood"][c]),
-                    dimensions=int(self.dimensions_[c]),
-                    features=[
-                        FeatureScore(
-                            self.feature_names_[i],
-                            float(scored["entropy"][i]),
-                            bool(scored["fallback"][i]),
-                        )
-                        for i in cols
-                    ],
+                    score=beta[c],
+                    log_likelihood=log_likelihood[c],
+                    dimensions=dimensions[c],
+                    features=[features[i] for i in self.candidate_columns_[c].tolist()],
                     experts=self.candidate_experts_[c],
                 )
             )
