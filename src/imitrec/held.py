@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .poses import pose_is_missing, relative_pose
+from .poses import pose_is_missing, relative_pose, weighted_mean_pose
 from .scene import DemonstrationSet
 
 
@@ -125,9 +125,9 @@ class GraspPrior:
         position = (observed[:3] * w_obs[:3] + self.mean[:3] * w_prior[:3]) / (
             w_obs[:3] + w_prior[:3]
         )
-        rotations = Rotation.from_quat(np.stack([observed[3:], self.mean[3:]]))
-        rotation = rotations.mean(weights=[w_obs[3], w_prior[3]])
-        return np.concatenate([position, rotation.as_quat()])
+        both = np.stack([observed, self.mean])
+        rotation = weighted_mean_pose(both, np.array([w_obs[3], w_prior[3]]))[3:]
+        return np.concatenate([position, rotation])
 
 
 def grasp_prior(demos: DemonstrationSet, gripper: str, held: str) -> GraspPrior | None:
