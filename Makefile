@@ -29,7 +29,8 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check src tests benchmarks examples
 
 bench: $(STAMP)
-	$(BIN)/pytest benchmarks --benchmark-only -p no:cacheprovider
+	$(BIN)/pytest benchmarks --benchmark-only -p no:cacheprovider -s --benchmark-columns=min,median,max,rounds
+	$(BIN)/python benchmarks/scaling.py -o docs/performance-scaling.png
 
 clean:
 	rm -rf $(VENV) build *.egg-info
