@@ -221,10 +221,10 @@ def smoothed_weights(members: np.ndarray, valid: np.ndarray, smoothing: float) -
     valid = np.asarray(valid, dtype=float)
     n = members.sum(axis=-2, keepdims=True)
     n_all = valid.sum(axis=0, keepdims=True)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        prior = np.where(n_all > 0, valid / n_all, 0.0)
-        weights = (members + smoothing * prior) / (n + smoothing * (n_all > 0))
-    return np.nan_to_num(weights)
+    prior = valid / np.maximum(n_all, 1.0)  # 0 for a feature with no data
+    denominator = n + smoothing * (n_all > 0)
+    # (where the denominator is 0 the numerator is 0 too)
+    return (members + smoothing * prior) / np.where(denominator > 0, denominator, 1.0)
 
 
 def log_likelihood(entropies: np.ndarray, axis: int = -1) -> np.ndarray:

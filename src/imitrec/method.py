@@ -481,7 +481,8 @@ class WhatToImitate:
         mappings, (gripper_goal, held_goal) = goal_from(k)
         if self.neighbours > 1:
             finite = np.flatnonzero(np.isfinite(distances))
-            ranked = sorted(finite, key=lambda j: (round(distances[j], 12), self.demo_names_[j]))
+            rounded = np.round(distances, 12).tolist()
+            ranked = sorted(finite.tolist(), key=lambda j: (rounded[j], self.demo_names_[j]))
             anchor = (held_goal if uses_held else gripper_goal)[:3, 3]
             goals = []
             for j in ranked:
@@ -494,12 +495,12 @@ class WhatToImitate:
                 if len(goals) == self.neighbours:
                     break
             equal = np.ones(len(goals))
-            gripper_goal = weighted_mean_matrix(np.array([g for g, _ in goals]), equal)
-            if held_goal is not None:
-                if uses_held:
-                    held_goal = weighted_mean_matrix(np.array([h for _, h in goals]), equal)
-                    gripper_goal = held_goal @ invert_matrix(grasp)
-                else:
+            if uses_held:
+                held_goal = weighted_mean_matrix(np.array([h for _, h in goals]), equal)
+                gripper_goal = held_goal @ invert_matrix(grasp)
+            else:
+                gripper_goal = weighted_mean_matrix(np.array([g for g, _ in goals]), equal)
+                if held_goal is not None:
                     held_goal = gripper_goal @ grasp
         goal = {gripper_name: pose_from_matrix(gripper_goal)}
         if held_goal is not None:
