@@ -499,3 +499,36 @@ def test_without_the_coaster_only_the_robot_frame_explains_the_scene(capsys, tmp
         f"imitrec: {path}: poses: no candidate can explain this scene (missing: coaster)\n"
     )
     assert not out.exists()
+
+
+def test_worker_processes_give_the_same_decisions_in_order(capsys, tmp_path, monkeypatch):
+    import imitrec.commands.reproduce as command
+
+    monkeypatch.setattr(command, "CHUNK", 4)  # several chunks from a short file
+    scenes = [moved_scene_document(0.02 * (k % 5) - 0.05, 0.03 * (k % 7) - 0.1) for k in range(17)]
+    path = tmp_path / "scenes.jsonl"
+    path.write_text("\n".join(json.dumps(s) for s in scenes) + "\n", encoding="utf-8")
+    code, one, _ = run(capsys, "reproduce", DEMOS, path, "--jobs", "1")
+    assert code == 0
+    code, two, _ = run(capsys, "reproduce", DEMOS, path, "--jobs", "2")
+    assert code == 0 and two == one and len(two.splitlines()) == 17
+    code, _, _ = run(capsys, "reproduce", DEMOS, path, "--jobs", "2", "-o", tmp_path / "out.jsonl")
+    assert code == 0 and (tmp_path / "out.jsonl").read_text(encoding="utf-8") == one
+
+
+def test_worker_processes_stop_at_the_first_bad_line(capsys, tmp_path, monkeypatch):
+    import imitrec.commands.reproduce as command
+
+    monkeypatch.setattr(command, "CHUNK", 3)
+    lines = [json.dumps(moved_scene_document(0.01 * k, 0.0)) for k in range(10)]
+    lines[6] = json.dumps({**scene_document(), "frame": "map"})
+    path = tmp_path / "scenes.jsonl"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    results = [run(capsys, "reproduce", DEMOS, path, "--jobs", str(j)) for j in (1, 2)]
+    assert results[0] == results[1]  # the same six decisions, then the same one line
+    code, stdout, stderr = results[1]
+    assert code == 2 and len(stdout.splitlines()) == 6
+    assert re.search(r"scenes\.jsonl: line 7\.frame: frame 'map' differs", stderr)
+    out = tmp_path / "out.jsonl"
+    assert run(capsys, "reproduce", DEMOS, path, "--jobs", "2", "-o", out)[0] == 2
+    assert not out.exists()

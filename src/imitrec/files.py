@@ -232,6 +232,16 @@ def iter_scenes(path: str | Path) -> Iterator[Scene]:
     if not is_scene_stream(path):
         yield load_scene(path)
         return
+    source, lines = scene_lines(path)
+    for number, line in lines:
+        yield scene_from_line(line, source, number)
+
+
+def scene_lines(path: str | Path) -> tuple[str, Iterable[tuple[int, str]]]:
+    """The source name of a JSON Lines file (or ``-``) and its non-blank lines, numbered from 1.
+
+    Standard input is read lazily, a file at once.
+    """
     source = "<stdin>" if str(path) == "-" else str(path)
     if str(path) == "-":
         lines: Iterable[str] = sys.stdin
@@ -242,18 +252,21 @@ def iter_scenes(path: str | Path) -> Iterator[Scene]:
             raise InputError(source, "", "no such file") from None
         except (OSError, UnicodeDecodeError) as error:
             raise InputError(source, "", f"cannot read ({error})") from None
-    for number, line in enumerate(lines, start=1):
-        if not line.strip():
-            continue
-        try:
-            data = json.loads(line, parse_constant=_reject_constant)
-        except json.JSONDecodeError as error:
-            raise InputError(
-                source, f"line {number} column {error.colno}", f"broken JSON ({error.msg})"
-            ) from None
-        except ValueError as error:
-            raise InputError(source, f"line {number}", str(error)) from None
-        yield scene_from_dict(data, source, prefix=f"line {number}")
+    numbered = ((n, line) for n, line in enumerate(lines, start=1) if line.strip())
+    return source, numbered
+
+
+def scene_from_line(line: str, source: str, number: int) -> Scene:
+    """The scene on line ``number`` of the JSON Lines file ``source``."""
+    try:
+        data = json.loads(line, parse_constant=_reject_constant)
+    except json.JSONDecodeError as error:
+        raise InputError(
+            source, f"line {number} column {error.colno}", f"broken JSON ({error.msg})"
+        ) from None
+    except ValueError as error:
+        raise InputError(source, f"line {number}", str(error)) from None
+    return scene_from_dict(data, source, prefix=f"line {number}")
 
 
 # --------------------------------------------------------------------------- writing

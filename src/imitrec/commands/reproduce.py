@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from ..cli import app
+from ..errors import InputError
 from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS, METHOD, build_method
 
 
@@ -34,6 +35,13 @@ def reproduce(
     bin_length: float = BIN_LENGTH,
     bin_angle: float = BIN_ANGLE,
     experts: Path = EXPERTS,
+    jobs: int = typer.Option(
+        1,
+        "--jobs",
+        "-j",
+        help="Worker processes for a JSON Lines file (not for -); the output does not depend "
+        "on it.",
+    ),
 ) -> None:
     """The decision for a scene: which relations define the goal, the goal and a trajectory.
 
@@ -44,10 +52,22 @@ def reproduce(
     import json
 
     from ..explain import explain_decision
-    from ..files import iter_scenes, load_demonstrations, write_atomic
+    from ..files import is_scene_stream, iter_scenes, load_demonstrations, write_atomic
 
+    if jobs < 1:
+        raise InputError("--jobs", "", f"must be at least 1, got {jobs}")
     demonstrations = load_demonstrations(demos)
     estimator = build_method(method, alpha, bin_length, bin_angle, experts).fit(demonstrations)
+    if jobs > 1 and not explain and scene != "-" and is_scene_stream(scene):
+        setup = (demos, method, alpha, bin_length, bin_angle, experts)
+        chunks = _decide_in_parallel(setup, scene, jobs)
+        if output is None:
+            for text in chunks:
+                sys.stdout.write(text)
+                sys.stdout.flush()
+        else:
+            write_atomic(output, "".join(chunks) or "\n")  # as below: "\n" for no scene
+        return
     if output is None:
         for item in iter_scenes(scene):
             decision = estimator.reproduce(item)
@@ -64,3 +84,56 @@ def reproduce(
             explain_decision(estimator, decision, item)
         lines.append(json.dumps(decision.to_dict(), allow_nan=False))
     write_atomic(output, "\n".join(lines) + "\n")
+
+
+#: Scenes a worker decides per job: large enough to amortise the hand-over.
+CHUNK = 250
+
+
+def _decide_in_parallel(setup: tuple, path: str, jobs: int):
+    """The decisions' lines for the JSON Lines file ``path``, in order, from ``jobs`` processes.
+
+    Yields the text of one chunk of lines at a time; each worker fits the estimator
+    once (``setup`` holds the command's options).  After the chunk holding the first
+    bad line (up to that line), raises its :class:`InputError`.
+    """
+    from itertools import islice
+
+    from joblib import Parallel, delayed
+
+    from ..files import scene_lines
+
+    source, lines = scene_lines(path)
+    lines = iter(lines)
+    chunks = iter(lambda: list(islice(lines, CHUNK)), [])
+    runner = Parallel(n_jobs=jobs, return_as="generator")
+    for text, error in runner(delayed(_decide_chunk)(setup, source, chunk) for chunk in chunks):
+        yield text
+        if error is not None:
+            raise InputError(*error)
+
+
+_FITTED: dict = {}
+
+
+def _decide_chunk(setup: tuple, source: str, chunk: list[tuple[int, str]]):
+    """In a worker: the decisions of ``chunk`` (numbered lines) as text, and the first error
+    as ``(source, where, what)`` (the decisions before it are kept)."""
+    import json
+
+    from ..files import load_demonstrations, scene_from_line
+
+    if setup not in _FITTED:
+        demos, method, alpha, bin_length, bin_angle, experts = setup
+        estimator = build_method(method, alpha, bin_length, bin_angle, experts)
+        _FITTED.clear()
+        _FITTED[setup] = estimator.fit(load_demonstrations(demos))
+    estimator = _FITTED[setup]
+    out = []
+    try:
+        for number, line in chunk:
+            decision = estimator.reproduce(scene_from_line(line, source, number))
+            out.append(json.dumps(decision.to_dict(), allow_nan=False) + "\n")
+    except InputError as error:
+        return "".join(out), (error.source, error.where, error.what)
+    return "".join(out), None
