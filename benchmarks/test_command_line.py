@@ -49,21 +49,25 @@ def test_help_starts_fast(benchmark):
     benchmark.pedantic(run, args=("--help",), rounds=5, warmup_rounds=1)
 
 
+@pytest.mark.parametrize("jobs", [1, 2])
 @pytest.mark.parametrize("method", ["paper", "robust"])
-def test_jsonl_throughput(benchmark, scenes, method):
+def test_jsonl_throughput(benchmark, scenes, method, jobs):
     """``imitrec reproduce`` over 10,000 scenes; target: >= 5,000 decisions/s after start-up.
 
     Start-up is the time of the same command on one scene.
     """
     demos = scenes / "demos.json"
-    one = ("reproduce", demos, scenes / "one.jsonl", "--method", method, "-o", scenes / "one.out")
-    startup = min(run(*one) for _ in range(3))
-    every = ("reproduce", demos, scenes / "all.jsonl", "--method", method, "-o", scenes / "all.out")
+    options = ("--method", method, "--jobs", jobs)
+    startup = min(
+        run("reproduce", demos, scenes / "one.jsonl", *options, "-o", scenes / "one.out")
+        for _ in range(3)
+    )
+    every = ("reproduce", demos, scenes / "all.jsonl", *options, "-o", scenes / "all.out")
     elapsed = benchmark.pedantic(run, args=every, rounds=1, iterations=1)
     rate = 9999 / max(elapsed - startup, 1e-9)
     benchmark.extra_info.update(startup_s=round(startup, 3), decisions_per_s=round(rate))
     benchmark.extra_info["target"] = ">= 5000 decisions/s"
-    print(f"\n{method}: start-up {startup:.2f} s, {rate:.0f} decisions/s after start-up")
+    print(f"\n{method}, {jobs} job(s): start-up {startup:.2f} s, {rate:.0f} decisions/s after it")
 
 
 def test_paper_section_v(benchmark, tmp_path):
