@@ -52,9 +52,11 @@ class Feature:
     def kind(self, property_value=None) -> str:
         """``"length"``, ``"angle"``, ``"category"`` or ``"number"``."""
         if self.is_property:
-            return NUMBER if isinstance(property_value, int | float) and not isinstance(
-                property_value, bool
-            ) else CATEGORY
+            return (
+                NUMBER
+                if isinstance(property_value, int | float) and not isinstance(property_value, bool)
+                else CATEGORY
+            )
         return ANGLE if self.function == "yaw" else LENGTH
 
     def name(self, robot_frame: str) -> str:

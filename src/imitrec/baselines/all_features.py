@@ -40,7 +40,9 @@ def end_spread(end: np.ndarray, kinds: np.ndarray) -> np.ndarray:
 class AllFeatures(Baseline):
     name = "all-features"
 
-    def __init__(self, bin_length: float = DEFAULT_BIN_LENGTH, bin_angle: float = DEFAULT_BIN_ANGLE):
+    def __init__(
+        self, bin_length: float = DEFAULT_BIN_LENGTH, bin_angle: float = DEFAULT_BIN_ANGLE
+    ):
         self.bin_length = bin_length
         self.bin_angle = bin_angle
 
@@ -73,7 +75,11 @@ class AllFeatures(Baseline):
         held = self.held_.get(self.gripper_)
         moving = {self.gripper_} | ({held} if held else set())
         self.goal_columns_ = np.array(
-            [i for i, f in enumerate(self.features_) if f.entity in moving or f.reference in moving],
+            [
+                i
+                for i, f in enumerate(self.features_)
+                if f.entity in moving or f.reference in moving
+            ],
             dtype=int,
         )
         # the least-squares fit evaluates only the constraints on the moving entities
@@ -87,8 +93,11 @@ class AllFeatures(Baseline):
         usable = ~np.isnan(query)
         if usable.any():
             distances = demonstration_distances(
-                self.start_values_[:, usable], query[usable], self.kinds_[usable],
-                np.zeros(usable.sum()), self.spread_[usable],
+                self.start_values_[:, usable],
+                query[usable],
+                self.kinds_[usable],
+                np.zeros(usable.sum()),
+                self.spread_[usable],
             )
             names = [d.name for d in self.demonstrations_.demonstrations]
             from ..reproduction import nearest_demonstration
