@@ -49,8 +49,8 @@ def pose_is_missing(pose: np.ndarray) -> np.ndarray:
 # ``assume_valid=True`` (no re-orthogonalisation: 9 us instead of 38 us a call).
 
 
-def _batch(values: np.ndarray, width: int, shape: tuple, fill: np.ndarray):
-    """``values`` as a flat ``(N, *width)`` batch with missing rows replaced by ``fill``."""
+def _batch(values: np.ndarray, width: tuple, fill: np.ndarray):
+    """``values`` as a flat ``(N, *width)`` batch, missing (NaN) rows replaced by ``fill``."""
     flat = values.reshape((-1,) + width)
     missing = np.isnan(flat).reshape(len(flat), -1).any(axis=1)
     if missing.any():
@@ -62,30 +62,30 @@ def _batch(values: np.ndarray, width: int, shape: tuple, fill: np.ndarray):
 def matrix_from_quat(quat: np.ndarray) -> np.ndarray:
     """Rotation matrices ``(..., 3, 3)`` of quaternions ``(..., 4)``, scalar last; NaN stays."""
     q = np.asarray(quat, dtype=float)
-    flat, missing = _batch(q, (4,), q.shape, np.array([0.0, 0.0, 0.0, 1.0]))
+    flat, missing = _batch(q, (4,), np.array([0.0, 0.0, 0.0, 1.0]))
     out = Rotation.from_quat(flat).as_matrix()
     out[missing] = np.nan
     return out.reshape(q.shape[:-1] + (3, 3))
 
 
-def quat_from_matrix(matrix: np.ndarray) -> np.ndarray:
-    """Quaternions ``(..., 4)`` (scalar last) of rotation matrices ``(..., 3|4, 3|4)``."""
+def _from_matrix(matrix: np.ndarray, convert, width: int) -> np.ndarray:
+    """``convert(Rotation)`` ``(..., width)`` of rotation matrices ``(..., 3|4, 3|4)``."""
     matrix = np.asarray(matrix, dtype=float)
     shape = matrix.shape[:-2]
-    flat, missing = _batch(matrix[..., :3, :3], (3, 3), shape, np.eye(3))
-    out = Rotation.from_matrix(flat, assume_valid=True).as_quat()
+    flat, missing = _batch(matrix[..., :3, :3], (3, 3), np.eye(3))
+    out = convert(Rotation.from_matrix(flat, assume_valid=True))
     out[missing] = np.nan
-    return out.reshape(shape + (4,))
+    return out.reshape(shape + (width,))
+
+
+def quat_from_matrix(matrix: np.ndarray) -> np.ndarray:
+    """Quaternions ``(..., 4)`` (scalar last) of rotation matrices ``(..., 3|4, 3|4)``."""
+    return _from_matrix(matrix, Rotation.as_quat, 4)
 
 
 def rotvec_from_matrix(matrix: np.ndarray) -> np.ndarray:
     """Rotation vectors ``(..., 3)`` (axis times angle, in ``[0, pi]``) of rotation matrices."""
-    matrix = np.asarray(matrix, dtype=float)
-    shape = matrix.shape[:-2]
-    flat, missing = _batch(matrix[..., :3, :3], (3, 3), shape, np.eye(3))
-    out = Rotation.from_matrix(flat, assume_valid=True).as_rotvec()
-    out[missing] = np.nan
-    return out.reshape(shape + (3,))
+    return _from_matrix(matrix, Rotation.as_rotvec, 3)
 
 
 def matrix_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
