@@ -18,6 +18,7 @@ result depends on the seed only -- not on the number of worker processes.
 
 from __future__ import annotations
 
+import importlib.util
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -180,6 +181,9 @@ def evaluate_many(
 
     if trials < 1:
         raise InputError("--trials", "", f"must be at least 1, got {trials}")
+    wants_physics = physics or any(spec.physics_trials for spec in specs)
+    if wants_physics and importlib.util.find_spec("mujoco") is None:
+        raise InputError("--physics", "", "needs MuJoCo: pip install 'imitrec[sim]'")
     n_subsets = min(subsets, trials)
     drawn: dict[str, tuple] = {}
     jobs = []

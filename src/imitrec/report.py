@@ -307,7 +307,17 @@ def write_report(
         ]
         for scenario in chosen:
             lines += [f"### {scenario.name}", ""]
-            for start, settled in render_trials(scenario.name, output, seed, n=3, method=shown):
+            try:
+                pictures = render_trials(scenario.name, output, seed, n=3, method=shown)
+            except Exception as error:  # no offscreen OpenGL here (OSMesa or EGL)
+                lines += [
+                    f"(No pictures: MuJoCo could not render offscreen here -- {error}. "
+                    "Install Debian's `libosmesa6`; the physical success rates above do "
+                    "not need it.)",
+                    "",
+                ]
+                break
+            for start, settled in pictures:
                 lines.append(f"![start]({start.name}) ![settled]({settled.name})")
             lines.append("")
     loo_document = None
