@@ -445,6 +445,32 @@ class WhatToImitate:
         weights = np.asarray(weights, dtype=float)
         return weights if weights.sum() > 0 else np.ones_like(weights)
 
+    def neighbour_goal(self, goal_from, distances, gripper_goal, held_goal, grasp):
+        """The goal averaged over up to ``neighbours`` nearest demonstrations (``robust``).
+
+        Demonstrations are taken in order of ``distances`` (ties by name); one counts
+        only if its goal lands within two length bins of the nearest one's, so that
+        the two sides of a two-sided goal are never averaged.  With ``grasp`` (the
+        template moves the held object) the held object's goals are averaged and the
+        gripper follows; otherwise the gripper's.  Matrices ``(4, 4)`` in and out.
+        """
+        moved = 1 if grasp is not None else 0
+        anchor = (held_goal if grasp is not None else gripper_goal)[:3, 3]
+        finite = np.flatnonzero(np.isfinite(distances))
+        rounded = np.round(distances, 12).tolist()
+        ranked = sorted(finite.tolist(), key=lambda j: (rounded[j], self.demo_names_[j]))
+        agreeing = []
+        for j in ranked:
+            goal = goal_from(j)[1][moved]
+            if np.linalg.norm(goal[:3, 3] - anchor) <= 2 * self.bin_length_:
+                agreeing.append(goal)
+            if len(agreeing) == self.neighbours:
+                break
+        mean = weighted_mean_matrix(np.array(agreeing), np.ones(len(agreeing)))
+        if grasp is not None:
+            return mean @ invert_matrix(grasp), mean
+        return mean, held_goal
+
     def reproduce_candidate(self, scene: Scene, scored, c: int) -> Decision:
         """Reproduce candidate ``c`` (an index into ``candidates_``) in ``scene``."""
         candidate = self.candidates_[c]
@@ -480,28 +506,11 @@ class WhatToImitate:
 
         mappings, (gripper_goal, held_goal) = goal_from(k)
         if self.neighbours > 1:
-            finite = np.flatnonzero(np.isfinite(distances))
-            rounded = np.round(distances, 12).tolist()
-            ranked = sorted(finite.tolist(), key=lambda j: (rounded[j], self.demo_names_[j]))
-            anchor = (held_goal if uses_held else gripper_goal)[:3, 3]
-            goals = []
-            for j in ranked:
-                goal = goal_from(j)[1]
-                if (
-                    np.linalg.norm((goal[1] if uses_held else goal[0])[:3, 3] - anchor)
-                    <= 2 * self.bin_length_
-                ):
-                    goals.append(goal)
-                if len(goals) == self.neighbours:
-                    break
-            equal = np.ones(len(goals))
-            if uses_held:
-                held_goal = weighted_mean_matrix(np.array([h for _, h in goals]), equal)
-                gripper_goal = held_goal @ invert_matrix(grasp)
-            else:
-                gripper_goal = weighted_mean_matrix(np.array([g for g, _ in goals]), equal)
-                if held_goal is not None:
-                    held_goal = gripper_goal @ grasp
+            gripper_goal, held_goal = self.neighbour_goal(
+                goal_from, distances, gripper_goal, held_goal, grasp if uses_held else None
+            )
+            if not uses_held and held_goal is not None:
+                held_goal = gripper_goal @ grasp
         goal = {gripper_name: pose_from_matrix(gripper_goal)}
         if held_goal is not None:
             goal[held_name] = pose_from_matrix(held_goal)
