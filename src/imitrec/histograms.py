@@ -191,8 +191,9 @@ def weighted_entropy(weights: np.ndarray, same: np.ndarray) -> np.ndarray:
     mass = np.einsum("...ei,dei->...di", weights, same.astype(np.float64))
     with np.errstate(divide="ignore", invalid="ignore"):
         terms = np.where(weights > 0, weights * np.log(mass), 0.0)
-    # rounding can leave -1e-16 where the distribution is a single bin
-    return np.maximum(-terms.sum(axis=-2), 0.0)
+    # rounding leaves +-1e-16 where the distribution is a single bin: that is 0
+    entropy = -terms.sum(axis=-2)
+    return np.where(entropy < 1e-12, 0.0, entropy)
 
 
 def smoothed_weights(members: np.ndarray, valid: np.ndarray, smoothing: float) -> np.ndarray:
