@@ -18,6 +18,7 @@ import os
 import sys
 import tempfile
 from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -315,30 +316,46 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
     return out
 
 
-def write_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename.
+@contextmanager
+def atomic_output(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
+    """A temporary path beside ``path`` to write to; renamed to ``path`` on success.
 
-    :class:`InputError` if ``path`` cannot be written (no such directory, no permission).
+    On any failure the temporary file is removed, so ``path`` is either the complete
+    new file or untouched.  The file gets the permissions the umask allows.
+    :class:`InputError` if ``path`` cannot be written (no such directory, no permission,
+    a directory).
     """
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
         raise InputError(str(path), "", "is a directory, not a file")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=directory)
     except OSError as error:
         raise InputError(str(path), "", f"cannot write ({error.strerror})") from None
+    os.close(fd)
+    tmp = Path(name)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
+        yield tmp
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename (:func:`atomic_output`)."""
+    with atomic_output(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def save_figure(figure, path: str | Path, **savefig) -> None:
+    """``figure.savefig(path, **savefig)`` as a PNG, atomically (:func:`atomic_output`)."""
+    with atomic_output(path, suffix=".png") as tmp:
+        figure.savefig(tmp, format="png", **savefig)
 
 
 def dumps(document: Any) -> str:

@@ -14,7 +14,6 @@ for one start state.
 from __future__ import annotations
 
 import json
-import os
 import platform
 import time
 from pathlib import Path
@@ -22,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .evaluation import Evaluation, Spec, evaluate_many
-from .files import write_atomic
+from .files import save_figure, write_atomic
 
 PAPER_SCENARIOS = ("place_on_coaster", "reach_red_cup", "set_table", "set_table_no_fork")
 BASE_METHODS = ("paper", "robust", "all-features", "nearest", "tpgmm", "oracle")
@@ -37,9 +36,7 @@ def default_methods() -> list[str]:
 
 
 def _savefig(figure, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    figure.savefig(tmp, dpi=110, bbox_inches="tight")
-    os.replace(tmp, path)
+    save_figure(figure, path, dpi=110, bbox_inches="tight")
 
 
 def plot_success(scenario, evaluations: list[Evaluation], path: Path) -> None:

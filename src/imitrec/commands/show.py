@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -251,22 +249,9 @@ def draw_decision(estimator, scene, decision, path: Path, method: str) -> None:
 
 def _save(figure, path: Path) -> None:
     """``figure.savefig`` to a temporary file beside ``path``, then a rename."""
-    from ..errors import InputError
+    from ..files import save_figure
 
-    directory = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise InputError(str(path), "", "is a directory, not a file")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=directory)
-    except OSError as error:
-        raise InputError(str(path), "", f"cannot write ({error.strerror})") from None
-    os.close(fd)
-    try:
-        figure.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    save_figure(figure, path, dpi=110, bbox_inches="tight")
 
 
 @app.command("show")

@@ -11,12 +11,11 @@ then a rename).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ..files import save_figure
 from ..poses import compose
 from ..sim.scenario import GRIPPER
 
@@ -84,15 +83,10 @@ def save_png(image: np.ndarray, path: Path, title: str) -> Path:
     axis.set_axis_off()
     figure.suptitle(title, fontsize=9, y=0.995, va="top")
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
-    os.close(fd)
     try:
-        figure.savefig(tmp, dpi=100)
-        os.replace(tmp, path)
+        save_figure(figure, path, dpi=100)
     finally:
         plt.close(figure)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return path
 
 
