@@ -160,3 +160,26 @@ def test_weighted_mean_matches_scipys_chordal_mean(rng):
         np.testing.assert_allclose(
             mean[..., :3, 3], np.einsum("k,kji->ji", weights / weights.sum(), poses[..., :3])
         )
+
+
+def test_continuous_quaternions_only_flips_signs():
+    rng = np.random.default_rng(3)
+    from scipy.spatial.transform import Rotation
+
+    from imitrec.poses import continuous_quaternions
+
+    # a slow rotation sampled finely, with random signs thrown in
+    quats = Rotation.from_euler("z", np.linspace(0, 3, 40)[:, None]).as_quat()
+    signs = rng.choice([-1.0, 1.0], size=40)
+    track = np.concatenate([rng.normal(size=(40, 3)), quats * signs[:, None]], axis=1)
+    track[7] = np.nan
+    out = continuous_quaternions(track)
+    seen = ~np.isnan(out).any(axis=1)
+    assert np.isnan(out[7]).all()
+    np.testing.assert_array_equal(out[seen, :3], track[seen, :3])
+    # the same rotations ...
+    np.testing.assert_allclose(np.abs((out[seen, 3:] * track[seen, 3:]).sum(axis=1)), 1.0)
+    # ... with no sign jump between observed neighbours, the first sample untouched
+    q = out[seen, 3:]
+    assert ((q[1:] * q[:-1]).sum(axis=1) > 0).all()
+    np.testing.assert_array_equal(out[0], track[0])

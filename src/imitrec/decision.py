@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from .files import DECISION_FORMAT, pose_to_dict
+from .poses import continuous_quaternions
 
 
 @dataclass
@@ -91,7 +92,9 @@ class LazyTrajectory(Mapping):
     """A decision's trajectory (entity -> poses ``(T, 7)``), mapped and warped on first use.
 
     The evaluation judges the goal only; the trajectory is built when someone reads
-    it.  ``build`` is called at most once.  Pickles as a plain dict.
+    it.  ``build`` is called at most once.  Every track's quaternions are made
+    sign-continuous (:func:`~imitrec.poses.continuous_quaternions`).  Pickles as a
+    plain dict.
     """
 
     def __init__(self, build: Callable[[], dict[str, np.ndarray]]):
@@ -100,7 +103,8 @@ class LazyTrajectory(Mapping):
 
     def _dict(self) -> dict[str, np.ndarray]:
         if self._items is None:
-            self._items = dict(self._build())
+            # q and -q are one rotation: hand out sign-continuous tracks
+            self._items = {k: continuous_quaternions(v) for k, v in self._build().items()}
             self._build = None
         return self._items
 

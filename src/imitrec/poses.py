@@ -224,3 +224,23 @@ def weighted_mean_matrix(matrices: np.ndarray, weights: np.ndarray) -> np.ndarra
     out[..., :3, :3] = mean.reshape(trailing + (3, 3))
     out[..., 3, 3] = 1.0
     return out
+
+
+def continuous_quaternions(track: np.ndarray) -> np.ndarray:
+    """A pose track ``(T, 7)`` whose quaternions never flip sign between samples.
+
+    ``q`` and ``-q`` are the same rotation; a controller interpolating a trajectory's
+    quaternions wants neighbours on the same side.  Each quaternion's sign is chosen
+    so that its dot product with the previous one is not negative; the first keeps
+    its own.  Missing (NaN) samples are left as they are and do not break the chain
+    of signs across them.
+    """
+    track = np.array(track, dtype=float, copy=True)
+    seen = np.flatnonzero(~np.isnan(track).any(axis=1))
+    if len(seen) < 2:
+        return track
+    quats = track[seen, 3:]
+    flips = (quats[1:] * quats[:-1]).sum(axis=1) < 0
+    signs = np.concatenate([[1.0], np.where(np.cumsum(flips) % 2 == 1, -1.0, 1.0)])
+    track[seen, 3:] = quats * signs[:, None]
+    return track
