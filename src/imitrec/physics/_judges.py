@@ -37,7 +37,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..poses import relative_pose
 from ..sim.place import AlignWithBox, PlaceInRobotFrame, PlaceOnCoaster
 from ..sim.reach import ReachRedCup
 from ..sim.scenario import GRIPPER
@@ -91,15 +90,8 @@ def cup_beside_plate(scenario, truth, outcome: Outcome) -> bool:
     cup = _standing_cup(outcome, truth.held)
     if cup is None or not _on_table(cup, outcome):
         return False
-    plate = outcome.settled["plate"]
-    x, y = relative_pose(cup, plate)[:2]
-    low, high = scenario.side_band
-    if "fork" in outcome.settled:
-        side = np.sign(relative_pose(outcome.settled["fork"], plate)[1])
-        beside = low <= -side * y <= high
-    else:
-        beside = low <= abs(y) <= high
-    return bool(beside and abs(x) < scenario.along_tolerance)
+    settled = outcome.settled
+    return scenario.beside_plate(cup, settled["plate"], settled.get("fork"))
 
 
 def cup_by_box(scenario, truth, outcome: Outcome) -> bool:

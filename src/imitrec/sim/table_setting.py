@@ -147,18 +147,22 @@ class SetTable(HeldPlacement):
         xy = self._beside(plate, -side * self.cup_offset, rng)
         return self._place_cup(state, xy, state.table_z, rng)
 
-    def judge(self, truth: WorldState, final: dict[str, np.ndarray]) -> bool:
-        plate, cup = truth.poses["plate"], final["cup"]
+    def beside_plate(self, cup: np.ndarray, plate: np.ndarray, fork: np.ndarray | None) -> bool:
+        """The cup ``(7,)`` in the band beside the plate: opposite the fork, or either side
+        without one (``fork`` None); ``|x| < along_tolerance`` in the plate frame."""
         x, y = relative_pose(cup, plate)[:2]
         low, high = self.side_band
-        if "fork" in truth.poses:
-            fork_side = np.sign(relative_pose(truth.poses["fork"], plate)[1])
+        if fork is not None:
+            fork_side = np.sign(relative_pose(fork, plate)[1])
             beside = low <= -fork_side * y <= high
         else:
             beside = low <= abs(y) <= high
+        return bool(beside and abs(x) < self.along_tolerance)
+
+    def judge(self, truth: WorldState, final: dict[str, np.ndarray]) -> bool:
+        cup = final["cup"]
         return bool(
-            beside
-            and abs(x) < self.along_tolerance
+            self.beside_plate(cup, truth.poses["plate"], truth.poses.get("fork"))
             and abs(CUP.bottom_z(cup) - truth.table_z) <= self.vertical_tolerance
             and tilt_deg(cup) <= self.max_tilt
         )
