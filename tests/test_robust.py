@@ -11,6 +11,7 @@ and shown *not* doing it when switched off -- so that every test can fail:
 * ``denoise`` -- static tracks constant, held tracks rigid, pushed tracks untouched;
 * ``drop_unobserved_yaw`` -- no yaw features for an entity with no orientation;
 * ``grasp_prior`` -- the scene's grasp fused with the demonstrations' by precision;
+* ``regression`` -- an end that depends on the start is followed, not averaged;
 
 then the two presets (``robust`` all on, ``paper`` all off) and robust against paper
 on the paper's four scenarios.
@@ -20,7 +21,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from factories import CUP_ON_COASTER, GRASP, place_on_coaster, place_scene, reaching
+from factories import (
+    BLUE,
+    CUP_ON_COASTER,
+    GRASP,
+    GREEN,
+    place_on_coaster,
+    place_scene,
+    random_gripper_start,
+    random_table_pose,
+    reaching,
+    reaching_entities,
+    reaching_scene,
+    straight_track,
+)
 from scipy.spatial.transform import Rotation
 
 from imitrec.denoising import denoise
@@ -46,10 +60,11 @@ OPTIONS = {
     "smoothing": (0.0, 1.0),
     "bin_scale": (None, 0.1),
     "context_weight": (0.0, 1.0),
-    "neighbours": (1, 3),
+    "neighbours": (1, None),
     "denoise": (False, True),
     "drop_unobserved_yaw": (False, False),  # measured no gain: robust leaves it off
     "grasp_prior": (False, True),
+    "regression": (False, True),
 }
 
 
@@ -232,7 +247,7 @@ def test_neighbours_never_average_the_two_sides_of_the_plate():
     left = np.array([fork_left(d) for d in pool.demonstrations])
     model = make_method("robust", context_weight=0.0).fit(pool)
     single = make_method("robust", context_weight=0.0, neighbours=1).fit(pool)
-    assert model.neighbours == 3
+    assert model.neighbours is None  # every agreeing demonstration
     mixed = averaged = 0
     for t in range(40):
         scene = scenario.test_case(np.random.default_rng([8, t])).scene
@@ -268,6 +283,48 @@ def test_neighbours_agreeing_goals_average_the_noise_out():
     one, three = np.array(errors[1]), np.array(errors[3])
     assert three.mean() < 0.9 * one.mean()  # observed: 13.5 mm against 17.6 mm
     assert (three < one).mean() >= 0.6  # observed: 35 of 40
+
+
+# ------------------------------------------------------------------- regression
+
+
+def overshooting_end(start: np.ndarray, red: np.ndarray, k: float = 0.03) -> np.ndarray:
+    """12 cm above the red cup, overshot by ``k`` times the reach (in the cup's frame)."""
+    rel = relative_pose(start[None], red[None])[0]
+    return compose(red, pose_from_xyz_yaw([-k * rel[0], -k * rel[1], 0.12]))
+
+
+def overshooting_reaches(rng: np.random.Generator, n: int = 8, samples: int = 8):
+    demos = []
+    for d in range(n):
+        red, start = random_table_pose(rng), random_gripper_start(rng)
+        still = np.ones((samples, 1))
+        poses = {
+            "gripper": straight_track(start, overshooting_end(start, red), samples),
+            "red": still * red,
+            "green": still * GREEN,
+            "blue": still * BLUE,
+        }
+        demos.append(Demonstration(f"reach-{d + 1:02d}", np.linspace(0.0, 2.0, samples), poses))
+    return DemonstrationSet("reach_for_red_cup", "torso", reaching_entities(), demos)
+
+
+def test_regression_follows_an_end_that_depends_on_the_start():
+    """The teacher overshoots the cup by 3 % of the reach: the mean of the agreeing goals
+    misses by that much, the regression on the start features follows it."""
+    errors = {False: [], True: []}
+    for s in range(30):
+        rng = np.random.default_rng([11, s])
+        demos = overshooting_reaches(rng)
+        scene = reaching_scene(rng)
+        truth = overshooting_end(scene.poses["gripper"], scene.poses["red"])
+        for on in errors:
+            decision = make_method("robust", regression=on).fit(demos).reproduce(scene)
+            assert (decision.template, decision.binding["X"]) == ("gripper_relative_to_X", "red")
+            errors[on].append(np.linalg.norm(decision.goal["gripper"][:3] - truth[:3]))
+    mean, regressed = np.array(errors[False]), np.array(errors[True])
+    assert regressed.mean() < 0.3 * mean.mean()  # observed: 1.2 mm against 8.6 mm
+    assert (regressed < mean).mean() >= 0.8  # observed: 29 of 30
 
 
 # --------------------------------------------------------------------- denoise

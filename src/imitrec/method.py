@@ -16,7 +16,7 @@ from .decision import CandidateScore, Decision, FeatureScore, LazyCandidates, La
 from .denoising import denoise
 from .errors import InputError
 from .experts import ExpertContext, rating_matrix
-from .features import ANGLE, LENGTH, Feature, FeatureTable
+from .features import ANGLE, CATEGORY, LENGTH, Feature, FeatureTable
 from .held import HeldDetection
 from .held import grasp_prior as estimate_grasp_prior
 from .histograms import (
@@ -38,6 +38,7 @@ from .poses import (
     weighted_mean_matrix,
     wrap_angle,
 )
+from .regression import regress_goal
 from .reproduction import (
     demonstration_distances,
     frame_mappings_matrix,
@@ -82,11 +83,11 @@ class WhatToImitate:
         Eq. (12) -- every other object's start pose relative to the candidate's
         frames, in bins -- so that the demonstration chosen was made in the same
         arrangement (the fork on the same side).
-    neighbours : int
+    neighbours : int or None
         Improvement, 1 in the paper: the goal is the mean of the goals mapped from
-        up to this many nearest demonstrations -- those whose goal lands within two
-        length bins of the nearest one's (so the two sides of a two-sided goal are
-        never averaged).
+        up to this many nearest demonstrations (None: every one) -- those whose goal
+        lands within two length bins of the nearest one's (so the two sides of a
+        two-sided goal are never averaged).
     denoise : bool
         Improvement, off in the paper: static objects' poses averaged over each
         demonstration and held objects re-attached to the gripper with their mean
@@ -100,6 +101,11 @@ class WhatToImitate:
         Improvement, off in the paper: the held object's grasp in the new scene is
         one noisy observation; it is fused with the grasps of the demonstrations,
         each weighted by its precision (:class:`~imitrec.held.GraspPrior`).
+    regression : bool
+        Improvement, off in the paper: with ``neighbours > 1``, the goal position is
+        regressed on the candidate's start features over the agreeing
+        demonstrations, the ridge penalty chosen by their leave-one-out error
+        (:mod:`imitrec.regression`; the mean when no dependence predicts better).
 
     Attributes
     ----------
@@ -129,10 +135,11 @@ class WhatToImitate:
         smoothing: float = 0.0,
         bin_scale: float | None = None,
         context_weight: float = 0.0,
-        neighbours: int = 1,
+        neighbours: int | None = 1,
         denoise: bool = False,
         drop_unobserved_yaw: bool = False,
         grasp_prior: bool = False,
+        regression: bool = False,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
@@ -146,6 +153,7 @@ class WhatToImitate:
         self.denoise = denoise
         self.drop_unobserved_yaw = drop_unobserved_yaw
         self.grasp_prior = grasp_prior
+        self.regression = regression
 
     # ------------------------------------------------------------------ fit
 
@@ -445,28 +453,41 @@ class WhatToImitate:
         weights = np.asarray(weights, dtype=float)
         return weights if weights.sum() > 0 else np.ones_like(weights)
 
-    def neighbour_goal(self, goal_from, distances, gripper_goal, held_goal, grasp):
-        """The goal averaged over up to ``neighbours`` nearest demonstrations (``robust``).
+    def neighbour_goal(self, c, scored, goal_from, distances, gripper_goal, held_goal, grasp):
+        """The goal from up to ``neighbours`` nearest demonstrations (``robust``).
 
         Demonstrations are taken in order of ``distances`` (ties by name); one counts
         only if its goal lands within two length bins of the nearest one's, so that
         the two sides of a two-sided goal are never averaged.  With ``grasp`` (the
-        template moves the held object) the held object's goals are averaged and the
-        gripper follows; otherwise the gripper's.  Matrices ``(4, 4)`` in and out.
+        template moves the held object) the held object's goals are combined and the
+        gripper follows; otherwise the gripper's.  They are averaged, or with
+        ``regression`` their positions are regressed on candidate ``c``'s start
+        features (:func:`~imitrec.regression.regress_goal`).  Matrices ``(4, 4)`` in
+        and out.
         """
         moved = 1 if grasp is not None else 0
         anchor = (held_goal if grasp is not None else gripper_goal)[:3, 3]
         finite = np.flatnonzero(np.isfinite(distances))
         rounded = np.round(distances, 12).tolist()
         ranked = sorted(finite.tolist(), key=lambda j: (rounded[j], self.demo_names_[j]))
-        agreeing = []
+        agreeing, members = [], []
         for j in ranked:
             goal = goal_from(j)[1][moved]
             if np.linalg.norm(goal[:3, 3] - anchor) <= 2 * self.bin_length_:
                 agreeing.append(goal)
+                members.append(j)
             if len(agreeing) == self.neighbours:
                 break
         mean = weighted_mean_matrix(np.array(agreeing), np.ones(len(agreeing)))
+        if self.regression and len(members) >= 3:
+            cols = self.candidate_columns_[c]
+            numeric = self.kinds_[cols] != CATEGORY
+            cols = cols[numeric]
+            diff = self.start_values_[members][:, cols] - scored["query"][cols]
+            angle = self.kinds_[cols] == ANGLE
+            diff[:, angle] = wrap_angle(diff[:, angle])
+            positions = np.array([g[:3, 3] for g in agreeing])
+            mean[:3, 3], _ = regress_goal(diff, positions, np.zeros(len(cols)))
         if grasp is not None:
             return mean @ invert_matrix(grasp), mean
         return mean, held_goal
@@ -505,9 +526,10 @@ class WhatToImitate:
             return mapping, goals
 
         mappings, (gripper_goal, held_goal) = goal_from(k)
-        if self.neighbours > 1:
+        if self.neighbours is None or self.neighbours > 1:
+            moved_grasp = grasp if uses_held else None
             gripper_goal, held_goal = self.neighbour_goal(
-                goal_from, distances, gripper_goal, held_goal, grasp if uses_held else None
+                c, scored, goal_from, distances, gripper_goal, held_goal, moved_grasp
             )
             if not uses_held and held_goal is not None:
                 held_goal = gripper_goal @ grasp

@@ -12,9 +12,14 @@ defaults.  What each one fixes (measured in the README and the report):
 * ``context_weight=1`` -- two-sided goals (the cup opposite the fork) need the
   arrangement of the other objects: the nearest demonstration of Eq. (12) is now
   the nearest in context too (other objects relative to the candidate's frames).
-* ``neighbours=3`` -- one demonstration's end carries its marker noise into the
-  goal; the goal is the mean of the goals mapped from the three nearest that
-  agree with the nearest one (never across the two sides of a two-sided goal).
+* ``neighbours=None`` -- one demonstration's end carries its marker noise into the
+  goal; the goal combines the goals mapped from every demonstration that agrees
+  with the nearest one (never across the two sides of a two-sided goal).
+* ``regression=True`` -- a person's end can depend on the start (overshooting
+  further the longer the reach); the agreeing goals are regressed on the start
+  features, the ridge penalty chosen by leave-one-out on the demonstrations, and
+  simply averaged when no dependence predicts held-out demonstrations better
+  (:mod:`imitrec.regression`).
 * ``denoise=True`` -- marker noise on objects at rest and on the held object is
   averaged out over each demonstration (:mod:`imitrec.denoising`).
 * ``drop_unobserved_yaw`` stays off: dropping the yaw of a point without
@@ -31,7 +36,7 @@ from .methods import register
 from .selection import DEFAULT_ALPHA
 
 
-@register("robust", "the project's improved method: smoothing, scaled bins, context, averaging")
+@register("robust", "the project's improved method: smoothed, scaled, in context, regressed")
 class RobustWhatToImitate(WhatToImitate):
     name = "robust"
 
@@ -45,10 +50,11 @@ class RobustWhatToImitate(WhatToImitate):
         smoothing: float = 1.0,
         bin_scale: float | None = 0.1,
         context_weight: float = 1.0,
-        neighbours: int = 3,
+        neighbours: int | None = None,
         denoise: bool = True,
         drop_unobserved_yaw: bool = False,
         grasp_prior: bool = True,
+        regression: bool = True,
     ):
         super().__init__(
             alpha=alpha,
@@ -63,4 +69,5 @@ class RobustWhatToImitate(WhatToImitate):
             denoise=denoise,
             drop_unobserved_yaw=drop_unobserved_yaw,
             grasp_prior=grasp_prior,
+            regression=regression,
         )
