@@ -453,7 +453,7 @@ class WhatToImitate:
         weights = np.asarray(weights, dtype=float)
         return weights if weights.sum() > 0 else np.ones_like(weights)
 
-    def neighbour_goal(self, c, scored, goal_from, distances, gripper_goal, held_goal, grasp):
+    def neighbour_goal(self, c, scored, goals_from, distances, gripper_goal, held_goal, grasp):
         """The goal from up to ``neighbours`` nearest demonstrations (``robust``).
 
         Demonstrations are taken in order of ``distances`` (ties by name); one counts
@@ -462,32 +462,27 @@ class WhatToImitate:
         template moves the held object) the held object's goals are combined and the
         gripper follows; otherwise the gripper's.  They are averaged, or with
         ``regression`` their positions are regressed on candidate ``c``'s start
-        features (:func:`~imitrec.regression.regress_goal`).  Matrices ``(4, 4)`` in
-        and out.
+        features (:func:`~imitrec.regression.regress_goal`).  ``goals_from(js)``
+        maps the demonstrations ``js`` ``(n,)`` into the scene: ``(mappings,
+        (gripper (n, 4, 4), held (n, 4, 4) or None))``.  Matrices ``(4, 4)`` in and
+        out.
         """
         moved = 1 if grasp is not None else 0
         anchor = (held_goal if grasp is not None else gripper_goal)[:3, 3]
         finite = np.flatnonzero(np.isfinite(distances))
         rounded = np.round(distances, 12).tolist()
-        ranked = sorted(finite.tolist(), key=lambda j: (rounded[j], self.demo_names_[j]))
-        agreeing, members = [], []
-        for j in ranked:
-            goal = goal_from(j)[1][moved]
-            if np.linalg.norm(goal[:3, 3] - anchor) <= 2 * self.bin_length_:
-                agreeing.append(goal)
-                members.append(j)
-            if len(agreeing) == self.neighbours:
-                break
-        mean = weighted_mean_matrix(np.array(agreeing), np.ones(len(agreeing)))
+        ranked = np.array(sorted(finite.tolist(), key=lambda j: (rounded[j], self.demo_names_[j])))
+        goals = goals_from(ranked)[1][moved]
+        agree = np.linalg.norm(goals[:, :3, 3] - anchor, axis=1) <= 2 * self.bin_length_
+        members, agreeing = ranked[agree][: self.neighbours], goals[agree][: self.neighbours]
+        mean = weighted_mean_matrix(agreeing, np.ones(len(agreeing)))
         if self.regression and len(members) >= 3:
             cols = self.candidate_columns_[c]
-            numeric = self.kinds_[cols] != CATEGORY
-            cols = cols[numeric]
+            cols = cols[self.kinds_[cols] != CATEGORY]
             diff = self.start_values_[members][:, cols] - scored["query"][cols]
             angle = self.kinds_[cols] == ANGLE
             diff[:, angle] = wrap_angle(diff[:, angle])
-            positions = np.array([g[:3, 3] for g in agreeing])
-            mean[:3, 3], _ = regress_goal(diff, positions, np.zeros(len(cols)))
+            mean[:3, 3], _ = regress_goal(diff, agreeing[:, :3, 3], np.zeros(len(cols)))
         if grasp is not None:
             return mean @ invert_matrix(grasp), mean
         return mean, held_goal
@@ -519,17 +514,21 @@ class WhatToImitate:
         grasp = None if grasp is None else matrix_from_pose(grasp)
         ends = self.end_matrices_
 
-        def goal_from(j: int):
-            mapping = frame_mappings_matrix(ends[j, frames], scene_matrices[frames])
-            held_end = ends[j, idx[held_name]] if uses_held else None
-            goals = map_goal_matrix(mapping, weights, ends[j, idx[gripper_name]], held_end, grasp)
+        def goals_from(js):  # (n,) demonstrations -> mappings (K, n, 4, 4) and their goals
+            mapping = np.moveaxis(
+                frame_mappings_matrix(ends[js][:, frames], scene_matrices[frames]), 1, 0
+            )
+            held_end = ends[js, idx[held_name]] if uses_held else None
+            goals = map_goal_matrix(mapping, weights, ends[js, idx[gripper_name]], held_end, grasp)
             return mapping, goals
 
-        mappings, (gripper_goal, held_goal) = goal_from(k)
+        mappings, (gripper_goal, held_goal) = goals_from(np.array([k]))
+        mappings, gripper_goal = mappings[:, 0], gripper_goal[0]
+        held_goal = None if held_goal is None else held_goal[0]
         if self.neighbours is None or self.neighbours > 1:
             moved_grasp = grasp if uses_held else None
             gripper_goal, held_goal = self.neighbour_goal(
-                c, scored, goal_from, distances, gripper_goal, held_goal, moved_grasp
+                c, scored, goals_from, distances, gripper_goal, held_goal, moved_grasp
             )
             if not uses_held and held_goal is not None:
                 held_goal = gripper_goal @ grasp

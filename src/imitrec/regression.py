@@ -30,7 +30,7 @@ import numpy as np
 PENALTIES = (np.inf, 1000.0, 100.0, 10.0, 1.0, 0.1, 0.01, 0.001)
 
 
-def loo_errors(x: np.ndarray, y: np.ndarray, penalty: float) -> np.ndarray:
+def loo_errors(x: np.ndarray, y: np.ndarray, penalties) -> np.ndarray:
     r"""Leave-one-out squared errors of ridge regression with an unpenalised intercept.
 
     Parameters
@@ -39,27 +39,32 @@ def loo_errors(x: np.ndarray, y: np.ndarray, penalty: float) -> np.ndarray:
         Centred regressors.
     y : ndarray, shape (N, K)
         Centred targets.
-    penalty : float
-        Ridge penalty ``lambda`` (``inf``: the mean).
+    penalties : array_like, shape (L,)
+        Ridge penalties ``lambda`` (``inf``: the mean).
 
     Returns
     -------
-    ndarray, shape (N,)
+    ndarray, shape (L, N)
         :math:`\|r_j / (1 - h_{jj})\|^2` with residuals ``r`` and the hat matrix
         ``H = 11^T / N + X (X^T X + lambda I)^{-1} X^T`` -- exactly the error of
-        refitting without demonstration ``j`` (their sum is the PRESS statistic).
+        refitting without demonstration ``j`` (a row's sum is the PRESS statistic).
+        All penalties come from one singular value decomposition ``X = U S V^T``:
+        ``X (X^T X + lambda I)^{-1} X^T = U diag(s^2 / (s^2 + lambda)) U^T``.
     """
     n = len(y)
-    if np.isinf(penalty) or x.shape[1] == 0:
-        hat = np.full(n, 1.0 / n)
-        residual = y
-    else:
-        gram = x.T @ x + penalty * np.eye(x.shape[1])
-        coef = np.linalg.solve(gram, x.T @ y)
-        hat = 1.0 / n + np.einsum("ij,ji->i", x, np.linalg.solve(gram, x.T))
-        residual = y - x @ coef
+    u, s, _ = np.linalg.svd(x, full_matrices=False)
+    shrink = _shrinkage(s, np.asarray(penalties, dtype=float))  # (L, r)
+    fitted = np.einsum("ir,lr,rk->lik", u, shrink, u.T @ y)
+    hat = 1.0 / n + shrink @ (u**2).T  # (L, N)
     leverage = np.clip(1.0 - hat, 1e-12, None)
-    return ((residual / leverage[:, None]) ** 2).sum(axis=1)
+    return (((y - fitted) / leverage[..., None]) ** 2).sum(axis=2)
+
+
+def _shrinkage(s: np.ndarray, penalties: np.ndarray) -> np.ndarray:
+    """``s^2 / (s^2 + lambda)`` ``(L, r)``: 0 for ``lambda = inf``."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = s**2 / (s**2 + penalties[:, None])
+    return np.where(np.isinf(penalties)[:, None], 0.0, out)
 
 
 def choose_penalty(x: np.ndarray, y: np.ndarray, penalties=PENALTIES) -> float:
@@ -71,7 +76,7 @@ def choose_penalty(x: np.ndarray, y: np.ndarray, penalties=PENALTIES) -> float:
     mean.  Shapes as :func:`loo_errors`.
     """
     n = len(y)
-    errors = np.array([loo_errors(x, y, p * n) for p in penalties])  # (len(penalties), N)
+    errors = loo_errors(x, y, np.asarray(penalties, dtype=float) * n)  # (L, N)
     press = errors.sum(axis=1)
     best = int(np.argmin(press))
     standard_error = np.sqrt(n) * errors[best].std(ddof=1)
@@ -119,5 +124,8 @@ def regress_goal(
     penalty = choose_penalty(x, y, penalties)
     if np.isinf(penalty):
         return mean, penalty
-    coef = np.linalg.solve(x.T @ x + penalty * n * np.eye(x.shape[1]), x.T @ y)
+    u, s, vt = np.linalg.svd(x, full_matrices=False)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inverse = np.where(s > 0, s / (s**2 + penalty * n), 0.0)
+    coef = vt.T @ (inverse[:, None] * (u.T @ y))  # (X^T X + lambda I)^-1 X^T Y
     return mean + q @ coef, penalty

@@ -184,7 +184,11 @@ def map_goal_matrix(
     demo_held_end: np.ndarray | None,
     grasp: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """:func:`map_goal` on matrices: ``mappings`` ``(K, 4, 4)``, the others ``(4, 4)``."""
+    """:func:`map_goal` on matrices: ``mappings`` ``(K, ..., 4, 4)``, the others ``(..., 4, 4)``.
+
+    The leading ``...`` (several demonstrations at once) broadcast; the frames are
+    fused along the first axis.
+    """
     if demo_held_end is not None and grasp is not None:
         held = weighted_mean_matrix(mappings @ demo_held_end, weights)
         return held @ invert_matrix(grasp), held
