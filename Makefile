@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 PBDLIB := $(wildcard ../shared/data/pbdlib/reach_target.npy)
 
 demo: $(STAMP)  ## the main job: the paper's evaluation (section V) -> report/report.md
-	$(BIN)/imitrec paper -o report --physics $(if $(PBDLIB),--pbdlib $(PBDLIB))
+	$(BIN)/imitrec paper -o report --physics --ablation $(if $(PBDLIB),--pbdlib $(PBDLIB))
 
 example: $(STAMP)  ## the shipped example, explained
 	$(BIN)/imitrec reproduce examples/place_cup_on_coaster.json examples/scene.json --explain

@@ -75,7 +75,7 @@ class WhatToImitate:
         Improvement, 0 in the paper: pseudo-count of the marginal end distribution
         mixed into every column of Eq. (6) (:func:`~imitrec.histograms.smoothed_weights`).
     bin_scale : float, optional
-        Improvement, None in the paper: length bins of ``bin_scale`` times the
+        Improvement, None (or 0) in the paper: length bins of ``bin_scale`` times the
         median spread of the (varying) length features' start and end values,
         instead of ``bin_length`` -- bins in the data's own units.
     context_weight : float
@@ -223,7 +223,7 @@ class WhatToImitate:
         self.start_values_ = self.table_.values(self.start_poses_)
         self.end_values_ = self.table_.values(self.end_poses_)
         self.bin_length_ = self.bin_length
-        if self.bin_scale is not None:
+        if self.bin_scale:  # None or 0: the fixed bins of the paper
             length = self.kinds_ == LENGTH
             with np.errstate(invalid="ignore"):
                 pooled = np.concatenate([self.start_values_, self.end_values_])[:, length]

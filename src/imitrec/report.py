@@ -208,6 +208,7 @@ def write_report(
     pbdlib: str | Path | None = None,
     physics_trials: int = 100,
     physics_methods: tuple[str, ...] = ("paper", "robust"),
+    ablation: bool = False,
 ) -> Path:
     """Run the evaluation and write ``output/report.md``, ``results.json`` and figures.
 
@@ -218,6 +219,10 @@ def write_report(
     With ``pbdlib`` (a pbdlib-python ``.npy`` file of real human demonstrations),
     the report also holds a leave-one-out comparison on them
     (:mod:`imitrec.leave_one_out`).
+
+    With ``ablation``, ``robust`` is also run with each of its options switched
+    back to the paper's value alone (:mod:`imitrec.ablation`), on the smallest and
+    the largest demo count of every scenario (and leave-one-out on ``pbdlib``).
     """
     from .errors import InputError
     from .progress import progress_bar
@@ -321,6 +326,10 @@ def write_report(
     if pbdlib is not None:
         section, loo_document = pbdlib_section(pbdlib)
         lines += section
+    ablation_document = None
+    if ablation:
+        section, ablation_document = ablation_section(chosen, trials, seed, n_jobs, pbdlib)
+        lines += section
     write_atomic(output / "report.md", "\n".join(lines) + "\n")
     document = {
         "trials": trials,
@@ -330,6 +339,8 @@ def write_report(
     }
     if loo_document is not None:
         document["pbdlib_leave_one_out"] = loo_document
+    if ablation_document is not None:
+        document["ablation"] = ablation_document
     write_atomic(output / "results.json", json.dumps(document, indent=1) + "\n")
     return output / "report.md"
 
@@ -373,3 +384,42 @@ def pbdlib_section(path: str | Path) -> tuple[list[str], dict]:
         "results": [r.to_dict() | {"within": r.within(PBDLIB_TOLERANCE)} for r in results],
     }
     return lines, document
+
+
+def ablation_section(
+    scenarios: list, trials: int, seed: int, n_jobs: int, pbdlib: str | Path | None
+) -> tuple[list[str], dict]:
+    """``robust`` with each option off alone: a Markdown section and its numbers."""
+    from .ablation import (
+        ablation_document,
+        ablation_leave_one_out,
+        ablation_table,
+        ablation_trials,
+        run_ablation,
+    )
+    from .progress import progress_bar
+
+    with progress_bar(ablation_trials(scenarios, trials), "ablation") as advance:
+        results = run_ablation(scenarios, trials, seed, n_jobs, progress=advance)
+    loo = None
+    if pbdlib is not None:
+        from .recordings.pbdlib import import_pbdlib
+
+        loo = ablation_leave_one_out(import_pbdlib(pbdlib))
+    lines = [
+        "## Ablation: what each option of `robust` is worth",
+        "",
+        f"`robust`, then `robust` with one option set back to the paper's value; {trials} "
+        f"trials per cell, seed {seed}, the smallest and the largest demo count (success in "
+        "percent)."
+        + (
+            f" Last rows: leave-one-out on {Path(pbdlib).name}, goals within "
+            f"{PBDLIB_TOLERANCE:g} units."
+            if pbdlib is not None
+            else ""
+        ),
+        "",
+        *ablation_table(results, loo, PBDLIB_TOLERANCE),
+        "",
+    ]
+    return lines, ablation_document(results, loo)

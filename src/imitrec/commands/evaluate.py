@@ -156,6 +156,12 @@ def paper_command(
         metavar="FILE",
         help="Also compare methods leave-one-out on a pbdlib-python .npy file of real drawings.",
     ),
+    ablation: bool = typer.Option(
+        False,
+        "--ablation",
+        help="Also run robust with each of its options switched off alone (smallest and "
+        "largest demo count; and leave-one-out with --pbdlib).",
+    ),
     jobs: int = JOBS,
 ) -> None:
     """Reproduce the paper's whole evaluation (section V): tables and figures in DIR."""
@@ -173,5 +179,6 @@ def paper_command(
         physics=physics,
         pbdlib=pbdlib,
         physics_trials=physics_trials,
+        ablation=ablation,
     )
     typer.echo(f"wrote {path}")

@@ -1,0 +1,123 @@
+"""What each improvement of ``--method robust`` is worth: every option switched off alone.
+
+The options are those whose default differs between
+:class:`~imitrec.robust.RobustWhatToImitate` and the paper's
+:class:`~imitrec.method.WhatToImitate` -- read from the two signatures, so that a
+new option joins the ablation by being given a robust default.  Each variant is
+``robust`` with one option set back to the paper's value; all see the same pools,
+subsets and test cases (:func:`~imitrec.evaluation.evaluate_many`), and the same
+leave-one-out on real demonstrations.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .evaluation import Evaluation, Spec, evaluate_many
+from .leave_one_out import LeaveOneOut, leave_one_out
+from .method import WhatToImitate
+from .robust import RobustWhatToImitate
+from .scene import DemonstrationSet
+
+
+def _defaults(cls) -> dict[str, Any]:
+    return {
+        name: p.default
+        for name, p in inspect.signature(cls.__init__).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
+
+
+def ablation_variants() -> list[tuple[str, dict[str, Any]]]:
+    """``[("robust", {}), ("smoothing=0.0", {"smoothing": 0.0}), ...]``: robust, then
+    robust with each improvement set back to the paper's value.
+
+    ``make_method`` reads ``None`` as "not given", so an option that is ``None`` in
+    the paper is passed as ``0`` (``bin_scale=0`` is off too).
+    """
+    paper, robust = _defaults(WhatToImitate), _defaults(RobustWhatToImitate)
+    variants: list[tuple[str, dict[str, Any]]] = [("robust", {})]
+    for option, value in paper.items():
+        if option in robust and robust[option] != value:
+            off = 0 if value is None else value
+            variants.append((f"{option}={value}", {option: off}))
+    return variants
+
+
+def run_ablation(
+    scenarios: list,
+    trials: int,
+    seed: int,
+    n_jobs: int = 1,
+    progress: Callable[[int], None] | None = None,
+) -> list[tuple[str, list[Evaluation]]]:
+    """Every variant on the smallest and the largest demo count of every scenario.
+
+    Returns
+    -------
+    list of (variant label, evaluations in the order of ``scenarios``)
+    """
+    variants = ablation_variants()
+    specs = [
+        Spec(s.name, "robust", dict(params), sorted({s.demo_counts[0], s.demo_counts[-1]}))
+        for _, params in variants
+        for s in scenarios
+    ]
+    evaluations = evaluate_many(specs, trials, seed, n_jobs=n_jobs, progress=progress)
+    n = len(scenarios)
+    return [(label, evaluations[i * n : (i + 1) * n]) for i, (label, _) in enumerate(variants)]
+
+
+def ablation_trials(scenarios: list, trials: int) -> int:
+    """How many reproductions :func:`run_ablation` makes (for a progress bar)."""
+    counts = sum(len({s.demo_counts[0], s.demo_counts[-1]}) for s in scenarios)
+    return len(ablation_variants()) * counts * trials
+
+
+def ablation_leave_one_out(demos: DemonstrationSet) -> list[tuple[str, LeaveOneOut]]:
+    """Leave-one-out on real demonstrations for every variant."""
+    return [(label, leave_one_out(demos, "robust", params)) for label, params in ablation_variants()]
+
+
+def ablation_table(
+    results: list[tuple[str, list[Evaluation]]],
+    loo: list[tuple[str, LeaveOneOut]] | None = None,
+    tolerance: float = 4.0,
+) -> list[str]:
+    """A Markdown table: one row per scenario and demo count, one column per variant;
+    with ``loo``, a last row of leave-one-out goals within ``tolerance``."""
+    labels = [label for label, _ in results]
+    lines = [
+        "| scenario | demos | " + " | ".join(f"`{label}`" for label in labels) + " |",
+        "|---|---:|" + "---:|" * len(labels),
+    ]
+    for s, evaluation in enumerate(results[0][1]):
+        for r, row in enumerate(evaluation.results):
+            cells = [f"{100 * ev[s].results[r].success_rate:.1f}" for _, ev in results]
+            lines.append(f"| {evaluation.scenario} | {row.demos} | " + " | ".join(cells) + " |")
+    if loo:
+        cells = [f"{result.within(tolerance)}/{len(result.errors)}" for _, result in loo]
+        lines.append(f"| pbdlib, within {tolerance:g} | 8 per fit | " + " | ".join(cells) + " |")
+        medians = [f"{float(np.median(result.errors)):.2f}" for _, result in loo]
+        lines.append("| pbdlib, median error | | " + " | ".join(medians) + " |")
+    return lines
+
+
+def ablation_document(
+    results: list[tuple[str, list[Evaluation]]], loo: list[tuple[str, LeaveOneOut]] | None
+) -> dict[str, Any]:
+    """The ablation's numbers for ``results.json``."""
+    variants = dict(ablation_variants())
+    out: dict[str, Any] = {
+        "variants": [
+            {"label": label, "params": variants[label], "evaluations": [e.to_dict() for e in ev]}
+            for label, ev in results
+        ]
+    }
+    if loo:
+        out["leave_one_out"] = [{"label": label} | result.to_dict() for label, result in loo]
+    return out
