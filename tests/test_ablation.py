@@ -27,7 +27,7 @@ def test_variants_switch_each_robust_option_back_to_the_paper_alone():
     }
     paper = make_method("paper")
     for params in variants.values():
-        (option, value), = params.items()
+        ((option, value),) = params.items()
         robust = make_method("robust", **params)
         expected = getattr(paper, option)
         assert getattr(robust, option) == (0 if expected is None else expected)

@@ -80,7 +80,8 @@ def ablation_trials(scenarios: list, trials: int) -> int:
 
 def ablation_leave_one_out(demos: DemonstrationSet) -> list[tuple[str, LeaveOneOut]]:
     """Leave-one-out on real demonstrations for every variant."""
-    return [(label, leave_one_out(demos, "robust", params)) for label, params in ablation_variants()]
+    variants = ablation_variants()
+    return [(label, leave_one_out(demos, "robust", params)) for label, params in variants]
 
 
 def ablation_table(
