@@ -322,6 +322,9 @@ def test_regression_follows_an_end_that_depends_on_the_start():
             decision = make_method("robust", regression=on).fit(demos).reproduce(scene)
             assert (decision.template, decision.binding["X"]) == ("gripper_relative_to_X", "red")
             errors[on].append(np.linalg.norm(decision.goal["gripper"][:3] - truth[:3]))
+            assert decision.goal_sources[0] == decision.demonstration
+            assert len(decision.goal_sources) >= 3
+            assert (decision.goal_penalty is not None) == on
     mean, regressed = np.array(errors[False]), np.array(errors[True])
     assert regressed.mean() < 0.3 * mean.mean()  # observed: 1.2 mm against 8.6 mm
     assert (regressed < mean).mean() >= 0.8  # observed: 29 of 30

@@ -140,6 +140,12 @@ class Decision:
     candidates : sequence of CandidateScore
         Every candidate scored, best first; ``candidates[0]`` is the choice (a
         list, or :class:`LazyCandidates` built on first use).
+    goal_sources : list of str
+        The demonstrations whose mapped goals make the goal (``[demonstration]``
+        in the paper; every agreeing one in ``robust``).  Not in the decision file.
+    goal_penalty : float or None
+        ``robust``'s goal regression: the ridge penalty chosen (``lambda / N``),
+        ``inf`` when the goals were simply averaged, None when not regressed.
     """
 
     method: str
@@ -151,7 +157,8 @@ class Decision:
     times: np.ndarray
     trajectory: Mapping[str, np.ndarray]
     candidates: Sequence[CandidateScore]
-    extra: dict[str, Any] = field(default_factory=dict)
+    goal_sources: list[str] = field(default_factory=list)
+    goal_penalty: float | None = None
 
     @property
     def chosen(self) -> CandidateScore:
@@ -173,7 +180,7 @@ class Decision:
             }
             for s, t in enumerate(np.asarray(self.times, dtype=float).tolist())
         ]
-        out = {
+        return {
             "format": DECISION_FORMAT,
             "method": self.method,
             "template": self.template,
@@ -184,5 +191,3 @@ class Decision:
             "trajectory": trajectory,
             "candidates": [c.to_dict() for c in self.candidates],
         }
-        out.update(self.extra)
-        return out

@@ -67,6 +67,17 @@ def explain_decision(estimator, decision, scene, console: Console | None = None)
         f"[green]{decision.template}[/green] ({binding}), "
         f"score {decision.score:.2f}, reproducing [bold]{decision.demonstration}[/bold]"
     )
+    sources = decision.goal_sources or [decision.demonstration]
+    if len(sources) > 1:
+        how = (
+            "the mean of"
+            if decision.goal_penalty is None or decision.goal_penalty == float("inf")
+            else f"regressed on the start (ridge penalty {decision.goal_penalty:g} N) over"
+        )
+        console.print(
+            f"  goal: {how} the goals of {len(sources)} agreeing demonstrations "
+            f"({', '.join(sources)})"
+        )
     for name, pose in decision.goal.items():
         console.print(f"  goal of {name}: {_pose_text(pose)}")
     console.print(f"  trajectory: {len(decision.times)} samples over {decision.times[-1]:.2f} s")

@@ -465,7 +465,8 @@ class WhatToImitate:
         features (:func:`~imitrec.regression.regress_goal`).  ``goals_from(js)``
         maps the demonstrations ``js`` ``(n,)`` into the scene: ``(mappings,
         (gripper (n, 4, 4), held (n, 4, 4) or None))``.  Matrices ``(4, 4)`` in and
-        out.
+        out, then the indices of the demonstrations combined and the regression's
+        penalty (``lambda / N``; ``inf``: their mean; None: not regressed).
         """
         moved = 1 if grasp is not None else 0
         anchor = (held_goal if grasp is not None else gripper_goal)[:3, 3]
@@ -476,16 +477,17 @@ class WhatToImitate:
         agree = np.linalg.norm(goals[:, :3, 3] - anchor, axis=1) <= 2 * self.bin_length_
         members, agreeing = ranked[agree][: self.neighbours], goals[agree][: self.neighbours]
         mean = weighted_mean_matrix(agreeing, np.ones(len(agreeing)))
+        penalty = None
         if self.regression and len(members) >= 3:
             cols = self.candidate_columns_[c]
             cols = cols[self.kinds_[cols] != CATEGORY]
             diff = self.start_values_[members][:, cols] - scored["query"][cols]
             angle = self.kinds_[cols] == ANGLE
             diff[:, angle] = wrap_angle(diff[:, angle])
-            mean[:3, 3], _ = regress_goal(diff, agreeing[:, :3, 3], np.zeros(len(cols)))
+            mean[:3, 3], penalty = regress_goal(diff, agreeing[:, :3, 3], np.zeros(len(cols)))
         if grasp is not None:
-            return mean @ invert_matrix(grasp), mean
-        return mean, held_goal
+            return mean @ invert_matrix(grasp), mean, members, penalty
+        return mean, held_goal, members, penalty
 
     def reproduce_candidate(self, scene: Scene, scored, c: int) -> Decision:
         """Reproduce candidate ``c`` (an index into ``candidates_``) in ``scene``."""
@@ -525,9 +527,10 @@ class WhatToImitate:
         mappings, (gripper_goal, held_goal) = goals_from(np.array([k]))
         mappings, gripper_goal = mappings[:, 0], gripper_goal[0]
         held_goal = None if held_goal is None else held_goal[0]
+        sources, penalty = [k], None
         if self.neighbours is None or self.neighbours > 1:
             moved_grasp = grasp if uses_held else None
-            gripper_goal, held_goal = self.neighbour_goal(
+            gripper_goal, held_goal, sources, penalty = self.neighbour_goal(
                 c, scored, goals_from, distances, gripper_goal, held_goal, moved_grasp
             )
             if not uses_held and held_goal is not None:
@@ -559,6 +562,8 @@ class WhatToImitate:
             times=times - times[0],
             trajectory=LazyTrajectory(trajectory),
             candidates=candidates,
+            goal_sources=[self.demo_names_[j] for j in sources],
+            goal_penalty=None if penalty is None else float(penalty),
         )
 
 
