@@ -8,9 +8,9 @@ import pytest
 from imitrec.regression import PENALTIES, choose_penalty, loo_errors, regress_goal
 
 
-def brute_force_press(x: np.ndarray, y: np.ndarray, penalty: float) -> float:
-    """Leave-one-out by refitting ridge with intercept ``N`` times."""
-    total = 0.0
+def brute_force_errors(x: np.ndarray, y: np.ndarray, penalty: float) -> np.ndarray:
+    """Leave-one-out by refitting ridge with intercept ``N`` times: ``(N,)`` errors."""
+    out = []
     for j in range(len(y)):
         keep = np.arange(len(y)) != j
         xm, ym = x[keep].mean(axis=0), y[keep].mean(axis=0)
@@ -19,8 +19,8 @@ def brute_force_press(x: np.ndarray, y: np.ndarray, penalty: float) -> float:
             coef = np.zeros((x.shape[1], y.shape[1]))
         else:
             coef = np.linalg.solve(xc.T @ xc + penalty * np.eye(x.shape[1]), xc.T @ yc)
-        total += float(((y[j] - ym - (x[j] - xm) @ coef) ** 2).sum())
-    return total
+        out.append(float(((y[j] - ym - (x[j] - xm) @ coef) ** 2).sum()))
+    return np.array(out)
 
 
 @pytest.mark.parametrize("penalty", [np.inf, 50.0, 3.0, 0.5])
@@ -32,9 +32,24 @@ def test_loo_errors_are_those_of_refitting_without_each_demonstration(penalty):
         x -= x.mean(axis=0)
         y = x @ rng.normal(size=(3, 2)) + rng.normal(0.0, 0.3, size=(7, 2))
         y -= y.mean(axis=0)
-        assert loo_errors(x, y, [penalty])[0].sum() == pytest.approx(
-            brute_force_press(x, y, penalty), rel=1e-9
+        np.testing.assert_allclose(
+            loo_errors(x, y, [penalty])[0], brute_force_errors(x, y, penalty), rtol=1e-9
         )
+
+
+@pytest.mark.parametrize("shape", [(3, 1), (4, 6), (6, 3)])
+def test_loo_errors_hold_for_few_demonstrations_and_rank_deficient_features(shape):
+    """N <= P, and a feature that copies another: still the refits' errors."""
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=shape)
+    if shape[1] > 1:
+        x[:, -1] = x[:, 0]
+    x -= x.mean(axis=0)
+    y = rng.normal(size=(shape[0], 2))
+    y -= y.mean(axis=0)
+    np.testing.assert_allclose(
+        loo_errors(x, y, [5.0, 0.5])[1], brute_force_errors(x, y, 0.5), rtol=1e-8
+    )
 
 
 def test_press_of_the_mean_by_hand():
@@ -111,3 +126,37 @@ def test_one_standard_error_rule_prefers_the_simpler_model():
     assert choose_penalty(x, y) == np.inf
     strong = 3.0 * x + rng.normal(0.0, 0.1, size=(6, 1))
     assert np.isfinite(choose_penalty(x, strong - strong.mean()))
+
+
+def test_angles_across_pi_are_one_cluster():
+    """Demonstrated yaws pi + u (u in [-0.5, 0.5], so both signs after wrapping), goal
+    0.1 u.  Inside the cluster the goal follows u; asked at yaw 0.3, 0 or -0.3 -- across the
+    circle from it -- the prediction is clamped to one of the cluster's edges (|goal| =
+    0.05), never a value from inside it."""
+    u = np.linspace(-0.5, 0.5, 9)
+    yaw = (np.pi + u + np.pi) % (2 * np.pi) - np.pi  # wrapped: both signs near pi
+    goals = 0.1 * u[:, None]
+    angle = np.array([True])
+    inside, _ = regress_goal(yaw[:, None], goals, np.array([np.pi + 0.2 - 2 * np.pi]), angle)
+    assert inside[0] == pytest.approx(0.02, abs=1e-3)
+    for query in (0.3, 0.0, -0.3):
+        edge, penalty = regress_goal(yaw[:, None], goals, np.array([query]), angle)
+        assert np.isfinite(penalty)
+        assert abs(edge[0]) == pytest.approx(0.05, abs=1e-3), query
+
+
+@pytest.mark.parametrize(
+    "start, goals, query, penalties, message",
+    [
+        (np.zeros((3, 1)), np.array([[0.0], [np.nan], [1.0]]), np.zeros(1), PENALTIES, "finite"),
+        (np.zeros((3, 1)), np.zeros(3), np.zeros(1), PENALTIES, "finite"),
+        (np.zeros((2, 1)), np.zeros((3, 1)), np.zeros(1), PENALTIES, "start must be"),
+        (np.zeros((3, 2)), np.zeros((3, 1)), np.zeros(1), PENALTIES, "start must be"),
+        (np.zeros((3, 1)), np.zeros((3, 1)), np.zeros(1), (), "penalties"),
+        (np.zeros((3, 1)), np.zeros((3, 1)), np.zeros(1), (1.0, 10.0), "penalties"),
+        (np.zeros((3, 1)), np.zeros((3, 1)), np.zeros(1), (np.inf, 0.0), "penalties"),
+    ],
+)
+def test_bad_arguments_are_refused_with_a_message(start, goals, query, penalties, message):
+    with pytest.raises(ValueError, match=message):
+        regress_goal(start, goals, query, penalties=penalties)

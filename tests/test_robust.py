@@ -241,7 +241,8 @@ def test_context_chooses_a_demonstration_with_the_fork_on_the_test_side():
 
 def test_neighbours_never_average_the_two_sides_of_the_plate():
     """set_table_no_fork without context: the three nearest demonstrations often put the
-    cup on both sides, but the goal is averaged within the nearest one's side only."""
+    cup on both sides, but the goal combines only demonstrations of the nearest one's
+    side (every one of them, robust's default)."""
     scenario = get_scenario("set_table_no_fork")
     pool = scenario.demonstration_pool(np.random.default_rng(0))
     left = np.array([fork_left(d) for d in pool.demonstrations])
@@ -259,10 +260,24 @@ def test_neighbours_never_average_the_two_sides_of_the_plate():
         _, distances = model.nearest(int(scored["ranking"][0]), scored)
         nearest3 = np.argsort(distances, kind="stable")[:3]
         mixed += len(set(left[nearest3])) > 1
+        sides = {bool(left[model.demo_names_.index(n)]) for n in decision.goal_sources}
+        assert sides == {bool(left[model.demo_names_.index(decision.demonstration)])}
         alone = single.reproduce(scene).goal["cup"]
         averaged += np.linalg.norm(decision.goal["cup"][:3] - alone[:3]) > 1e-6
     assert mixed >= 10  # observed: 22 of 40 -- a plain mean would land between
     assert averaged >= 30  # the option is at work
+
+
+def test_neighbours_none_combines_every_agreeing_demonstration_and_k_caps_them():
+    rng = np.random.default_rng(6)
+    demos = place_on_coaster(rng, n=8, noise=0.002)
+    scene = place_scene(rng)
+    every = make_method("robust").fit(demos).reproduce(scene)
+    assert sorted(every.goal_sources) == sorted(d.name for d in demos.demonstrations)
+    three = make_method("robust", neighbours=3).fit(demos).reproduce(scene)
+    assert three.goal_sources == every.goal_sources[:3]
+    one = make_method("robust", neighbours=1).fit(demos).reproduce(scene)
+    assert one.goal_sources == [one.demonstration] and one.goal_penalty is None
 
 
 def test_neighbours_agreeing_goals_average_the_noise_out():

@@ -102,7 +102,10 @@ def ablation_table(
             lines.append(f"| {evaluation.scenario} | {row.demos} | " + " | ".join(cells) + " |")
     if loo:
         cells = [f"{result.within(tolerance)}/{len(result.errors)}" for _, result in loo]
-        lines.append(f"| pbdlib, within {tolerance:g} | 8 per fit | " + " | ".join(cells) + " |")
+        per_fit = len(loo[0][1].errors) - 1
+        lines.append(
+            f"| pbdlib, within {tolerance:g} | {per_fit} per fit | " + " | ".join(cells) + " |"
+        )
         medians = [f"{float(np.median(result.errors)):.2f}" for _, result in loo]
         lines.append("| pbdlib, median error | | " + " | ".join(medians) + " |")
     return lines

@@ -102,10 +102,12 @@ class WhatToImitate:
         one noisy observation; it is fused with the grasps of the demonstrations,
         each weighted by its precision (:class:`~imitrec.held.GraspPrior`).
     regression : bool
-        Improvement, off in the paper: with ``neighbours > 1``, the goal position is
-        regressed on the candidate's start features over the agreeing
-        demonstrations, the ridge penalty chosen by their leave-one-out error
-        (:mod:`imitrec.regression`; the mean when no dependence predicts better).
+        Improvement, off in the paper: the goal position is regressed on the
+        candidate's start features over the agreeing demonstrations, the ridge
+        penalty chosen by their leave-one-out error (:mod:`imitrec.regression`; the
+        mean when no dependence predicts clearly better).  It needs three agreeing
+        demonstrations, so ``neighbours`` None or at least 3; with fewer it does
+        nothing.
 
     Attributes
     ----------
@@ -481,10 +483,12 @@ class WhatToImitate:
         if self.regression and len(members) >= 3:
             cols = self.candidate_columns_[c]
             cols = cols[self.kinds_[cols] != CATEGORY]
-            diff = self.start_values_[members][:, cols] - scored["query"][cols]
-            angle = self.kinds_[cols] == ANGLE
-            diff[:, angle] = wrap_angle(diff[:, angle])
-            mean[:3, 3], penalty = regress_goal(diff, agreeing[:, :3, 3], np.zeros(len(cols)))
+            mean[:3, 3], penalty = regress_goal(
+                self.start_values_[members][:, cols],
+                agreeing[:, :3, 3],
+                scored["query"][cols],
+                angle=self.kinds_[cols] == ANGLE,
+            )
         if grasp is not None:
             return mean @ invert_matrix(grasp), mean, members, penalty
         return mean, held_goal, members, penalty

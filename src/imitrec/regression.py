@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .poses import wrap_angle
+
 #: Penalties tried, in units of the number of demonstrations (features standardised);
 #: ``inf`` is the mean.  Ordered from the simplest model: ties keep the earlier one.
 PENALTIES = (np.inf, 1000.0, 100.0, 10.0, 1.0, 0.1, 0.01, 0.001)
@@ -84,48 +86,86 @@ def choose_penalty(x: np.ndarray, y: np.ndarray, penalties=PENALTIES) -> float:
 
 
 def regress_goal(
-    start: np.ndarray, goals: np.ndarray, query: np.ndarray, penalties=PENALTIES
+    start: np.ndarray,
+    goals: np.ndarray,
+    query: np.ndarray,
+    angle: np.ndarray | None = None,
+    penalties=PENALTIES,
 ) -> tuple[np.ndarray, float]:
     """The goal at a new start, regressed on the demonstrations' starts.
 
     Parameters
     ----------
     start : ndarray, shape (N, P)
-        Start features of the ``N`` demonstrations (angles unwrapped around the
-        query's, so that differences are meaningful).
+        Start features of the ``N`` demonstrations.
     goals : ndarray, shape (N, K)
         Their goals mapped into the new scene (positions).
     query : ndarray, shape (P,)
         The new start's features (clamped to the demonstrated range).
+    angle : ndarray of bool, shape (P,), optional
+        Angle features (radians): they are taken on the circle, as differences
+        from the demonstrations' circular mean, so that a cluster across ``±pi``
+        stays one cluster and the query is clamped to it.
     penalties : sequence of float
-        Candidates for ``lambda`` in units of ``N`` (see :data:`PENALTIES`).
+        Candidates for ``lambda`` in units of ``N``, decreasing from the simplest
+        model (``inf`` first: the mean); see :data:`PENALTIES`.
 
     Returns
     -------
     goal : ndarray, shape (K,)
     penalty : float
         The chosen ``lambda / N`` (``inf`` when the mean is kept).
+
+    Raises
+    ------
+    ValueError
+        For goals that are not a finite ``(N, K)`` array, starts or a query of
+        the wrong shape, or penalties that are not positive and decreasing.
     """
-    start = np.asarray(start, dtype=float)
+    start = np.array(start, dtype=float)
     goals = np.asarray(goals, dtype=float)
+    query = np.array(query, dtype=float)
+    _check(start, goals, query, penalties)
     n = len(goals)
     mean = goals.mean(axis=0)
     if n < 3:
         return mean, np.inf
+    if angle is not None and np.any(angle):
+        angle = np.asarray(angle, dtype=bool)
+        centre = circular_mean(start[:, angle])
+        start[:, angle] = wrap_angle(start[:, angle] - centre)
+        query[angle] = wrap_angle(query[angle] - centre)
     scale = start.std(axis=0)
     varying = np.isfinite(scale) & (scale > 1e-12)
     if not varying.any():
         return mean, np.inf
     centre = start[:, varying].mean(axis=0)
     x = (start[:, varying] - centre) / scale[varying]
-    q = (np.asarray(query, dtype=float)[varying] - centre) / scale[varying]
+    q = (query[varying] - centre) / scale[varying]
     q = np.clip(q, x.min(axis=0), x.max(axis=0))
     y = goals - mean
     penalty = choose_penalty(x, y, penalties)
     if np.isinf(penalty):
         return mean, penalty
     u, s, vt = np.linalg.svd(x, full_matrices=False)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        inverse = np.where(s > 0, s / (s**2 + penalty * n), 0.0)
+    inverse = s / (s**2 + penalty * n)
     coef = vt.T @ (inverse[:, None] * (u.T @ y))  # (X^T X + lambda I)^-1 X^T Y
     return mean + q @ coef, penalty
+
+
+def circular_mean(angles: np.ndarray) -> np.ndarray:
+    """Circular mean ``(P,)`` of angles ``(N, P)`` (radians), NaN ignored."""
+    return np.arctan2(np.nanmean(np.sin(angles), axis=0), np.nanmean(np.cos(angles), axis=0))
+
+
+def _check(start: np.ndarray, goals: np.ndarray, query: np.ndarray, penalties) -> None:
+    if goals.ndim != 2 or len(goals) == 0 or not np.isfinite(goals).all():
+        raise ValueError(f"goals must be a finite (N, K) array, got shape {goals.shape}")
+    if start.ndim != 2 or len(start) != len(goals) or query.shape != start.shape[1:]:
+        raise ValueError(
+            f"start must be (N, P) with N = {len(goals)} and query (P,), "
+            f"got {start.shape} and {query.shape}"
+        )
+    p = np.asarray(penalties, dtype=float)
+    if p.ndim != 1 or len(p) == 0 or not (p > 0).all() or not (np.diff(p) < 0).all():
+        raise ValueError(f"penalties must be positive and decreasing, got {tuple(penalties)}")
