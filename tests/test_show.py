@@ -83,3 +83,26 @@ def test_mapped_goals_follow_the_chosen_frame():
         k = names.index(decision.demonstration)
         assert decision.template.endswith("relative_to_X")
         assert goals[k] == pytest.approx(decision.goal["cup"], abs=1e-9)
+
+
+def test_the_picture_marks_the_demonstrations_combined_into_the_goal():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from imitrec.commands.show import _draw
+    from imitrec.files import load_demonstrations, load_scene
+    from imitrec.methods import make_method
+
+    demos, scene = load_demonstrations(DEMOS), load_scene(SCENE)
+    for method, combined in (("robust", "also combined into the goal (5)"), ("paper", None)):
+        model = make_method(method).fit(demos)
+        decision = model.reproduce(scene)
+        names, goals, what = mapped_goals(model, scene, decision)
+        figure, axis = plt.subplots()
+        _draw(axis, model, scene, decision, goals, names, what, labels=False)
+        labels = axis.get_legend_handles_labels()[1]
+        plt.close(figure)
+        assert f"demonstration reproduced ({decision.demonstration})" in labels
+        assert (combined in labels) if combined else not any("combined" in x for x in labels)

@@ -157,6 +157,21 @@ def _draw(axis, estimator, scene, decision, goals, names, what, labels: bool) ->
                     color="0.3",
                     clip_on=True,
                 )
+    combined = [
+        names.index(n)
+        for n in decision.goal_sources
+        if n != decision.demonstration and n in names and seen[names.index(n)]
+    ]
+    if combined:
+        plot_xy(
+            goals[combined],
+            "o",
+            mfc="none",
+            mec="tab:green",
+            ms=9,
+            mew=1.0,
+            label=f"also combined into the goal ({len(combined)})",
+        )
     if decision.demonstration in names and seen[names.index(decision.demonstration)]:
         k = names.index(decision.demonstration)
         plot_xy(
