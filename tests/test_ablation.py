@@ -68,19 +68,8 @@ def test_ablation_runs_the_same_cases_as_evaluate():
 
 def test_paper_ablation_section_and_numbers(tmp_path, capsys):
     out = tmp_path / "r"
-    code, _, err = run(
-        capsys,
-        "paper",
-        "-o",
-        out,
-        "--trials",
-        3,
-        "--scenarios",
-        "reach_red_cup",
-        "--methods",
-        "robust",
-        "--ablation",
-    )
+    argv = "paper --trials 3 --scenarios reach_red_cup --methods robust --ablation -o".split()
+    code, _, err = run(capsys, *argv, out)
     assert code == 0, err
     report = (out / "report.md").read_text(encoding="utf-8")
     command = "imitrec paper --trials 3 --seed 0 --methods robust --scenarios reach_red_cup"
