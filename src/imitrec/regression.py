@@ -32,7 +32,7 @@ from .poses import wrap_angle
 PENALTIES = (np.inf, 1000.0, 100.0, 10.0, 1.0, 0.1, 0.01, 0.001)
 
 
-def loo_errors(x: np.ndarray, y: np.ndarray, penalties) -> np.ndarray:
+def loo_errors(x: np.ndarray, y: np.ndarray, penalties, svd=None) -> np.ndarray:
     r"""Leave-one-out squared errors of ridge regression with an unpenalised intercept.
 
     Parameters
@@ -43,6 +43,8 @@ def loo_errors(x: np.ndarray, y: np.ndarray, penalties) -> np.ndarray:
         Centred targets.
     penalties : array_like, shape (L,)
         Ridge penalties ``lambda`` (``inf``: the mean).
+    svd : tuple of ndarray, optional
+        ``(U, s)`` of ``np.linalg.svd(x, full_matrices=False)``, if already computed.
 
     Returns
     -------
@@ -54,7 +56,7 @@ def loo_errors(x: np.ndarray, y: np.ndarray, penalties) -> np.ndarray:
         ``X (X^T X + lambda I)^{-1} X^T = U diag(s^2 / (s^2 + lambda)) U^T``.
     """
     n = len(y)
-    u, s, _ = np.linalg.svd(x, full_matrices=False)
+    u, s = svd if svd is not None else np.linalg.svd(x, full_matrices=False)[:2]
     shrink = _shrinkage(s, np.asarray(penalties, dtype=float))  # (L, r)
     fitted = np.einsum("ir,lr,rk->lik", u, shrink, u.T @ y)
     hat = 1.0 / n + shrink @ (u**2).T  # (L, N)
@@ -69,16 +71,16 @@ def _shrinkage(s: np.ndarray, penalties: np.ndarray) -> np.ndarray:
     return np.where(np.isinf(penalties)[:, None], 0.0, out)
 
 
-def choose_penalty(x: np.ndarray, y: np.ndarray, penalties=PENALTIES) -> float:
+def choose_penalty(x: np.ndarray, y: np.ndarray, penalties=PENALTIES, svd=None) -> float:
     """The penalty by leave-one-out with the one-standard-error rule.
 
     The simplest model (the earliest of ``penalties``, in units of ``N``) whose
     leave-one-out error is within one standard error of the smallest: a dependence
     is used only where it predicts held-out demonstrations clearly better than the
-    mean.  Shapes as :func:`loo_errors`.
+    mean.  Shapes and ``svd`` as :func:`loo_errors`.
     """
     n = len(y)
-    errors = loo_errors(x, y, np.asarray(penalties, dtype=float) * n)  # (L, N)
+    errors = loo_errors(x, y, np.asarray(penalties, dtype=float) * n, svd)  # (L, N)
     press = errors.sum(axis=1)
     best = int(np.argmin(press))
     standard_error = np.sqrt(n) * errors[best].std(ddof=1)
@@ -144,10 +146,10 @@ def regress_goal(
     q = (query[varying] - centre) / scale[varying]
     q = np.clip(q, x.min(axis=0), x.max(axis=0))
     y = goals - mean
-    penalty = choose_penalty(x, y, penalties)
+    u, s, vt = np.linalg.svd(x, full_matrices=False)
+    penalty = choose_penalty(x, y, penalties, svd=(u, s))
     if np.isinf(penalty):
         return mean, penalty
-    u, s, vt = np.linalg.svd(x, full_matrices=False)
     inverse = s / (s**2 + penalty * n)
     coef = vt.T @ (inverse[:, None] * (u.T @ y))  # (X^T X + lambda I)^-1 X^T Y
     return mean + q @ coef, penalty
