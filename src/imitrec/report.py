@@ -336,12 +336,18 @@ def write_report(
                 lines.append(f"![start]({start.name}) ![settled]({settled.name})")
             lines.append("")
     loo_document = None
+    drawings = None
     if pbdlib is not None:
-        section, loo_document = pbdlib_section(pbdlib)
+        from .recordings.pbdlib import import_pbdlib
+
+        drawings = import_pbdlib(pbdlib)  # read once, for both sections
+        section, loo_document = pbdlib_section(pbdlib, drawings)
         lines += section
     ablation_document = None
     if ablation:
-        section, ablation_document = ablation_section(chosen, trials, seed, n_jobs, pbdlib)
+        section, ablation_document = ablation_section(
+            chosen, trials, seed, n_jobs, pbdlib, drawings
+        )
         lines += section
     write_atomic(output / "report.md", "\n".join(lines) + "\n")
     document = {
@@ -362,12 +368,11 @@ PBDLIB_METHODS = ("paper", "robust", "tpgmm", "nearest")
 PBDLIB_TOLERANCE = 4.0  # the drawing's units; its positions span about +-50
 
 
-def pbdlib_section(path: str | Path) -> tuple[list[str], dict]:
-    """Leave-one-out on pbdlib's real drawings: a Markdown section and its numbers."""
+def pbdlib_section(path: str | Path, demos) -> tuple[list[str], dict]:
+    """Leave-one-out on pbdlib's real drawings (``demos``, imported from ``path``): a
+    Markdown section and its numbers."""
     from .leave_one_out import leave_one_out
-    from .recordings.pbdlib import import_pbdlib
 
-    demos = import_pbdlib(path)
     results = [leave_one_out(demos, method) for method in PBDLIB_METHODS]
     lines = [
         "## Real human demonstrations: pbdlib's `reach_target`, leave-one-out",
@@ -400,9 +405,11 @@ def pbdlib_section(path: str | Path) -> tuple[list[str], dict]:
 
 
 def ablation_section(
-    scenarios: list, trials: int, seed: int, n_jobs: int, pbdlib: str | Path | None
+    scenarios: list, trials: int, seed: int, n_jobs: int, pbdlib: str | Path | None, drawings
 ) -> tuple[list[str], dict]:
-    """``robust`` with each option off alone: a Markdown section and its numbers."""
+    """``robust`` with each option off alone: a Markdown section and its numbers
+    (with ``drawings``, pbdlib's demonstrations imported from ``pbdlib``, their
+    leave-one-out too)."""
     from .ablation import (
         ablation_document,
         ablation_leave_one_out,
@@ -414,11 +421,7 @@ def ablation_section(
 
     with progress_bar(ablation_trials(scenarios, trials), "ablation") as advance:
         results = run_ablation(scenarios, trials, seed, n_jobs, progress=advance)
-    loo = None
-    if pbdlib is not None:
-        from .recordings.pbdlib import import_pbdlib
-
-        loo = ablation_leave_one_out(import_pbdlib(pbdlib))
+    loo = None if drawings is None else ablation_leave_one_out(drawings)
     lines = [
         "## Ablation: what each option of `robust` is worth",
         "",
