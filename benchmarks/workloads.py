@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from imitrec.library import Library
+from imitrec.method.library import Library
 from imitrec.poses import compose, inverse, pose_from_xyz_yaw
 from imitrec.scene import Demonstration, DemonstrationSet, Entity, Scene
 
@@ -23,7 +23,7 @@ GRASP = pose_from_xyz_yaw([0.0, 0.0, -0.07])
 
 def paper_task(demos: int = 10, scenes: int = 200, seed: int = 0):
     """``place_on_coaster``: its first ``demos`` demonstrations and ``scenes`` test scenes."""
-    from imitrec.evaluation import subset
+    from imitrec.evaluation.trials import subset
     from imitrec.sim import get_scenario
 
     scenario = get_scenario("place_on_coaster")

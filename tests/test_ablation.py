@@ -1,4 +1,4 @@
-"""The ablation of ``robust`` (:mod:`imitrec.ablation`): its variants, its table, the report."""
+"""The ablation of ``robust`` (:mod:`imitrec.evaluation.ablation`): variants, table, report."""
 
 from __future__ import annotations
 
@@ -8,13 +8,13 @@ import numpy as np
 from factories import reaching
 from test_evaluation import run
 
-from imitrec.ablation import (
+from imitrec.evaluation.ablation import (
     ablation_leave_one_out,
     ablation_table,
     ablation_variants,
     run_ablation,
 )
-from imitrec.evaluation import evaluate
+from imitrec.evaluation.trials import evaluate
 from imitrec.methods import make_method
 from imitrec.sim import get_scenario
 

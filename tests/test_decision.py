@@ -9,8 +9,8 @@ import numpy as np
 from factories import place_scene
 
 from imitrec import WhatToImitate
-from imitrec.decision import LazyCandidates, LazyTrajectory
-from imitrec.features import FeatureTable
+from imitrec.method.decision import LazyCandidates, LazyTrajectory
+from imitrec.method.features import FeatureTable
 from imitrec.poses import matrix_from_pose
 
 

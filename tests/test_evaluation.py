@@ -21,7 +21,7 @@ import pytest
 
 from imitrec.baselines.tpgmm import gaussian_product
 from imitrec.cli import main
-from imitrec.evaluation import Spec, evaluate, evaluate_many
+from imitrec.evaluation.trials import Spec, evaluate, evaluate_many
 from imitrec.sim import get_scenario
 
 PAPER_SCENARIOS = ["place_on_coaster", "reach_red_cup", "set_table", "set_table_no_fork"]

@@ -9,7 +9,7 @@ import pytest
 from factories import PLATE, place_scene
 
 from imitrec.errors import InputError
-from imitrec.experts import (
+from imitrec.method.experts import (
     Expert,
     ExpertContext,
     Rule,
@@ -20,12 +20,12 @@ from imitrec.experts import (
     held_object,
     rating_matrix,
 )
-from imitrec.held import HeldDetection
-from imitrec.library import Library
-from imitrec.method import WhatToImitate
+from imitrec.method.held import HeldDetection
+from imitrec.method.library import Library
+from imitrec.method.templates import default_templates, instantiate
+from imitrec.method.what_to_imitate import WhatToImitate
 from imitrec.poses import pose_from_xyz_yaw
 from imitrec.scene import Demonstration, DemonstrationSet, Entity
-from imitrec.templates import default_templates, instantiate
 
 #: The paper's example relevance function (section III-B): true iff some feature of T
 #: changes by more than sigma between start and end, and the gripper moved an object.

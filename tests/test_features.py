@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from imitrec.features import (
+from imitrec.method.features import (
     ANGLE,
     CATEGORY,
     LENGTH,

@@ -6,7 +6,7 @@ import numpy as np
 from factories import GRASP, TABLE, random_gripper_start, straight_track
 from scipy.spatial.transform import Rotation
 
-from imitrec.held import HeldDetection
+from imitrec.method.held import HeldDetection
 from imitrec.poses import compose, pose_from_xyz_yaw
 from imitrec.scene import Demonstration, DemonstrationSet, Entity
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from imitrec.features import ANGLE, CATEGORY, LENGTH, NUMBER
-from imitrec.histograms import (
+from imitrec.method.features import ANGLE, CATEGORY, LENGTH, NUMBER
+from imitrec.method.histograms import (
     Quantisation,
     conditional_column,
     conditional_entropy,

@@ -18,8 +18,8 @@ from factories import place_on_coaster, reaching, write_demonstrations
 
 from imitrec.cli import main
 from imitrec.errors import InputError
-from imitrec.evaluation import subset
-from imitrec.leave_one_out import leave_one_out, start_scene
+from imitrec.evaluation.leave_one_out import leave_one_out, start_scene
+from imitrec.evaluation.trials import subset
 
 HERE = Path(__file__).resolve()
 #: shared/ beside the repository's parent (the workspace), or beside the clone (CI).

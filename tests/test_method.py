@@ -34,7 +34,7 @@ from factories import (
 from scipy.spatial.transform import Rotation
 
 from imitrec.errors import InputError
-from imitrec.method import WhatToImitate
+from imitrec.method.what_to_imitate import WhatToImitate
 from imitrec.poses import compose, relative_pose
 from imitrec.scene import Entity, Scene
 

@@ -15,8 +15,8 @@ configure_gl()  # the offscreen OpenGL backend, before MuJoCo's first import
 pytest.importorskip("mujoco")
 
 from imitrec.cli import main  # noqa: E402
-from imitrec.decision import Decision  # noqa: E402
-from imitrec.method import WhatToImitate  # noqa: E402
+from imitrec.method.decision import Decision  # noqa: E402
+from imitrec.method.what_to_imitate import WhatToImitate  # noqa: E402
 from imitrec.physics import (  # noqa: E402
     JUDGES,
     execute,

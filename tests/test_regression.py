@@ -1,11 +1,11 @@
-"""Goal regression (:mod:`imitrec.regression`): exact leave-one-out, and what it chooses."""
+"""Goal regression (:mod:`imitrec.method.regression`): exact leave-one-out, and what it chooses."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from imitrec.regression import PENALTIES, choose_penalty, loo_errors, regress_goal
+from imitrec.method.regression import PENALTIES, choose_penalty, loo_errors, regress_goal
 
 
 def brute_force_errors(x: np.ndarray, y: np.ndarray, penalty: float) -> np.ndarray:

@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from imitrec.features import ANGLE, CATEGORY, LENGTH
-from imitrec.poses import compose, pose_from_xyz_yaw, relative_pose, yaw_of
-from imitrec.reproduction import (
+from imitrec.method.features import ANGLE, CATEGORY, LENGTH
+from imitrec.method.reproduction import (
     demonstration_distances,
     frame_mappings,
     grasp_in_scene,
@@ -18,6 +17,7 @@ from imitrec.reproduction import (
     start_spread,
     warp,
 )
+from imitrec.poses import compose, pose_from_xyz_yaw, relative_pose, yaw_of
 
 LENGTHS = np.array([LENGTH, LENGTH])
 NAMES = ["A", "B", "C"]

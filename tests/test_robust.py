@@ -1,6 +1,6 @@
 """The improvements of ``--method robust``, one option at a time, off (the paper) and on.
 
-Every option of :class:`~imitrec.method.WhatToImitate` is shown doing what its
+Every option of :class:`~imitrec.method.what_to_imitate.WhatToImitate` is shown doing what its
 docstring claims on a small constructed case (hand-computed where the numbers allow),
 and shown *not* doing it when switched off -- so that every test can fail:
 
@@ -37,20 +37,20 @@ from factories import (
 )
 from scipy.spatial.transform import Rotation
 
-from imitrec.denoising import denoise
-from imitrec.evaluation import evaluate
-from imitrec.held import GraspPrior, HeldDetection, grasp_prior
-from imitrec.histograms import (
+from imitrec.evaluation.trials import evaluate
+from imitrec.method.denoising import denoise
+from imitrec.method.held import GraspPrior, HeldDetection, grasp_prior
+from imitrec.method.histograms import (
     conditional_column,
     conditional_entropy,
     same_bin_matrix,
     smoothed_weights,
     weighted_entropy,
 )
-from imitrec.method import WhatToImitate
+from imitrec.method.robust import RobustWhatToImitate
+from imitrec.method.what_to_imitate import WhatToImitate
 from imitrec.methods import make_method
 from imitrec.poses import compose, pose_from_xyz_yaw, relative_pose
-from imitrec.robust import RobustWhatToImitate
 from imitrec.scene import Demonstration, DemonstrationSet, Entity, Scene
 from imitrec.sim import get_scenario
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from factories import reaching_scene
 
-from imitrec.method import WhatToImitate
-from imitrec.selection import DEFAULT_ALPHA, model_selection_score, ranking
+from imitrec.method.selection import DEFAULT_ALPHA, model_selection_score, ranking
+from imitrec.method.what_to_imitate import WhatToImitate
 
 
 def test_beta_by_hand_for_two_candidates():

@@ -9,7 +9,7 @@ import pytest
 
 from imitrec.cli import main
 from imitrec.commands.show import mapped_goals
-from imitrec.method import WhatToImitate
+from imitrec.method.what_to_imitate import WhatToImitate
 from imitrec.sim import get_scenario
 
 EXAMPLES = Path(__file__).parents[1] / "examples"

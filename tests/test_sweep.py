@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from imitrec.cli import main
-from imitrec.sweep import Grid
+from imitrec.evaluation.sweep import Grid
 
 SCRIPT = Path(sys.executable).parent / "imitrec"
 COMMAND = [str(SCRIPT)] if SCRIPT.exists() else [

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from imitrec.features import Feature
-from imitrec.templates import (
+from imitrec.method.features import Feature
+from imitrec.method.templates import (
     FeatureSpec,
     default_templates,
     expand_braces,

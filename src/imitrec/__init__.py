@@ -18,17 +18,17 @@ from importlib import import_module
 # Public names and the modules they live in; imported on first use (PEP 562) so
 # that the command line starts fast.
 _EXPORTS = {
-    "CandidateScore": "decision",
-    "Decision": "decision",
-    "FeatureScore": "decision",
+    "CandidateScore": "method.decision",
+    "Decision": "method.decision",
+    "FeatureScore": "method.decision",
     "InputError": "errors",
     "iter_scenes": "files",
     "load_demonstrations": "files",
     "load_scene": "files",
     "save_demonstrations": "files",
     "save_scenes": "files",
-    "Library": "library",
-    "WhatToImitate": "method",
+    "Library": "method.library",
+    "WhatToImitate": "method.what_to_imitate",
     "make_method": "methods",
     "method_names": "methods",
     "Demonstration": "scene",

@@ -28,11 +28,11 @@ def register(name: str, description: str):
 def _load() -> None:
     if "paper" in METHODS:
         return
-    from .method import WhatToImitate
+    from .method.what_to_imitate import WhatToImitate
 
     register("paper", "the paper's method, faithful (Abdo et al., ICRA 2014)")(WhatToImitate)
-    from . import robust  # noqa: F401  (it registers)
     from .baselines import all_features, nearest, tpgmm  # noqa: F401  (they register)
+    from .method import robust  # noqa: F401  (it registers)
 
 
 def method_names() -> list[str]:

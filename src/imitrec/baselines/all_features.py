@@ -20,11 +20,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..features import ANGLE, Feature, FeatureTable
-from ..histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH, Quantisation
+from ..method.features import ANGLE, Feature, FeatureTable
+from ..method.histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH, Quantisation
+from ..method.reproduction import demonstration_distances, start_spread
 from ..methods import register
 from ..poses import matrix_from_pose, pose_from_matrix, pose_is_missing, wrap_angle
-from ..reproduction import demonstration_distances, start_spread
 from ..scene import Scene
 from .common import Baseline
 
@@ -100,7 +100,7 @@ class AllFeatures(Baseline):
                 self.spread_[usable],
             )
             names = [d.name for d in self.demonstrations_.demonstrations]
-            from ..reproduction import nearest_demonstration
+            from ..method.reproduction import nearest_demonstration
 
             k = nearest_demonstration(distances, names)
         else:

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..decision import Decision, LazyTrajectory
 from ..errors import InputError
-from ..held import HeldDetection
+from ..method.decision import Decision, LazyTrajectory
+from ..method.held import HeldDetection
+from ..method.reproduction import grasp_in_scene, warp
 from ..poses import compose, pose_is_missing
-from ..reproduction import grasp_in_scene, warp
 from ..scene import DemonstrationSet, Scene, scene_poses
 
 

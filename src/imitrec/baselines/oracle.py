@@ -9,7 +9,7 @@ paper).  For evaluation only -- a real user has no oracle.
 from __future__ import annotations
 
 from ..errors import InputError
-from ..method import WhatToImitate
+from ..method.what_to_imitate import WhatToImitate
 from ..scene import DemonstrationSet
 
 

@@ -33,7 +33,7 @@ EXPERTS = typer.Option(
 def build_method(method: str, alpha, bin_length, bin_angle, experts: Path | None):
     """The estimator the shared options describe; bad values raise InputError."""
     from ..errors import InputError
-    from ..library import Library
+    from ..method.library import Library
     from ..methods import make_method, method_names
 
     if method not in method_names():

@@ -41,7 +41,7 @@ def parse_counts(text: str | None) -> list[int] | None:
 
 
 def shared_params(alpha, bin_length, bin_angle, experts) -> dict:
-    from ..library import Library
+    from ..method.library import Library
 
     params = {"alpha": alpha, "bin_length": bin_length, "bin_angle": bin_angle}
     params = {k: v for k, v in params.items() if v is not None}
@@ -78,7 +78,7 @@ def evaluate_command(
 ) -> None:
     """Success rate per demo count, how often each template was chosen, wall time."""
     from ..errors import InputError
-    from ..evaluation import evaluate
+    from ..evaluation.trials import evaluate
     from ..methods import method_names
     from ..progress import progress_bar
     from ..sim import get_scenario
@@ -165,7 +165,7 @@ def paper_command(
     jobs: int = JOBS,
 ) -> None:
     """Reproduce the paper's whole evaluation (section V): tables and figures in DIR."""
-    from ..report import write_report
+    from ..evaluation.report import write_report
 
     method_list = [m.strip() for m in methods.split(",")] if methods else None
     scenario_list = [s.strip() for s in scenarios.split(",")] if scenarios else None

@@ -36,8 +36,8 @@ def leave_one_out_command(
     from rich.table import Table
 
     from ..errors import InputError
+    from ..evaluation.leave_one_out import leave_one_out
     from ..files import load_demonstrations
-    from ..leave_one_out import leave_one_out
     from ..methods import method_names
     from .evaluate import shared_params
 

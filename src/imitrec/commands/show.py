@@ -18,8 +18,8 @@ def mapped_goals(estimator, scene, decision) -> tuple[list[str], np.ndarray, str
 
     For the recommender methods: the candidate of ``decision`` (template and
     binding) among ``estimator.candidates_``; demonstration ``k``'s end is carried
-    into the scene by that candidate's frames (:func:`~imitrec.reproduction.frame_mappings`,
-    :func:`~imitrec.reproduction.map_goal`), exactly as Eq. (12) does when ``k`` is
+    into the scene by that candidate's frames (:func:`~imitrec.method.reproduction.frame_mappings`,
+    :func:`~imitrec.method.reproduction.map_goal`), exactly as Eq. (12) does when ``k`` is
     the nearest.  For the baselines, which have no candidates: the ends as recorded,
     in the robot frame.
 
@@ -33,7 +33,7 @@ def mapped_goals(estimator, scene, decision) -> tuple[list[str], np.ndarray, str
     what : str
         A legend text.
     """
-    from ..reproduction import frame_mappings, grasp_in_scene, map_goal
+    from ..method.reproduction import frame_mappings, grasp_in_scene, map_goal
 
     demos = estimator.demonstrations_
     names = [d.name for d in demos.demonstrations]

@@ -60,10 +60,17 @@ def sweep_command(
     Every point is evaluated as `imitrec evaluate` does, on the same seed: the same
     demonstrations and test start states for every method and parameter.
     """
-    from ..histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH
+    from ..evaluation.sweep import (
+        Grid,
+        check_output,
+        parse_names,
+        parse_values,
+        run_sweep,
+        write_sweep,
+    )
+    from ..method.histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH
+    from ..method.selection import DEFAULT_ALPHA
     from ..progress import progress_bar
-    from ..selection import DEFAULT_ALPHA
-    from ..sweep import Grid, check_output, parse_names, parse_values, run_sweep, write_sweep
 
     grid = Grid(
         methods=parse_names(methods, "--methods", ()),

@@ -10,7 +10,7 @@ and settled states offscreen (:mod:`._render`).
 
 >>> import numpy as np
 >>> from imitrec.sim import get_scenario
->>> from imitrec.method import WhatToImitate
+>>> from imitrec.method.what_to_imitate import WhatToImitate
 >>> from imitrec.physics import physical_success
 >>> scenario = get_scenario("place_on_coaster")
 >>> pool = scenario.demonstration_pool(np.random.default_rng(0))
@@ -60,7 +60,7 @@ def physical_success(scenario, case, decision) -> bool:
     scenario : imitrec.sim.Scenario
     case : imitrec.sim.TestCase
         Simulated on its true state (``case.truth``).
-    decision : imitrec.decision.Decision
+    decision : imitrec.method.decision.Decision
         Its gripper trajectory is followed; a trajectory with NaN fails.
     """
     return run_trial(scenario, case, decision)[0]

@@ -216,7 +216,7 @@ def execute(scenario, case, decision, release: bool = True, on_frame=None) -> Ou
         Its entities give the objects (shape by ``category``).
     case : imitrec.sim.TestCase
         ``case.truth`` is the state simulated.
-    decision : imitrec.decision.Decision
+    decision : imitrec.method.decision.Decision
         ``decision.times`` ``(T,)`` and ``decision.trajectory["gripper"]`` ``(T, 7)``.
     release : bool
         Let go of the held object at the goal (False: a hand-over, it stays held).

@@ -130,7 +130,7 @@ def render_trials(
 ) -> list[tuple[Path, Path]]:
     """Execute and picture the first ``n`` trials of the evaluation of ``scenario_name``.
 
-    Trial ``t`` is the evaluation's (:mod:`imitrec.evaluation`, same ``seed``): test
+    Trial ``t`` is the evaluation's (:mod:`imitrec.evaluation.trials`, same ``seed``): test
     case ``t``, learnt from the demo subset ``t mod 10`` at the scenario's largest
     number of demonstrations.  Trials the method cannot decide are skipped.
 
@@ -151,7 +151,7 @@ def render_trials(
     list of (start_png, settled_png) paths
     """
     from ..errors import InputError
-    from ..evaluation import DEFAULT_SUBSETS, draw, make_estimator, subset, subset_indices
+    from ..evaluation.trials import DEFAULT_SUBSETS, draw, make_estimator, subset, subset_indices
     from ..sim import get_scenario
     from . import run_trial
 

@@ -35,9 +35,9 @@ from importlib import resources
 
 import numpy as np
 
+from ..poses import pose_is_missing, wrap_angle
+from ..scene import DemonstrationSet
 from .features import ANGLE, FeatureTable
-from .poses import pose_is_missing, wrap_angle
-from .scene import DemonstrationSet
 from .templates import Candidate
 
 

@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
-from .scene import DemonstrationSet
+from ..errors import InputError
+from ..scene import DemonstrationSet
 
 NO_DECISION = "(none)"
 DEFAULT_SUBSETS = 10
@@ -98,10 +98,10 @@ def subset_indices(seed: int, pool_size: int, n: int, j: int) -> np.ndarray:
 
 def make_estimator(method: str, scenario, params: dict[str, Any]):
     """The estimator of ``method`` (``oracle`` gets the scenario's true candidate)."""
-    from .methods import make_method
+    from ..methods import make_method
 
     if method == "oracle":
-        from .baselines.oracle import Oracle
+        from ..baselines.oracle import Oracle
 
         template, binding = scenario.oracle
         accepted = {"alpha", "bin_length", "bin_angle", "library"}
@@ -123,7 +123,7 @@ def run_chunk(
     ``physics`` (one flag, or one per case) says which cases are also executed in
     MuJoCo; ``physical`` is ``None`` for the others.
     """
-    from .sim import get_scenario
+    from ..sim import get_scenario
 
     scenario = get_scenario(scenario_name)
     estimator = make_estimator(method, scenario, params).fit(subset(pool, indices))
@@ -138,7 +138,7 @@ def run_chunk(
         ok = bool(scenario.success(case, decision.goal))
         physical = None
         if execute:
-            from .physics import physical_success
+            from ..physics import physical_success
 
             physical = bool(physical_success(scenario, case, decision))
         out.append((ok, decision.template, physical))
@@ -177,7 +177,7 @@ def evaluate_many(
     progress: Callable[[int], None] | None = None,
 ) -> list[Evaluation]:
     """Run several evaluations in one pool of workers (see :func:`evaluate`)."""
-    from .sim import get_scenario
+    from ..sim import get_scenario
 
     if trials < 1:
         raise InputError("--trials", "", f"must be at least 1, got {trials}")

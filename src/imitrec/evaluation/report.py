@@ -1,7 +1,7 @@
 """``imitrec paper``: the paper's evaluation (section V) as a report with figures.
 
 Every scenario is evaluated with every method on the same seed, the same pools of
-demonstrations and the same test cases (:mod:`imitrec.evaluation`).  The report
+demonstrations and the same test cases (:mod:`imitrec.evaluation.trials`).  The report
 ``DIR/report.md`` holds, per scenario, the success rate against the number of
 demonstrations for each method beside the paper's figure, and which templates the
 recommender methods chose; ``DIR/results.json`` holds every number and the
@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .evaluation import Evaluation, Spec, evaluate_many
-from .files import save_figure, write_atomic
+from ..files import save_figure, write_atomic
+from .trials import Evaluation, Spec, evaluate_many
 
 PAPER_SCENARIOS = ("place_on_coaster", "reach_red_cup", "set_table", "set_table_no_fork")
 BASE_METHODS = ("paper", "robust", "all-features", "nearest", "tpgmm", "oracle")
@@ -29,7 +29,7 @@ RECOMMENDERS = ("paper", "robust", "oracle")
 
 
 def default_methods() -> list[str]:
-    from .methods import method_names
+    from ..methods import method_names
 
     known = set(method_names()) | {"oracle"}
     return [m for m in BASE_METHODS if m in known]
@@ -107,9 +107,9 @@ def plot_feature_distributions(path: Path, seed: int = 0) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .histograms import conditional_column
-    from .method import WhatToImitate
-    from .sim import get_scenario
+    from ..method.histograms import conditional_column
+    from ..method.what_to_imitate import WhatToImitate
+    from ..sim import get_scenario
 
     scenario = get_scenario("place_on_coaster")
     pool = scenario.demonstration_pool(np.random.default_rng([seed, 0]))
@@ -218,15 +218,15 @@ def write_report(
 
     With ``pbdlib`` (a pbdlib-python ``.npy`` file of real human demonstrations),
     the report also holds a leave-one-out comparison on them
-    (:mod:`imitrec.leave_one_out`).
+    (:mod:`imitrec.evaluation.leave_one_out`).
 
     With ``ablation``, ``robust`` is also run with each of its options switched
-    back to the paper's value alone (:mod:`imitrec.ablation`), on the smallest and
+    back to the paper's value alone (:mod:`imitrec.evaluation.ablation`), on the smallest and
     the largest demo count of every scenario (and leave-one-out on ``pbdlib``).
     """
-    from .errors import InputError
-    from .progress import progress_bar
-    from .sim import SCENARIOS, get_scenario
+    from ..errors import InputError
+    from ..progress import progress_bar
+    from ..sim import SCENARIOS, get_scenario
 
     methods = methods or default_methods()
     names = scenarios or list(SCENARIOS)
@@ -309,7 +309,7 @@ def write_report(
             "",
         ]
     if physics:
-        from .physics import render_trials
+        from ..physics import render_trials
 
         shown = "paper" if "paper" in methods else methods[0]
         lines += [
@@ -338,7 +338,7 @@ def write_report(
     loo_document = None
     drawings = None
     if pbdlib is not None:
-        from .recordings.pbdlib import import_pbdlib
+        from ..recordings.pbdlib import import_pbdlib
 
         drawings = import_pbdlib(pbdlib)  # read once, for both sections
         section, loo_document = pbdlib_section(pbdlib, drawings)
@@ -410,6 +410,7 @@ def ablation_section(
     """``robust`` with each option off alone: a Markdown section and its numbers
     (with ``drawings``, pbdlib's demonstrations imported from ``pbdlib``, their
     leave-one-out too)."""
+    from ..progress import progress_bar
     from .ablation import (
         ablation_document,
         ablation_leave_one_out,
@@ -417,7 +418,6 @@ def ablation_section(
         ablation_trials,
         run_ablation,
     )
-    from .progress import progress_bar
 
     with progress_bar(ablation_trials(scenarios, trials), "ablation") as advance:
         results = run_ablation(scenarios, trials, seed, n_jobs, progress=advance)

@@ -18,8 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .held import HeldDetection
-from .poses import (
+from ..poses import (
     compose,
     matrix_from_pose,
     pose_from_matrix,
@@ -27,7 +26,8 @@ from .poses import (
     relative_pose,
     weighted_mean_matrix,
 )
-from .scene import Demonstration, DemonstrationSet
+from ..scene import Demonstration, DemonstrationSet
+from .held import HeldDetection
 
 
 def mean_pose(track: np.ndarray) -> np.ndarray:

@@ -27,8 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..poses import wrap_angle
 from .features import ANGLE, CATEGORY, LENGTH, NUMBER
-from .poses import wrap_angle
 
 DEFAULT_BIN_LENGTH = 0.02  # metres
 DEFAULT_BIN_ANGLE = 10.0  # degrees

@@ -17,7 +17,7 @@ Roles are bound to entities (:func:`instantiate`):
 
 * ``gripper`` -- each end effector in turn;
 * ``held`` -- the object the gripper holds throughout the demonstrations
-  (:mod:`imitrec.held`); a template using it has no candidate when nothing is held;
+  (:mod:`imitrec.method.held`); a template using it has no candidate when nothing is held;
 * ``robot`` -- the robot reference frame;
 * any other name (``X``, ``Y``, ...) is a *free role*, bound to every object present
   in the demonstrations (and, at reproduction, in the new scene); free roles take

@@ -12,9 +12,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError
+from ..poses import (
+    invert_matrix,
+    matrix_from_pose,
+    pose_from_matrix,
+    pose_is_missing,
+    weighted_mean_matrix,
+    wrap_angle,
+)
+from ..scene import DemonstrationSet, Scene, scene_poses
 from .decision import CandidateScore, Decision, FeatureScore, LazyCandidates, LazyTrajectory
 from .denoising import denoise
-from .errors import InputError
 from .experts import ExpertContext, rating_matrix
 from .features import ANGLE, CATEGORY, LENGTH, Feature, FeatureTable
 from .held import HeldDetection
@@ -30,14 +39,6 @@ from .histograms import (
     weighted_entropy,
 )
 from .library import Library
-from .poses import (
-    invert_matrix,
-    matrix_from_pose,
-    pose_from_matrix,
-    pose_is_missing,
-    weighted_mean_matrix,
-    wrap_angle,
-)
 from .regression import regress_goal
 from .reproduction import (
     demonstration_distances,
@@ -49,7 +50,6 @@ from .reproduction import (
     seen_samples,
     start_spread,
 )
-from .scene import DemonstrationSet, Scene, scene_poses
 from .selection import DEFAULT_ALPHA, model_selection_score, ranking
 from .templates import Candidate, instantiate
 
@@ -73,7 +73,7 @@ class WhatToImitate:
         Tolerances of the held-object test.
     smoothing : float
         Improvement, 0 in the paper: pseudo-count of the marginal end distribution
-        mixed into every column of Eq. (6) (:func:`~imitrec.histograms.smoothed_weights`).
+        mixed into every column of Eq. (6) (:func:`~imitrec.method.histograms.smoothed_weights`).
     bin_scale : float, optional
         Improvement, None (or 0) in the paper: length bins of ``bin_scale`` times the
         median spread of the (varying) length features' start and end values,
@@ -91,7 +91,7 @@ class WhatToImitate:
     denoise : bool
         Improvement, off in the paper: static objects' poses averaged over each
         demonstration and held objects re-attached to the gripper with their mean
-        grasp (:mod:`imitrec.denoising`).
+        grasp (:mod:`imitrec.method.denoising`).
     drop_unobserved_yaw : bool
         Improvement, off in the paper: an entity whose orientation is the same at
         every sample of every demonstration (a tracked point, such as a drawn
@@ -100,11 +100,11 @@ class WhatToImitate:
     grasp_prior : bool
         Improvement, off in the paper: the held object's grasp in the new scene is
         one noisy observation; it is fused with the grasps of the demonstrations,
-        each weighted by its precision (:class:`~imitrec.held.GraspPrior`).
+        each weighted by its precision (:class:`~imitrec.method.held.GraspPrior`).
     regression : bool
         Improvement, off in the paper: the goal position is regressed on the
         candidate's start features over the agreeing demonstrations, the ridge
-        penalty chosen by their leave-one-out error (:mod:`imitrec.regression`; the
+        penalty chosen by their leave-one-out error (:mod:`imitrec.method.regression`; the
         mean when no dependence predicts clearly better).  It needs three agreeing
         demonstrations, so ``neighbours`` None or at least 3; with fewer it does
         nothing.
@@ -464,7 +464,7 @@ class WhatToImitate:
         template moves the held object) the held object's goals are combined and the
         gripper follows; otherwise the gripper's.  They are averaged, or with
         ``regression`` their positions are regressed on candidate ``c``'s start
-        features (:func:`~imitrec.regression.regress_goal`).  ``goals_from(js)``
+        features (:func:`~imitrec.method.regression.regress_goal`).  ``goals_from(js)``
         maps the demonstrations ``js`` ``(n,)`` into the scene: ``(mappings,
         (gripper (n, 4, 4), held (n, 4, 4) or None))``.  Matrices ``(4, 4)`` in and
         out, then the indices of the demonstrations combined and the regression's

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .poses import pose_is_missing, relative_pose, weighted_mean_pose
-from .scene import DemonstrationSet
+from ..poses import pose_is_missing, relative_pose, weighted_mean_pose
+from ..scene import DemonstrationSet
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .poses import wrap_angle
+from ..poses import wrap_angle
 
 #: Penalties tried, in units of the number of demonstrations (features standardised);
 #: ``inf`` is the mean.  Ordered from the simplest model: ties keep the earlier one.

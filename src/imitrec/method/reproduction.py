@@ -23,8 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .features import ANGLE, CATEGORY
-from .poses import (
+from ..poses import (
     invert_matrix,
     matrix_from_pose,
     matrix_from_rotvec,
@@ -34,6 +33,7 @@ from .poses import (
     weighted_mean_matrix,
     wrap_angle,
 )
+from .features import ANGLE, CATEGORY
 
 
 def start_spread(start: np.ndarray, kinds: np.ndarray, floor: np.ndarray) -> np.ndarray:

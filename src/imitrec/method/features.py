@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .poses import invert_matrix, matrix_from_pose, pose_is_missing, yaw_of_matrix
+from ..poses import invert_matrix, matrix_from_pose, pose_is_missing, yaw_of_matrix
 
 #: Components of the pairwise pose function, in the order of the last axis of
 #: :func:`pairwise_pose_features`.

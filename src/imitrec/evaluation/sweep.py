@@ -1,10 +1,10 @@
 """Parameter sweeps: success rates over a grid of methods, parameters and scenarios.
 
 A :class:`Grid` is the product methods x ``alpha`` x bin lengths x bin angles x
-scenarios x demo counts.  Every point is one evaluation of :mod:`imitrec.evaluation`
+scenarios x demo counts.  Every point is one evaluation of :mod:`imitrec.evaluation.trials`
 (the paper's protocol: the same pool, subsets and test cases for every method and
 parameter, drawn from the seed alone), and the whole grid runs as one
-:func:`~imitrec.evaluation.evaluate_many` call -- on local processes (joblib) or on a
+:func:`~imitrec.evaluation.trials.evaluate_many` call -- on local processes (joblib) or on a
 Dask cluster (joblib's ``dask`` backend), with the same results either way: every
 random draw depends on the seed, never on where or in which order a job ran.
 
@@ -25,10 +25,10 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-from .errors import InputError
-from .evaluation import DEFAULT_SUBSETS, NO_DECISION, Spec, evaluate_many
-from .histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH
-from .selection import DEFAULT_ALPHA
+from ..errors import InputError
+from ..method.histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH
+from ..method.selection import DEFAULT_ALPHA
+from .trials import DEFAULT_SUBSETS, NO_DECISION, Spec, evaluate_many
 
 #: The parameters a grid may sweep, in the order the figure prefers for its x axis.
 SWEPT = ("alpha", "bin_length", "bin_angle", "demos")
@@ -53,8 +53,8 @@ class Grid:
 
     def check(self) -> None:
         """Raise :class:`InputError` naming the option of the first bad value."""
-        from .methods import method_names
-        from .sim import get_scenario
+        from ..methods import method_names
+        from ..sim import get_scenario
 
         known = [*method_names(), "oracle"]
         for method in self.methods:

@@ -1,8 +1,8 @@
 """The template and expert libraries: the shipped defaults plus a user's file.
 
 A user's file (``--experts FILE``, YAML or JSON) may hold ``templates:`` and
-``experts:`` lists in the forms of :mod:`imitrec.templates` and
-:mod:`imitrec.experts`.  They are added to the defaults; an entry with the name of
+``experts:`` lists in the forms of :mod:`imitrec.method.templates` and
+:mod:`imitrec.method.experts`.  They are added to the defaults; an entry with the name of
 a default replaces it.  ``replace_defaults: true`` drops the defaults altogether.
 """
 
@@ -12,15 +12,15 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from .errors import InputError
+from ..errors import InputError
+from ..files import read_document
 from .experts import Expert, default_experts, expert_from_dict
-from .files import read_document
 from .templates import Template, default_templates, template_from_dict
 
 
 @dataclass(frozen=True)
 class Library:
-    """Templates and experts, in order (the order breaks ties, see :mod:`imitrec.selection`)."""
+    """Templates and experts, in order (the order breaks ties: :mod:`imitrec.method.selection`)."""
 
     templates: tuple[Template, ...]
     experts: tuple[Expert, ...]

@@ -1,11 +1,11 @@
 """What each improvement of ``--method robust`` is worth: every option switched off alone.
 
 The options are those whose default differs between
-:class:`~imitrec.robust.RobustWhatToImitate` and the paper's
-:class:`~imitrec.method.WhatToImitate` -- read from the two signatures, so that a
+:class:`~imitrec.method.robust.RobustWhatToImitate` and the paper's
+:class:`~imitrec.method.what_to_imitate.WhatToImitate` -- read from the two signatures, so that a
 new option joins the ablation by being given a robust default.  Each variant is
 ``robust`` with one option set back to the paper's value; all see the same pools,
-subsets and test cases (:func:`~imitrec.evaluation.evaluate_many`), and the same
+subsets and test cases (:func:`~imitrec.evaluation.trials.evaluate_many`), and the same
 leave-one-out on real demonstrations.
 """
 
@@ -17,11 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from .evaluation import Evaluation, Spec, evaluate_many
+from ..method.robust import RobustWhatToImitate
+from ..method.what_to_imitate import WhatToImitate
+from ..scene import DemonstrationSet
 from .leave_one_out import LeaveOneOut, leave_one_out
-from .method import WhatToImitate
-from .robust import RobustWhatToImitate
-from .scene import DemonstrationSet
+from .trials import Evaluation, Spec, evaluate_many
 
 
 def _defaults(cls) -> dict[str, Any]:

@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
-from .evaluation import subset
-from .poses import pose_is_missing
-from .scene import DemonstrationSet, Scene
+from ..errors import InputError
+from ..poses import pose_is_missing
+from ..scene import DemonstrationSet, Scene
+from .trials import subset
 
 
 @dataclass
@@ -55,7 +55,7 @@ def start_scene(demos: DemonstrationSet, k: int) -> Scene:
 
 def leave_one_out(demos: DemonstrationSet, method: str, params: dict | None = None) -> LeaveOneOut:
     """Fit on all but one, reproduce from its start, measure the goal's distance to its end."""
-    from .methods import make_method
+    from ..methods import make_method
 
     if len(demos.demonstrations) < 3:
         raise InputError(demos.source, "demonstrations", "leave-one-out needs 3 demonstrations")

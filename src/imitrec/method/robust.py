@@ -1,6 +1,6 @@
 """``--method robust``: the paper's method with the project's improvements switched on.
 
-Every improvement is a named option of :class:`~imitrec.method.WhatToImitate`
+Every improvement is a named option of :class:`~imitrec.method.what_to_imitate.WhatToImitate`
 (off there, so ``--method paper`` stays faithful); this class only changes their
 defaults.  What each one fixes (measured in the README and the report):
 
@@ -19,9 +19,9 @@ defaults.  What each one fixes (measured in the README and the report):
   further the longer the reach); the agreeing goals are regressed on the start
   features, the ridge penalty chosen by leave-one-out on the demonstrations, and
   simply averaged when no dependence predicts held-out demonstrations better
-  (:mod:`imitrec.regression`).
+  (:mod:`imitrec.method.regression`).
 * ``denoise=True`` -- marker noise on objects at rest and on the held object is
-  averaged out over each demonstration (:mod:`imitrec.denoising`).
+  averaged out over each demonstration (:mod:`imitrec.method.denoising`).
 * ``drop_unobserved_yaw`` stays off: dropping the yaw of a point without
   orientation (pbdlib's drawings) measured no gain once the bins are scaled.
 * ``grasp_prior=True`` -- the grasp seen in the new scene is a single noisy marker
@@ -30,10 +30,10 @@ defaults.  What each one fixes (measured in the README and the report):
 
 from __future__ import annotations
 
+from ..methods import register
 from .histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH
-from .method import WhatToImitate
-from .methods import register
 from .selection import DEFAULT_ALPHA
+from .what_to_imitate import WhatToImitate
 
 
 @register("robust", "the project's improved method: smoothed, scaled, in context, regressed")

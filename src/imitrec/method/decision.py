@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from .files import DECISION_FORMAT, pose_to_dict
-from .poses import continuous_quaternions
+from ..files import DECISION_FORMAT, pose_to_dict
+from ..poses import continuous_quaternions
 
 
 @dataclass
