@@ -277,3 +277,63 @@ def test_write_atomic_refuses_what_it_cannot_write(tmp_path):
         write_atomic(tmp_path, "{}")
     write_atomic(tmp_path / "x.json", "{}\n")
     assert [p.name for p in tmp_path.iterdir()] == ["x.json"]
+
+
+# --------------------------------------------------------------------------- whole tasks
+
+
+def test_openings_are_read_per_sample_and_written_back():
+    document = tiny_document()
+    for demo in document["demonstrations"]:
+        demo["samples"][0]["opening"] = {"gripper": 0.08}
+        demo["samples"][1]["opening"] = {"gripper": 0.01}
+    demos = demonstrations_from_dict(document, "d.json")
+    assert demos.has_openings
+    np.testing.assert_array_equal(demos.demonstrations[0].openings["gripper"], [0.08, 0.01])
+    again = demonstrations_from_dict(demonstrations_to_dict(demos), "again.json")
+    np.testing.assert_array_equal(again.demonstrations[1].openings["gripper"], [0.08, 0.01])
+
+
+def test_files_without_openings_have_none_and_write_none():
+    demos = demonstrations_from_dict(tiny_document(), "d.json")
+    assert not demos.has_openings
+    written = demonstrations_to_dict(demos)
+    assert all("opening" not in s for d in written["demonstrations"] for s in d["samples"])
+
+
+@pytest.mark.parametrize(
+    ("opening", "message"),
+    [
+        ({"cup": 0.1}, r"opening\.cup: 'cup' is an object, not an end_effector"),
+        ({"hand": 0.1}, r"opening\.hand: unknown entity 'hand'"),
+        ({"gripper": -0.01}, r"opening\.gripper: .*greater than or equal to 0"),
+        ({"gripper": "wide"}, r"opening\.gripper: .*valid number"),
+    ],
+)
+def test_bad_openings_name_their_place(opening, message):
+    document = tiny_document()
+    document["demonstrations"][1]["samples"][0]["opening"] = opening
+    with pytest.raises(InputError, match=r"demonstrations\[1\]\.samples\[0\]\." + message):
+        demonstrations_from_dict(document, "d.json")
+
+
+def test_a_static_pose_is_given_once_per_demonstration():
+    document = tiny_document()
+    demo = document["demonstrations"][0]
+    demo["static"] = {"cup": copy.deepcopy(POSE)}
+    for sample in demo["samples"]:
+        del sample["poses"]["cup"]
+    demos = demonstrations_from_dict(document, "d.json")
+    track = demos.demonstrations[0].poses["cup"]
+    np.testing.assert_array_equal(track, np.tile([0.5, 0.0, 0.1, 0, 0, 0, 1], (2, 1)))
+    demo["samples"][1]["poses"]["cup"] = copy.deepcopy(POSE)
+    with pytest.raises(InputError, match=r"samples\[1\]\.poses\.cup: 'cup' is static"):
+        demonstrations_from_dict(document, "d.json")
+
+
+def test_a_scene_may_carry_the_current_opening():
+    scene = scene_from_dict(
+        {"format": "imitrec/scene@1", "frame": "torso", "poses": {}, "opening": {"gripper": 0.02}}
+    )
+    assert scene.openings == {"gripper": 0.02}
+    assert scene_to_dict(scene)["opening"] == {"gripper": 0.02}

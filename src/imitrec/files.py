@@ -63,13 +63,18 @@ class EntityModel(_Model):
     properties: dict[str, str | bool | Finite] = Field(default_factory=dict)
 
 
+NonNegative = Annotated[float, Field(allow_inf_nan=False, strict=True, ge=0)]
+
+
 class SampleModel(_Model):
     time: Finite
-    poses: dict[str, PoseModel]
+    poses: dict[str, PoseModel] = Field(default_factory=dict)
+    opening: dict[str, NonNegative] = Field(default_factory=dict)
 
 
 class DemonstrationModel(_Model):
     name: str = Field(min_length=1)
+    static: dict[str, PoseModel] = Field(default_factory=dict)
     samples: list[SampleModel] = Field(min_length=2)
 
     @field_validator("samples")
@@ -94,6 +99,7 @@ class SceneModel(_Model):
     frame: str = Field(min_length=1)
     entities: dict[str, EntityModel] = Field(default_factory=dict)
     poses: dict[str, PoseModel]
+    opening: dict[str, NonNegative] = Field(default_factory=dict)
 
 
 # --------------------------------------------------------------------------- parsing
@@ -189,25 +195,50 @@ def demonstrations_from_dict(data: Any, source: str = "<demonstrations>") -> Dem
             raise InputError(source, f"demonstrations[{d}].name", f"duplicate name {demo.name!r}")
         names.add(demo.name)
         tracks = {name: np.full((len(demo.samples), 7), np.nan) for name in entities}
+        for name, pose in demo.static.items():
+            if name not in tracks:
+                where = f"demonstrations[{d}].static.{name}"
+                raise InputError(source, where, f"unknown entity {name!r}")
+            tracks[name][:] = pose.array()
+        openings: dict[str, np.ndarray] = {}
         for s, sample in enumerate(demo.samples):
             for name, pose in sample.poses.items():
                 if name not in tracks:
                     where = f"demonstrations[{d}].samples[{s}].poses.{name}"
                     raise InputError(source, where, f"unknown entity {name!r}")
+                if name in demo.static:
+                    where = f"demonstrations[{d}].samples[{s}].poses.{name}"
+                    raise InputError(source, where, f"{name!r} is static in this demonstration")
                 tracks[name][s] = pose.array()
+            for name, value in sample.opening.items():
+                where = f"demonstrations[{d}].samples[{s}].opening.{name}"
+                _check_end_effector(entities, name, source, where)
+                openings.setdefault(name, np.full(len(demo.samples), np.nan))[s] = value
         times = np.array([sample.time for sample in demo.samples])
-        demos.append(Demonstration(demo.name, times, tracks))
+        demos.append(Demonstration(demo.name, times, tracks, openings))
     if len(demos) < 2:
         raise InputError(source, "demonstrations", f"too few demonstrations ({len(demos)}; need 2)")
     return DemonstrationSet(model.action, model.frame, entities, demos, source)
 
 
+def _check_end_effector(entities: dict[str, Entity], name: str, source: str, where: str) -> None:
+    entity = entities.get(name)
+    if entity is None:
+        raise InputError(source, where, f"unknown entity {name!r}")
+    if entity.kind != "end_effector":
+        raise InputError(source, where, f"{name!r} is an {entity.kind}, not an end_effector")
+
+
 def scene_from_dict(data: Any, source: str = "<scene>", prefix: str = "") -> Scene:
-    """Validate a parsed ``imitrec/scene@1`` document."""
+    """Validate a parsed ``imitrec/scene@1`` document.
+
+    An ``opening`` naming an entity the scene does not declare is checked against the
+    demonstrations later (:func:`~imitrec.scene.scene_poses`).
+    """
     model = _validate(SceneModel, data, source, prefix)
     entities = _entities(model.entities, model.frame, source, "entities")
     poses = {name: pose.array() for name, pose in model.poses.items()}
-    return Scene(model.frame, poses, entities, source, prefix)
+    return Scene(model.frame, poses, entities, source, prefix, dict(model.opening))
 
 
 def load_demonstrations(path: str | Path) -> DemonstrationSet:
@@ -296,7 +327,13 @@ def demonstrations_to_dict(demos: DemonstrationSet) -> dict[str, Any]:
                 for name, track in demo.poses.items()
                 if not np.isnan(track[s]).any()
             }
-            samples.append({"time": float(time), "poses": poses})
+            sample: dict[str, Any] = {"time": float(time), "poses": poses}
+            opening = {
+                name: float(track[s]) for name, track in demo.openings.items() if np.isfinite(track[s])
+            }
+            if opening:
+                sample["opening"] = opening
+            samples.append(sample)
         out.append({"name": demo.name, "samples": samples})
     return {
         "format": DEMONSTRATIONS_FORMAT,
@@ -313,6 +350,8 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
     if scene.entities:
         out["entities"] = {name: _entity_to_dict(e) for name, e in scene.entities.items()}
     out["poses"] = {name: pose_to_dict(p) for name, p in scene.poses.items()}
+    if scene.openings:
+        out["opening"] = {name: float(x) for name, x in scene.openings.items()}
     return out
 
 

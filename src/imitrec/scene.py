@@ -44,11 +44,16 @@ class Demonstration:
         state, the last the end state (Eq. 5); the others are the trajectory.
     poses : dict of str to ndarray, shape (T, 7)
         Per entity, its pose at every sample, NaN where it was not seen.
+    openings : dict of str to ndarray, shape (T,)
+        Per end effector whose opening was recorded, the distance between its
+        fingers at every sample (the file's length unit), NaN where not given.
+        Empty for a demonstration without openings (a single motion, as in the paper).
     """
 
     name: str
     times: np.ndarray
     poses: dict[str, np.ndarray]
+    openings: dict[str, np.ndarray] = field(default_factory=dict)
 
     def pose_at(self, entity: str, index: int) -> np.ndarray:
         """The ``(7,)`` pose of ``entity`` at sample ``index`` (NaN if unseen)."""
@@ -65,6 +70,11 @@ class DemonstrationSet:
     entities: dict[str, Entity]
     demonstrations: list[Demonstration]
     source: str = "<demonstrations>"
+
+    @property
+    def has_openings(self) -> bool:
+        """True if any demonstration records an end effector's opening (a whole task)."""
+        return any(demo.openings for demo in self.demonstrations)
 
     @property
     def entity_names(self) -> list[str]:
@@ -98,7 +108,8 @@ class Scene:
     """A new start state: the poses the robot perceives before it acts.
 
     ``entities`` holds declarations made by the scene file itself (for objects the
-    demonstrations never saw); ``poses`` maps entity names to ``(7,)`` arrays.
+    demonstrations never saw); ``poses`` maps entity names to ``(7,)`` arrays;
+    ``openings`` maps end effectors to their current finger distance, where known.
     """
 
     frame: str
@@ -106,6 +117,7 @@ class Scene:
     entities: dict[str, Entity] = field(default_factory=dict)
     source: str = "<scene>"
     where: str = ""
+    openings: dict[str, float] = field(default_factory=dict)
 
     def stacked(self, names: list[str]) -> np.ndarray:
         """Poses ``(E, 7)`` in the order of ``names``; the frame is the identity, absent NaN."""
@@ -137,4 +149,10 @@ def scene_poses(demos: DemonstrationSet, scene: Scene) -> np.ndarray:
         if name not in demos.entities and name not in scene.entities:
             where = ".".join(p for p in (scene.where, "poses", name) if p)
             raise InputError(scene.source, where, f"unknown entity {name!r}")
+    for name in scene.openings:
+        entity = demos.entities.get(name) or scene.entities.get(name)
+        if entity is None or entity.kind != "end_effector":
+            where = ".".join(p for p in (scene.where, "opening", name) if p)
+            what = f"unknown entity {name!r}" if entity is None else f"{name!r} is not an end_effector"
+            raise InputError(scene.source, where, what)
     return scene.stacked(demos.entity_names)

@@ -67,5 +67,5 @@ def denoise(
                 fixed = track.copy()
                 fixed[seen] = mean_pose(track)
                 poses[name] = fixed
-        out.append(Demonstration(demo.name, demo.times, poses))
+        out.append(Demonstration(demo.name, demo.times, poses, demo.openings))
     return DemonstrationSet(demos.action, demos.frame, demos.entities, out, demos.source)
