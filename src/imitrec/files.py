@@ -329,7 +329,9 @@ def demonstrations_to_dict(demos: DemonstrationSet) -> dict[str, Any]:
             }
             sample: dict[str, Any] = {"time": float(time), "poses": poses}
             opening = {
-                name: float(track[s]) for name, track in demo.openings.items() if np.isfinite(track[s])
+                name: float(track[s])
+                for name, track in demo.openings.items()
+                if np.isfinite(track[s])
             }
             if opening:
                 sample["opening"] = opening

@@ -153,6 +153,7 @@ def scene_poses(demos: DemonstrationSet, scene: Scene) -> np.ndarray:
         entity = demos.entities.get(name) or scene.entities.get(name)
         if entity is None or entity.kind != "end_effector":
             where = ".".join(p for p in (scene.where, "opening", name) if p)
-            what = f"unknown entity {name!r}" if entity is None else f"{name!r} is not an end_effector"
-            raise InputError(scene.source, where, what)
+            if entity is None:
+                raise InputError(scene.source, where, f"unknown entity {name!r}")
+            raise InputError(scene.source, where, f"{name!r} is not an end_effector")
     return scene.stacked(demos.entity_names)
