@@ -1,0 +1,147 @@
+"""What planning a whole task returns: the steps' decisions, and the document of the whole.
+
+The document is an ``imitrec/decision@1`` whose fields describe the whole task
+and which adds ``"steps"``, one decision document per step with ``"step"`` (its
+number, from 1), ``"held"`` and ``"grip"``:
+
+* ``template`` -- the steps' templates in order, joined by ``" > "``;
+* ``binding`` -- the roles bound to the same entity in every step that has them;
+* ``score`` -- the sum of the steps' scores (each ``beta`` of Eq. 10);
+* ``demonstration`` -- the demonstrations reproduced, in order of first use,
+  joined by ``", "``;
+* ``goal`` -- the last step's goal;
+* ``trajectory`` -- the steps' trajectories one after the other, the times running
+  on (a step's first sample, its predecessor's last, is not repeated);
+* ``candidates`` -- empty: each step lists its own.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from ..files import DECISION_FORMAT, pose_to_dict
+from ..method.decision import Decision
+from ..scene import Scene
+
+Grip = Literal["close", "open"]
+
+
+@dataclass
+class Step:
+    """One step of a plan: a point-to-point decision, what is held, what the gripper does.
+
+    Attributes
+    ----------
+    number : int
+        1-based position of the step in the task.
+    decision : Decision
+        The step's decision, as a single action's.
+    held : str or None
+        The object held during the step (carrying), None when reaching.
+    grip : {"close", "open"} or None
+        What the gripper does at the step's end (None after the last step).
+    scene : Scene
+        The scene the step starts from: the one given for the first step planned,
+        a predicted one for the later steps.
+    """
+
+    number: int
+    decision: Decision
+    held: str | None
+    grip: Grip | None
+    scene: Scene
+
+    def to_dict(self) -> dict[str, Any]:
+        """The step's decision document with ``"step"``, ``"held"`` and ``"grip"``."""
+        return {
+            "step": self.number,
+            **self.decision.to_dict(),
+            "held": self.held,
+            "grip": self.grip,
+        }
+
+
+@dataclass
+class Plan:
+    """The plan of a whole task: its steps from the first one planned to the last.
+
+    Attributes
+    ----------
+    method : str
+    steps : list of Step
+    """
+
+    method: str
+    steps: list[Step] = field(default_factory=list)
+
+    @property
+    def goal(self) -> dict[str, np.ndarray]:
+        """The last step's goal (entity -> pose ``(7,)``)."""
+        return self.steps[-1].decision.goal
+
+    @property
+    def decisions(self) -> list[Decision]:
+        return [step.decision for step in self.steps]
+
+    @property
+    def template(self) -> str:
+        return " > ".join(d.template for d in self.decisions)
+
+    @property
+    def binding(self) -> dict[str, str]:
+        """The roles bound to the same entity in every step that binds them."""
+        seen: dict[str, set[str]] = {}
+        for decision in self.decisions:
+            for role, name in decision.binding.items():
+                seen.setdefault(role, set()).add(name)
+        return {role: next(iter(names)) for role, names in seen.items() if len(names) == 1}
+
+    @property
+    def score(self) -> float:
+        return float(sum(d.score for d in self.decisions))
+
+    @property
+    def demonstration(self) -> str:
+        return ", ".join(dict.fromkeys(d.demonstration for d in self.decisions))
+
+    def trajectory(self) -> list[dict[str, Any]]:
+        """The whole trajectory as the document's samples ``{"time", "poses"}``.
+
+        The steps' samples one after the other, times running on; each sample holds
+        the entities its step moves.
+        """
+        out: list[dict[str, Any]] = []
+        offset = 0.0
+        for s, decision in enumerate(self.decisions):
+            tracks = {
+                name: np.asarray(track, dtype=float).tolist()
+                for name, track in decision.trajectory.items()
+            }
+            step_times = (offset + np.asarray(decision.times, dtype=float)).tolist()
+            for i in range(0 if s == 0 else 1, len(step_times)):
+                poses = {
+                    name: {"position": rows[i][:3], "orientation": rows[i][3:]}
+                    for name, rows in tracks.items()
+                }
+                out.append({"time": step_times[i], "poses": poses})
+            if step_times:
+                offset = step_times[-1]
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``imitrec/decision@1`` document of the whole task, with ``"steps"``."""
+        return {
+            "format": DECISION_FORMAT,
+            "method": self.method,
+            "template": self.template,
+            "binding": self.binding,
+            "score": self.score,
+            "demonstration": self.demonstration,
+            "goal": {name: pose_to_dict(pose) for name, pose in self.goal.items()},
+            "trajectory": self.trajectory(),
+            "candidates": [],
+            "steps": [step.to_dict() for step in self.steps],
+        }

@@ -1,0 +1,204 @@
+"""A whole task: a sequence of fitted methods, one per step, and the plan they make.
+
+:class:`Task` wraps any registered method (:mod:`imitrec.methods`) and never
+copies it: each step of the demonstrations (:func:`~imitrec.task.steps.segment`)
+is learnt by a fresh estimator of that method, and planning asks each step's
+estimator for its decision in turn.  The scene a later step starts from is
+predicted from the one before (:func:`predict_scene`).
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..method.decision import Decision
+from ..poses import compose, pose_is_missing, relative_pose
+from ..scene import DemonstrationSet, Scene
+from .events import EventDetection
+from .plan import Plan, Step
+from .steps import segment, task_events
+
+
+class Task:
+    """Learn a whole task step by step, and plan it for a new scene.
+
+    Parameters
+    ----------
+    method : str or estimator
+        A registered method's name (``"robust"``, ``"paper"``, a baseline), or an
+        unfitted estimator; each step gets its own copy.
+    detection : EventDetection, optional
+        The rule that finds grasps and releases (:mod:`imitrec.task.events`).
+    **params
+        Hyper-parameters of the method, as for :func:`~imitrec.methods.make_method`
+        (only with a method's name).
+
+    Attributes
+    ----------
+    steps_ : list of estimator
+        The fitted method of every step.
+    step_demonstrations_ : list of DemonstrationSet
+        Every step of every demonstration.
+    events_ : list of tuple (str, str)
+        The sequence of events every demonstration shows: ``(kind, end_effector)``
+        with ``kind`` ``"grasp"`` or ``"release"``; step ``k`` ends at event ``k``.
+    demonstration_events_ : list of list of Event
+        Each demonstration's events (samples and times).
+    held_ : list of dict of str to str or None
+        Per step, end effector -> the object it holds (the step's held detection).
+    grips_ : list of {"close", "open"} or None
+        Per step, what the gripper does at its end.
+    openings_ : list of dict of str to float
+        Per step, end effector -> its opening during the step (the mean over the
+        demonstrations of the median over the step's samples).
+    """
+
+    def __init__(self, method: Any = "robust", detection: EventDetection | None = None, **params):
+        self.method = method
+        self.detection = detection
+        self.params = params
+
+    def _new_estimator(self):
+        if isinstance(self.method, str):
+            from ..methods import make_method, method_names
+
+            if self.method not in method_names():
+                known = ", ".join(method_names())
+                raise ValueError(f"unknown method {self.method!r} (known: {known})")
+            return make_method(self.method, **self.params)
+        if self.params:
+            raise ValueError("hyper-parameters go to the estimator itself, not to Task")
+        return copy.deepcopy(self.method)
+
+    @property
+    def method_name(self) -> str:
+        """The name the plans carry (the estimator's ``name``)."""
+        if isinstance(self.method, str):
+            return self.method
+        return str(getattr(self.method, "name", type(self.method).__name__))
+
+    def fit(self, demonstrations: DemonstrationSet) -> Task:
+        """Cut ``demonstrations`` into steps and fit one estimator per step; returns self.
+
+        Raises
+        ------
+        InputError
+            If the demonstrations do not all show the same grasps and releases, or
+            a step cannot be learnt (the message names the step).
+        """
+        demos = demonstrations
+        if len(demos.demonstrations) < 2:
+            raise InputError(demos.source, "demonstrations", "too few demonstrations (need 2)")
+        events = task_events(demos, self.detection)
+        parts = segment(demos, self.detection, events)
+        self.demonstration_events_ = events
+        self.events_ = [(e.kind, e.end_effector) for e in events[0]]
+        self.grips_ = [e.grip for e in events[0]] + [None]
+        self.step_demonstrations_ = parts
+        self.steps_ = []
+        self.held_ = []
+        for k, part in enumerate(parts):
+            estimator = self._new_estimator()
+            try:
+                estimator.fit(part)
+            except InputError as error:
+                raise _at_step(error, k + 1, len(parts)) from None
+            self.steps_.append(estimator)
+            self.held_.append(dict(getattr(estimator, "held_", {})))
+        # what a predicted scene says of the fingers: the opening during each step
+        self.openings_ = [step_openings(part) for part in parts]
+        self.demonstrations_ = demos
+        return self
+
+    def reproduce(self, scene: Scene, step: int = 1) -> Plan:
+        """The plan from step ``step`` (1-based) to the last, for ``scene``.
+
+        ``scene`` is the state the robot observes before step ``step`` (after step
+        ``step - 1`` when closing the loop); each later step starts from the scene
+        :func:`predict_scene` makes from the one before.
+
+        Raises
+        ------
+        ValueError
+            If ``step`` is not a step of the task.
+        InputError
+            If a step cannot be decided (the message names the step).
+        """
+        count = len(self.steps_)
+        if not 1 <= step <= count:
+            raise ValueError(f"step must be between 1 and {count}, got {step}")
+        plan = Plan(self.method_name)
+        current = scene
+        for k in range(step - 1, count):
+            try:
+                decision = self.steps_[k].reproduce(current)
+            except InputError as error:
+                raise _at_step(error, k + 1, count) from None
+            gripper = decision.binding.get("gripper") or next(iter(decision.goal))
+            held = self.held_[k].get(gripper)
+            plan.steps.append(Step(k + 1, decision, held, self.grips_[k], current))
+            if k + 1 < count:
+                current = predict_scene(current, decision, gripper, held, self.openings_[k + 1])
+        return plan
+
+
+def predict_scene(
+    scene: Scene,
+    decision: Decision,
+    gripper: str,
+    held: str | None,
+    openings: dict[str, float] | None = None,
+) -> Scene:
+    """The scene after ``decision`` is carried out from ``scene``.
+
+    The gripper stands at its goal; the object it held moves with it -- to its goal
+    in the decision, or, where the decision gives none, by the grasp seen in
+    ``scene`` (its pose in the gripper frame); every other object stays where it
+    was (a released object where it was put, an object about to be grasped where
+    it lies).  ``openings`` (end effector -> finger distance) replace the scene's.
+    Poses ``(7,)`` ``[x, y, z, qx, qy, qz, qw]``.
+    """
+    poses = {name: np.array(pose, dtype=float) for name, pose in scene.poses.items()}
+    goal = decision.goal
+    if held is not None and held not in goal and held in poses and gripper in poses:
+        start_gripper, start_held = poses[gripper], poses[held]
+        if not (pose_is_missing(start_gripper) or pose_is_missing(start_held)):
+            grasp = relative_pose(start_held, start_gripper)
+            poses[held] = compose(np.asarray(goal[gripper]), grasp)
+    for name, pose in goal.items():
+        poses[name] = np.array(pose, dtype=float)
+    return Scene(
+        scene.frame,
+        poses,
+        dict(scene.entities),
+        scene.source,
+        scene.where,
+        {**scene.openings, **(openings or {})},
+    )
+
+
+def step_openings(part: DemonstrationSet) -> dict[str, float]:
+    """End effector -> its opening during one step: the mean over the demonstrations of
+    the median of the step's samples (the open or closed level the step is in)."""
+    out = {}
+    for name in sorted({n for d in part.demonstrations for n in d.openings}):
+        medians = [
+            np.nanmedian(d.openings[name])
+            for d in part.demonstrations
+            if name in d.openings and np.isfinite(d.openings[name]).any()
+        ]
+        if medians:
+            out[name] = float(np.mean(medians))
+    return out
+
+
+def _at_step(error: InputError, number: int, count: int) -> InputError:
+    """``error`` saying which step it is about (unchanged for a one-step task)."""
+    if count == 1:
+        return error
+    where = f"{error.where} (step {number})" if error.where else f"step {number}"
+    return InputError(error.source, where, error.what)

@@ -1,0 +1,140 @@
+"""A whole task built by hand, for the tests of the task layer: pick the cup, place it.
+
+Each demonstration: the gripper reaches the cup standing on the table (step 1),
+closes on it, carries it onto the coaster (step 2), opens, and withdraws 12 cm up
+(step 3).  The opening (metres between the fingers) is recorded at every sample.
+Poses ``(..., 7)`` ``[x, y, z, qx, qy, qz, qw]`` in the frame ``torso``; every
+builder takes an explicit ``numpy.random.Generator``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from factories import (
+    CUP_ON_COASTER,
+    FRAME,
+    GRASP,
+    TABLE,
+    jitter,
+    place_entities,
+    random_gripper_start,
+    straight_track,
+)
+
+from imitrec.poses import compose, inverse, pose_from_xyz_yaw
+from imitrec.scene import Demonstration, DemonstrationSet, Scene
+
+#: The fingers wide open, and closed on the cup (metres).
+OPEN, ON_CUP = 0.085, 0.065
+#: The cup's centre above the table when it stands on it.
+CUP_HEIGHT = 0.055
+#: Sampling period (seconds).
+PERIOD = 0.1
+#: The withdrawal: the gripper's goal relative to where it let go.
+WITHDRAW = pose_from_xyz_yaw([0.0, 0.0, 0.12])
+
+
+def random_cup(rng: np.random.Generator) -> np.ndarray:
+    """The cup standing anywhere on the near half of the table."""
+    return pose_from_xyz_yaw(
+        [rng.uniform(0.45, 0.65), rng.uniform(0.05, 0.3), TABLE + CUP_HEIGHT],
+        rng.uniform(-np.pi, np.pi),
+    )
+
+
+def random_coaster(rng: np.random.Generator) -> np.ndarray:
+    """The coaster anywhere on the far half of the table."""
+    return pose_from_xyz_yaw(
+        [rng.uniform(0.45, 0.75), rng.uniform(-0.3, -0.05), TABLE], rng.uniform(-np.pi, np.pi)
+    )
+
+
+def still(pose: np.ndarray, samples: int) -> np.ndarray:
+    return np.repeat(pose[None], samples, axis=0)
+
+
+def closing(samples: int, start: float, end: float) -> np.ndarray:
+    """The opening going from ``start`` to ``end`` over ``samples`` samples (smoothly)."""
+    s = np.linspace(0.0, 1.0, samples)
+    return start + (end - start) * s**2 * (3 - 2 * s)
+
+
+def pick_and_place_demonstration(
+    name: str,
+    rng: np.random.Generator,
+    noise: float = 0.0005,
+    opening_noise: float = 0.0003,
+    close_samples: int = 4,
+    regrip: bool = False,
+) -> Demonstration:
+    """One demonstration of the whole task (about 7 s at 10 Hz).
+
+    ``close_samples`` is how long the fingers take to close (a slow close with many);
+    ``regrip`` loosens the fingers for 0.2 s halfway through the carry and closes
+    them again (a brief re-grip, no event).
+    """
+    cup, coaster = random_cup(rng), random_coaster(rng)
+    at_cup = compose(cup, inverse(GRASP))
+    cup_goal = compose(coaster, CUP_ON_COASTER)
+    at_coaster = compose(cup_goal, inverse(GRASP))
+    away = compose(at_coaster, WITHDRAW)
+    reach = straight_track(random_gripper_start(rng), at_cup, 20)
+    carry = straight_track(at_cup, at_coaster, 25)
+    withdraw = straight_track(at_coaster, away, 15)
+    gripper = np.concatenate(
+        [reach, still(at_cup, close_samples + 2), carry, still(at_coaster, 6), withdraw]
+    )
+    opening = np.concatenate(
+        [
+            np.full(len(reach), OPEN),
+            closing(close_samples + 2, OPEN, ON_CUP),
+            np.full(len(carry), ON_CUP),
+            closing(6, ON_CUP, OPEN),
+            np.full(len(withdraw), OPEN),
+        ]
+    )
+    if regrip:
+        middle = len(reach) + close_samples + 2 + len(carry) // 2
+        opening[middle : middle + 2] = ON_CUP + 0.6 * (OPEN - ON_CUP)
+    samples = len(gripper)
+    held_from, held_to = len(reach) + close_samples + 1, len(reach) + close_samples + 2 + len(carry)
+    cup_track = still(cup, samples)
+    cup_track[held_from:held_to] = compose(gripper[held_from:held_to], GRASP)
+    cup_track[held_to:] = cup_goal
+    poses = {
+        "gripper": gripper,
+        "cup": jitter(cup_track, rng, noise),
+        "coaster": jitter(still(coaster, samples), rng, noise),
+    }
+    opening = np.clip(opening + rng.normal(0.0, opening_noise, samples), 0.0, None)
+    return Demonstration(name, np.arange(samples) * PERIOD, poses, {"gripper": opening})
+
+
+def pick_and_place(rng: np.random.Generator, n: int = 6, **options) -> DemonstrationSet:
+    """``n`` demonstrations of picking the cup up and placing it on the coaster."""
+    demos = [pick_and_place_demonstration(f"demo-{d + 1:02d}", rng, **options) for d in range(n)]
+    return DemonstrationSet("pick_and_place", FRAME, place_entities(), demos)
+
+
+def pick_and_place_scene(rng: np.random.Generator) -> Scene:
+    """A new start: the gripper anywhere, open; the cup and the coaster anywhere."""
+    return Scene(
+        FRAME,
+        {
+            "gripper": random_gripper_start(rng),
+            "cup": random_cup(rng),
+            "coaster": random_coaster(rng),
+        },
+        openings={"gripper": OPEN},
+    )
+
+
+def expected_goals(scene: Scene) -> dict[str, np.ndarray]:
+    """Where each step should end in ``scene``: the gripper at the cup, the cup on the
+    coaster, the gripper withdrawn above it (positions ``(3,)``)."""
+    cup_goal = compose(scene.poses["coaster"], CUP_ON_COASTER)
+    return {
+        "reach": compose(scene.poses["cup"], inverse(GRASP))[:3],
+        "carry": cup_goal[:3],
+        "withdraw": compose(compose(cup_goal, inverse(GRASP)), WITHDRAW)[:3],
+    }
