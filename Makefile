@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev,bags,sim,dask]'
+	$(BIN)/pip install --quiet -e '.[dev,bags,hdf5,sim,dask]'
 	touch $(STAMP)
 
 # pbdlib's real drawings ship beside the repository in shared/ (not in the package)

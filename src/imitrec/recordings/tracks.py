@@ -6,7 +6,8 @@ between the two samples around ``t`` -- linearly for the translation, by
 spherical linear interpolation (:class:`scipy.spatial.transform.Slerp`) for the
 rotation -- as long as those two samples are at most ``max_gap`` seconds apart.
 Longer gaps are not bridged: the answer there is NaN.  Nothing is extrapolated
-before the first or after the last sample.
+before the first or after the last sample.  A :class:`ValueTrack` does the same
+for one number (an end effector's opening), linearly.
 
 Time sets are lists of closed intervals ``[(a, b), ...]``, sorted and disjoint;
 :func:`intersect` and :func:`clip` combine them.
@@ -57,6 +58,40 @@ def contains(a: Intervals, times: np.ndarray) -> np.ndarray:
     for lo, hi in a:
         mask |= (times >= lo - TIME_TOLERANCE) & (times <= hi + TIME_TOLERANCE)
     return mask
+
+
+def bracketed(samples: np.ndarray, query: np.ndarray, max_gap: float):
+    """Which ``query`` times ``(N,)`` a track sampled at ``samples`` ``(K,)`` answers.
+
+    Returns ``(ok (N,), q (M,))``: a time is answered if it lies on a sample or
+    between two consecutive samples at most ``max_gap`` apart (never before the
+    first or after the last); ``q`` are the answered times clipped into the
+    samples' span, ready for interpolation.  ``samples`` are sorted and distinct.
+    """
+    t = samples
+    if len(t) == 0 or len(query) == 0:
+        return np.zeros(len(query), dtype=bool), query[:0]
+    if len(t) == 1:
+        ok = np.abs(query - t[0]) <= TIME_TOLERANCE
+        return ok, np.full(int(ok.sum()), t[0])
+    inside = (query >= t[0] - TIME_TOLERANCE) & (query <= t[-1] + TIME_TOLERANCE)
+    left = np.clip(np.searchsorted(t, query, side="right") - 1, 0, len(t) - 2)
+    gap = t[left + 1] - t[left]
+    on_sample = (np.abs(query - t[left]) <= TIME_TOLERANCE) | (
+        np.abs(query - t[left + 1]) <= TIME_TOLERANCE
+    )
+    ok = inside & ((gap <= max_gap + TIME_TOLERANCE) | on_sample)
+    return ok, np.clip(query[ok], t[0], t[-1])
+
+
+def sample_intervals(t: np.ndarray, max_gap: float) -> Intervals:
+    """The times a track sampled at sorted ``t`` ``(K,)`` answers: its span minus long gaps."""
+    if len(t) == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(t) > max_gap + TIME_TOLERANCE)
+    starts = np.concatenate([[0], breaks + 1])
+    ends = np.concatenate([breaks, [len(t) - 1]])
+    return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends, strict=True)]
 
 
 @dataclass(frozen=True)
@@ -118,34 +153,18 @@ class PoseTrack:
         """
         query = np.asarray(times, dtype=float).reshape(-1)
         out = np.full((len(query), 7), np.nan)
-        t = self.times
-        if len(t) == 0 or len(query) == 0:
-            return out
-        if len(t) == 1:
-            out[np.abs(query - t[0]) <= TIME_TOLERANCE] = self.poses[0]
-            return out
-        inside = (query >= t[0] - TIME_TOLERANCE) & (query <= t[-1] + TIME_TOLERANCE)
-        left = np.clip(np.searchsorted(t, query, side="right") - 1, 0, len(t) - 2)
-        gap = t[left + 1] - t[left]
-        on_sample = (np.abs(query - t[left]) <= TIME_TOLERANCE) | (
-            np.abs(query - t[left + 1]) <= TIME_TOLERANCE
-        )
-        ok = inside & ((gap <= max_gap + TIME_TOLERANCE) | on_sample)
-        q = np.clip(query[ok], t[0], t[-1])
-        for axis in range(3):
-            out[ok, axis] = np.interp(q, t, self.poses[:, axis])
-        out[ok, 3:] = self._slerp(q).as_quat()
+        ok, q = bracketed(self.times, query, max_gap)
+        if len(self.times) == 1:
+            out[ok] = self.poses[0]
+        elif ok.any():
+            for axis in range(3):
+                out[ok, axis] = np.interp(q, self.times, self.poses[:, axis])
+            out[ok, 3:] = self._slerp(q).as_quat()
         return out
 
     def intervals(self, max_gap: float) -> Intervals:
         """The times at which :meth:`at` answers: the samples' span minus gaps over ``max_gap``."""
-        t = self.times
-        if len(t) == 0:
-            return []
-        breaks = np.flatnonzero(np.diff(t) > max_gap + TIME_TOLERANCE)
-        starts = np.concatenate([[0], breaks + 1])
-        ends = np.concatenate([breaks, [len(t) - 1]])
-        return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends, strict=True)]
+        return sample_intervals(self.times, max_gap)
 
     def typical_interval(self) -> float:
         """The median time between consecutive samples (0 for fewer than two)."""
@@ -156,6 +175,46 @@ class PoseTrack:
         t = self.times
         where = np.flatnonzero(np.diff(t) > longer_than)
         return [Gap(float(t[k]), float(t[k + 1])) for k in where]
+
+
+class ValueTrack:
+    """A number measured at increasing times (an end effector's opening), linearly interpolated.
+
+    Parameters
+    ----------
+    times : array_like, shape (K,)
+        Seconds, in any order; samples at the same instant keep the last one.
+    values : array_like, shape (K,)
+        Finite values.
+
+    :meth:`at` answers where :meth:`PoseTrack.at` would for the same times.
+    """
+
+    def __init__(self, times, values):
+        times = np.asarray(times, dtype=float).reshape(-1)
+        values = np.asarray(values, dtype=float).reshape(-1)
+        order = np.argsort(times, kind="stable")
+        times, values = times[order], values[order]
+        keep = np.ones(len(times), dtype=bool)
+        keep[:-1] = np.diff(times) > TIME_TOLERANCE
+        self.times = times[keep]
+        self.values = values[keep]
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def at(self, times, max_gap: float) -> np.ndarray:
+        """Values ``(N,)`` at ``times`` ``(N,)``; NaN outside the samples or in a long gap."""
+        query = np.asarray(times, dtype=float).reshape(-1)
+        out = np.full(len(query), np.nan)
+        ok, q = bracketed(self.times, query, max_gap)
+        if ok.any():
+            out[ok] = np.interp(q, self.times, self.values)
+        return out
+
+    def intervals(self, max_gap: float) -> Intervals:
+        """The times at which :meth:`at` answers."""
+        return sample_intervals(self.times, max_gap)
 
 
 class StaticPose:
