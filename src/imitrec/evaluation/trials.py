@@ -282,6 +282,8 @@ def evaluate(
     progress : callable, optional
         Called with the number of trials just finished.
 
+    Notes
+    -----
     ``seconds`` of each count is its share of the wall time (all counts run in one
     pool of workers).
     """
