@@ -81,3 +81,52 @@ def explain_decision(estimator, decision, scene, console: Console | None = None)
     for name, pose in decision.goal.items():
         console.print(f"  goal of {name}: {_pose_text(pose)}")
     console.print(f"  trajectory: {len(decision.times)} samples over {decision.times[-1]:.2f} s")
+
+
+def explain_result(estimator, result, scene, console: Console | None = None) -> None:
+    """:func:`explain_decision` for a decision, :func:`explain_plan` for a whole task's plan."""
+    from .task import Plan
+
+    if isinstance(result, Plan):
+        explain_plan(estimator, result, console)
+    else:
+        explain_decision(estimator, result, scene, console)
+
+
+def explain_plan(task, plan, console: Console | None = None) -> None:
+    """Step by step: each step explained as a single decision, then the plan in one table.
+
+    ``task`` is the fitted :class:`~imitrec.task.Task` that made ``plan``.
+    """
+    from dataclasses import replace
+
+    console = console or Console(width=max(Console().width, 120))
+    count = len(task.steps_)
+    for step in plan.steps:
+        kind = f"carrying {step.held}" if step.held else "reaching"
+        then = {"close": "then the gripper closes", "open": "then the gripper opens"}
+        console.rule(
+            f"[bold]Step {step.number} of {count}[/bold]: {kind}"
+            + (f", {then[step.grip]}" if step.grip else ", the last step")
+        )
+        scene = step.scene
+        if step is not plan.steps[0]:  # say which scene the step was planned in
+            where = " ".join(p for p in (scene.where, "(predicted)") if p)
+            scene = replace(scene, where=where)
+        explain_decision(task.steps_[step.number - 1], step.decision, scene, console)
+    table = Table(title=f"The plan ({plan.method})", title_justify="left")
+    for column in ("step", "held", "decision", "reproducing", "goal of the gripper", "then"):
+        table.add_column(column)
+    for step in plan.steps:
+        decision = step.decision
+        gripper = decision.binding.get("gripper") or next(iter(decision.goal))
+        label = decision.chosen.label() if len(decision.candidates) else decision.template
+        table.add_row(
+            str(step.number),
+            step.held or "-",
+            label,
+            decision.demonstration,
+            _pose_text(decision.goal[gripper]),
+            step.grip or "-",
+        )
+    console.print(table)

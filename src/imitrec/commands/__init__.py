@@ -51,3 +51,48 @@ def build_method(method: str, alpha, bin_length, bin_angle, experts: Path | None
     return make_method(
         method, alpha=alpha, bin_length=bin_length, bin_angle=bin_angle, library=library
     )
+
+
+STEP = typer.Option(
+    1,
+    "--step",
+    metavar="K",
+    help="Whole tasks: plan from step K (1-based) in a scene observed after step K-1 "
+    "(closing the loop); the steps before are left out.",
+)
+
+
+def fit_estimator(demonstrations, method: str, alpha, bin_length, bin_angle, experts):
+    """The fitted estimator for ``demonstrations``: the method itself, or for
+    demonstrations with openings a :class:`~imitrec.task.Task` of it (one per step)."""
+    estimator = build_method(method, alpha, bin_length, bin_angle, experts)
+    if demonstrations.has_openings:
+        from ..task import Task
+
+        return Task(estimator).fit(demonstrations)
+    return estimator.fit(demonstrations)
+
+
+def check_step(estimator, step: int) -> None:
+    """``--step`` must name a step of the task (1 for a single action)."""
+    from ..errors import InputError
+    from ..task import Task
+
+    count = len(estimator.steps_) if isinstance(estimator, Task) else 1
+    if step < 1:
+        raise InputError("--step", "", f"must be at least 1, got {step}")
+    if step > count:
+        if count == 1 and not isinstance(estimator, Task):
+            what = "the demonstrations have no openings, so a single step"
+        else:
+            what = f"the task has {count} step{'s' if count > 1 else ''}"
+        raise InputError("--step", "", f"{what}; got {step}")
+
+
+def decide(estimator, scene, step: int = 1):
+    """The decision for ``scene``, or for a :class:`~imitrec.task.Task` the plan from ``step``."""
+    from ..task import Task
+
+    if isinstance(estimator, Task):
+        return estimator.reproduce(scene, step=step)
+    return estimator.reproduce(scene)

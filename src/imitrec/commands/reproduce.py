@@ -9,7 +9,7 @@ import typer
 
 from ..cli import app
 from ..errors import InputError
-from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS, METHOD, build_method
+from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS, METHOD, STEP, check_step, decide, fit_estimator
 
 
 @app.command("reproduce")
@@ -28,7 +28,9 @@ def reproduce(
         help="Write the decisions here (one JSON per line) instead of stdout.",
     ),
     explain: bool = typer.Option(
-        False, "--explain", help="Print a readable explanation instead of JSON."
+        False,
+        "--explain",
+        help="Print a readable explanation instead of JSON (step by step for a whole task).",
     ),
     method: str = METHOD,
     alpha: float = ALPHA,
@@ -42,24 +44,32 @@ def reproduce(
         help="Worker processes for a JSON Lines file (not for -); the output does not depend "
         "on it.",
     ),
+    step: int = STEP,
 ) -> None:
     """The decision for a scene: which relations define the goal, the goal and a trajectory.
 
     One decision (imitrec/decision@1) per scene, in order, one JSON document per line.
     With SCENE = -, each decision is written and flushed as soon as its line arrives,
     so one process can serve a robot's requests.
+
+    Demonstrations with openings (whole tasks) are cut into steps at their grasps and
+    releases; each scene then gets one plan: the decision document of the whole task
+    with "steps", one decision per step with "held" and "grip".
     """
     import json
 
-    from ..explain import explain_decision
+    from ..explain import explain_result
     from ..files import is_scene_stream, iter_scenes, load_demonstrations, write_atomic
 
     if jobs < 1:
         raise InputError("--jobs", "", f"must be at least 1, got {jobs}")
+    if step < 1:
+        raise InputError("--step", "", f"must be at least 1, got {step}")
     demonstrations = load_demonstrations(demos)
-    estimator = build_method(method, alpha, bin_length, bin_angle, experts).fit(demonstrations)
+    estimator = fit_estimator(demonstrations, method, alpha, bin_length, bin_angle, experts)
+    check_step(estimator, step)
     if jobs > 1 and not explain and scene != "-" and is_scene_stream(scene):
-        setup = (demos, method, alpha, bin_length, bin_angle, experts)
+        setup = (demos, method, alpha, bin_length, bin_angle, experts, step)
         chunks = _decide_in_parallel(setup, scene, jobs)
         if output is None:
             for text in chunks:
@@ -70,18 +80,18 @@ def reproduce(
         return
     if output is None:
         for item in iter_scenes(scene):
-            decision = estimator.reproduce(item)
+            decision = decide(estimator, item, step)
             if explain:
-                explain_decision(estimator, decision, item)
+                explain_result(estimator, decision, item)
             else:
                 sys.stdout.write(json.dumps(decision.to_dict(), allow_nan=False) + "\n")
                 sys.stdout.flush()
         return
     lines = []
     for item in iter_scenes(scene):
-        decision = estimator.reproduce(item)
+        decision = decide(estimator, item, step)
         if explain:
-            explain_decision(estimator, decision, item)
+            explain_result(estimator, decision, item)
         lines.append(json.dumps(decision.to_dict(), allow_nan=False))
     write_atomic(output, "\n".join(lines) + "\n")
 
@@ -123,16 +133,18 @@ def _decide_chunk(setup: tuple, source: str, chunk: list[tuple[int, str]]):
 
     from ..files import load_demonstrations, scene_from_line
 
+    demos, method, alpha, bin_length, bin_angle, experts, step = setup
     if setup not in _FITTED:
-        demos, method, alpha, bin_length, bin_angle, experts = setup
-        estimator = build_method(method, alpha, bin_length, bin_angle, experts)
         _FITTED.clear()
-        _FITTED[setup] = estimator.fit(load_demonstrations(demos))
+        demonstrations = load_demonstrations(demos)
+        _FITTED[setup] = fit_estimator(
+            demonstrations, method, alpha, bin_length, bin_angle, experts
+        )
     estimator = _FITTED[setup]
     out = []
     try:
         for number, line in chunk:
-            decision = estimator.reproduce(scene_from_line(line, source, number))
+            decision = decide(estimator, scene_from_line(line, source, number), step)
             out.append(json.dumps(decision.to_dict(), allow_nan=False) + "\n")
     except InputError as error:
         return "".join(out), (error.source, error.where, error.what)

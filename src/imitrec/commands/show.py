@@ -8,7 +8,7 @@ import numpy as np
 import typer
 
 from ..cli import app
-from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS, METHOD, build_method
+from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS, METHOD, STEP, check_step, decide, fit_estimator
 
 DEFAULT_RADIUS = 0.02  # m, an object of unknown size
 
@@ -262,6 +262,55 @@ def draw_decision(estimator, scene, decision, path: Path, method: str) -> None:
     plt.close(figure)
 
 
+def draw_plan(task, plan, path: Path, method: str) -> None:
+    """Draw a whole task's ``plan`` top-down, one panel per step, and write the PNG ``path``.
+
+    Each panel is the scene the step starts from (predicted for the later steps),
+    drawn as :func:`draw_decision` draws a single decision, every panel on the same
+    axes so that the objects' moves from step to step show.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    frame = task.demonstrations_.frame
+    count = len(plan.steps)
+    figure, axes = plt.subplots(1, count, figsize=(5.2 * count, 5.8), squeeze=False)
+    points, legend = [], {}
+    for axis, step in zip(axes[0], plan.steps, strict=True):
+        estimator = task.steps_[step.number - 1]
+        names, goals, what = mapped_goals(estimator, step.scene, step.decision)
+        points.append(_draw(axis, estimator, step.scene, step.decision, goals, names, what, False))
+        kind = f"carrying {step.held}" if step.held else "reaching"
+        then = {"close": ", then close", "open": ", then open"}.get(step.grip or "", "")
+        free = ", ".join(
+            f"{k}={v}" for k, v in step.decision.binding.items() if k not in ("gripper", "held")
+        )
+        axis.set_title(
+            f"step {step.number}: {kind}{then}\n{step.decision.template}"
+            + (f" ({free})" if free else ""),
+            fontsize=9,
+        )
+        for handle, label in zip(*axis.get_legend_handles_labels(), strict=True):
+            legend.setdefault(label.split(" (")[0] if "reproduced" in label else label, handle)
+    everything = np.vstack(points)
+    low, high = everything.min(axis=0) - 0.05, everything.max(axis=0) + 0.05
+    for axis in axes[0]:
+        _frame(axis, (low + high) / 2, (high - low).max() / 2, frame)
+    figure.legend(
+        list(legend.values()), list(legend), fontsize=8, loc="lower center", ncol=4, frameon=False
+    )
+    figure.suptitle(
+        f"{method}: a plan of {count} step{'s' if count > 1 else ''}, "
+        f"score {plan.score:.2f} (the later scenes predicted)",
+        fontsize=11,
+    )
+    figure.subplots_adjust(bottom=0.22, top=0.84, wspace=0.3)
+    _save(figure, path)
+    plt.close(figure)
+
+
 def _save(figure, path: Path) -> None:
     """``figure.savefig`` to a temporary file beside ``path``, then a rename."""
     from ..files import save_figure
@@ -282,16 +331,22 @@ def show(
     bin_length: float = BIN_LENGTH,
     bin_angle: float = BIN_ANGLE,
     experts: Path = EXPERTS,
+    step: int = STEP,
 ) -> None:
     """Draw a decision from above: the objects, every demonstration's goal mapped into
-    the scene for the chosen candidate, the chosen goal and the trajectory."""
+    the scene for the chosen candidate, the chosen goal and the trajectory.
+
+    For demonstrations with openings (a whole task), one panel per step of the plan."""
     from ..errors import InputError
     from ..files import iter_scenes, load_demonstrations
 
     if scene_index < 0:
         raise InputError("--scene-index", "", f"must be at least 0, got {scene_index}")
+    if step < 1:
+        raise InputError("--step", "", f"must be at least 1, got {step}")
     demonstrations = load_demonstrations(demos)
-    estimator = build_method(method, alpha, bin_length, bin_angle, experts).fit(demonstrations)
+    estimator = fit_estimator(demonstrations, method, alpha, bin_length, bin_angle, experts)
+    check_step(estimator, step)
     chosen = None
     count = 0
     for item in iter_scenes(scene):
@@ -301,6 +356,11 @@ def show(
         count += 1
     if chosen is None:
         raise InputError(scene, "", f"no scene at --scene-index {scene_index} ({count} scenes)")
-    decision = estimator.reproduce(chosen)
-    draw_decision(estimator, chosen, decision, output, method)
+    from ..task import Plan
+
+    decision = decide(estimator, chosen, step)
+    if isinstance(decision, Plan):
+        draw_plan(estimator, decision, output, method)
+    else:
+        draw_decision(estimator, chosen, decision, output, method)
     typer.echo(f"wrote {output}")
