@@ -14,7 +14,9 @@ ROS 2 sqlite3 bag or a ROS 2 mcap bag:
 * ``/ar_pose_marker`` at 15 Hz: ``AlvarMarkers`` with the mug's marker (id 4)
   and an unrelated one (id 9), in the camera's optical frame, stamped between tf
   samples and recorded 30 ms later;
-* ``/saucer_pose`` at 10 Hz: a ``PoseStamped`` in ``head_tilt_link``.
+* ``/saucer_pose`` at 10 Hz: a ``PoseStamped`` in ``head_tilt_link``;
+* ``/joint_states`` at 30 Hz when the scenario has an ``opening``: a ``JointState``
+  with the elbow and the gripper joint ``r_gripper_joint`` (the opening, metres).
 
 The tests import these bags and compare with the truth (:meth:`Scenario.truth`).
 """
@@ -117,6 +119,8 @@ class Scenario:
     streams: frozenset[str] = frozenset({"tf", "tf_static", "markers", "saucer"})
     static_chain: bool = True  # False: leave out head_tilt -> camera (no tf path)
     extra_frames: int = 0  # more moving frames on /tf, as a real robot publishes
+    opening: Callable[[np.ndarray], np.ndarray] | None = None  # the gripper joint over time
+    joint_rate: float = 30.0
 
     # -- the truth
 
@@ -240,6 +244,18 @@ class _Messages:
         )
 
 
+def joint_state(build: _Messages, ns: int, names: list[str], positions: list[float]):
+    """A ``sensor_msgs/JointState`` of ``names`` at ``positions`` (no velocities, efforts)."""
+    empty = np.zeros(0, dtype=np.float64)
+    return build.t["sensor_msgs/msg/JointState"](
+        header=build.header(ns, ""),
+        name=list(names),
+        position=np.asarray(positions, dtype=np.float64),
+        velocity=empty,
+        effort=empty,
+    )
+
+
 def _ns(seconds: float) -> int:
     return T0 + int(round(seconds * 1e9))
 
@@ -303,6 +319,15 @@ def messages(scenario: Scenario, build: _Messages) -> list[tuple[str, str, int, 
                     build.pose_stamped(ns, "head_tilt_link", saucer[k]),
                 )
             )
+    if s.opening is not None:
+        times = np.arange(0.0, s.duration, 1 / s.joint_rate) + 0.011
+        opening = s.opening(times)
+        for k, t in enumerate(times):
+            ns = _ns(t)
+            message = joint_state(
+                build, ns, ["r_elbow_flex_joint", "r_gripper_joint"], [-1.2, float(opening[k])]
+            )
+            out.append(("/joint_states", "sensor_msgs/msg/JointState", ns + 5_000_000, message))
     out.sort(key=lambda item: item[2])
     return out
 

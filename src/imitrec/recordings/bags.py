@@ -11,7 +11,10 @@ What is read (topic names are options, see :class:`BagOptions`):
 * ``/ar_pose_marker`` -- ``ar_track_alvar_msgs/msg/AlvarMarkers``: the markers of
   the map's ``marker`` entities (the type is registered from its ``.msg`` text
   when a bag does not carry its definition);
-* the map's ``topic`` entities -- ``geometry_msgs/msg/PoseStamped``.
+* the map's ``topic`` entities -- ``geometry_msgs/msg/PoseStamped``;
+* the map's ``opening`` joints -- ``sensor_msgs/msg/JointState`` (default topic
+  ``/joint_states``): the opening of an end effector, its joint's position times
+  the map's ``scale``, resampled like the poses.
 
 Every pose is brought into the map's reference ``frame`` through the tf tree at
 the message's own time (its header stamp; the record time if the stamp is
@@ -47,11 +50,12 @@ from .cutting import CutOptions, EntityTrack, Progress, Recording, Warn
 from .cutting import demonstrations_from_recording as demonstrations_from_recording
 from .mapping import EntitySource, RecordingMap, frame_name
 from .tf_tree import TfChain, TfTree
-from .tracks import PoseTrack
+from .tracks import PoseTrack, ValueTrack
 
 TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
 MARKERS_TYPE = "ar_track_alvar_msgs/msg/AlvarMarkers"
 POSE_TYPE = "geometry_msgs/msg/PoseStamped"
+JOINTS_TYPE = "sensor_msgs/msg/JointState"
 
 #: ``.msg`` text of the message types imitrec reads that ROS distributions' type
 #: stores may lack; used only when a bag carries no definition of its own.
@@ -213,6 +217,8 @@ class _Collected:
     marker_ids: dict[str, set[int]] = field(default_factory=dict)
     messages: dict[str, int] = field(default_factory=dict)
     frames: dict[tuple[str, str], tuple[str, str] | None] = field(default_factory=dict)
+    joints: dict[str, tuple[list[int], list[float]]] = field(default_factory=dict)
+    joint_names: dict[str, set[str]] = field(default_factory=dict)
 
     def sight(self, entity: str, frame: str, time: int, pose: tuple[float, ...]) -> None:
         times, poses = self.sightings.setdefault(entity, {}).setdefault(frame, ([], []))
@@ -300,8 +306,21 @@ def _collect(reader, fallback, source, mapping, options, progress):
             markers.setdefault(topic, {})[entity.marker] = name
         else:
             poses.setdefault(topic, []).append(name)
+    joints: dict[str, dict[str, str]] = {}  # topic -> joint -> end effector
+    for name, entity in mapping.entities.items():
+        if entity.opening is None:
+            continue
+        topic = entity.opening.topic
+        if topic not in topics:
+            raise InputError(
+                source,
+                f"entity {name}",
+                f"no topic {topic} in the bag for the opening (topics: {_topic_list(topics)})",
+            )
+        joints.setdefault(topic, {})[entity.opening.joint] = name
     wanted = {**{t: TF_TYPES for t in tf_topics}, **{t: (MARKERS_TYPE,) for t in markers}}
     wanted.update({t: (POSE_TYPE,) for t in poses})
+    wanted.update({t: (JOINTS_TYPE,) for t in joints})
     selected = []
     for topic, types in wanted.items():
         for connection in topics.get(topic, []):
@@ -326,7 +345,16 @@ def _collect(reader, fallback, source, mapping, options, progress):
             message = reader.deserialize(raw, connection.msgtype)
             topic = connection.topic
             collected.messages[topic] = collected.messages.get(topic, 0) + 1
-            if topic in tf_topics:
+            if topic in joints:
+                stamp = _first_stamp(record_ns, message.header) - start_ns
+                names = list(message.name)
+                collected.joint_names.setdefault(topic, set()).update(names)
+                for joint, entity in joints[topic].items():
+                    if joint in names and names.index(joint) < len(message.position):
+                        times, values = collected.joints.setdefault(entity, ([], []))
+                        times.append(stamp)
+                        values.append(float(message.position[names.index(joint)]))
+            elif topic in tf_topics:
                 _read_tf(message, tf_topics[topic], record_ns - start_ns, start_ns, collected)
             elif topic in markers:
                 ids = collected.marker_ids.setdefault(topic, set())
@@ -471,7 +499,32 @@ def _recording(source, name, collected, start_ns, end_ns, mapping, options, warn
         track = PoseTrack(np.concatenate(all_times), np.concatenate(all_poses))
         tracks[entity_name] = EntityTrack(entity_name, label, track, offset)
     duration = max(end_ns - start_ns, 0) * seconds
-    return Recording(source, name, duration, tracks)
+    openings = _openings(source, collected, mapping)
+    return Recording(source, name, duration, tracks, openings)
+
+
+def _openings(source: str, collected: _Collected, mapping: RecordingMap) -> dict[str, ValueTrack]:
+    """The opening track of every end effector whose map names a joint (scaled, >= 0)."""
+    out = {}
+    for name, entity in mapping.entities.items():
+        spec = entity.opening
+        if spec is None:
+            continue
+        times, values = collected.joints.get(name, ([], []))
+        values = np.asarray(values, dtype=float)
+        finite = np.isfinite(values)
+        if not finite.any():
+            seen = sorted(collected.joint_names.get(spec.topic, set()))
+            shown = ", ".join(seen[:12]) + (", ..." if len(seen) > 12 else "")
+            what = (
+                f"joint {spec.joint} never appears on {spec.topic} (joints seen: {shown or 'none'})"
+                if not len(values)
+                else f"joint {spec.joint} on {spec.topic} has no finite position"
+            )
+            raise InputError(source, f"entity {name}.opening", what)
+        stamps = np.asarray(times, dtype=np.int64)[finite] * 1e-9
+        out[name] = ValueTrack(stamps, np.maximum(spec.scale * values[finite], 0.0))
+    return out
 
 
 def _compose_chain(chain: TfChain, times, poses, max_gap) -> np.ndarray:

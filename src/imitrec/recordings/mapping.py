@@ -9,6 +9,11 @@ A map names the robot reference frame and, per entity, where its pose comes from
       mug:    {kind: object, marker: 4, properties: {category: mug}}
       saucer: {kind: object, topic: /saucer_pose}
 
+An end effector may name where its opening (the distance between its fingers, for
+whole tasks) comes from: ``opening: {joint: r_gripper_joint, scale: 1.0}`` reads
+that joint's position from ``sensor_msgs/JointState`` messages (on ``topic``,
+default ``/joint_states``) times ``scale``.
+
 Exactly one source per entity: ``tf`` (a frame of the tf tree), ``marker`` (an
 ``ar_track_alvar_msgs/AlvarMarkers`` id, on ``--marker-topic`` unless the entity
 also gives ``topic``) or ``topic`` (a ``geometry_msgs/PoseStamped`` topic).  An
@@ -46,6 +51,19 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
+class OpeningSource(_Model):
+    """Where an end effector's opening comes from: a joint of ``sensor_msgs/JointState``.
+
+    The opening is ``scale`` times the joint's position (e.g. 2 for one finger of
+    two that move symmetrically); negative values (a closed gripper's encoder
+    noise) are read as 0.
+    """
+
+    joint: str = Field(min_length=1)
+    scale: Annotated[float, Field(allow_inf_nan=False, gt=0)] = 1.0
+    topic: str = Field(default="/joint_states", min_length=1)
+
+
 class EntitySource(_Model):
     """One entity of the map: its kind, properties and the source of its pose."""
 
@@ -55,6 +73,7 @@ class EntitySource(_Model):
     marker: Annotated[int, Field(ge=0, lt=2**32)] | None = None
     topic: str | None = Field(default=None, min_length=1)
     offset: PoseModel | None = None
+    opening: OpeningSource | None = None
 
     @field_validator("marker", mode="before")
     @classmethod
@@ -119,6 +138,8 @@ def map_from_dict(data, source: str = "<map>") -> RecordingMap:
             raise InputError(source, where, "entity has the name of the frame")
         if entity.tf is not None and frame_name(entity.tf) == model.frame:
             raise InputError(source, f"{where}.tf", "is the reference frame itself")
+        if entity.opening is not None and entity.kind != "end_effector":
+            raise InputError(source, f"{where}.opening", "only an end_effector has an opening")
         if entity.marker is not None:
             key = (entity.topic, entity.marker)
             if key in markers:
