@@ -65,11 +65,12 @@ def simulate(
     import numpy as np
 
     from imitrec import files
-    from imitrec.sim import SCENARIOS, get_scenario
+    from imitrec.sim import SCENARIOS, TASK_SCENARIOS, get_scenario
 
     if list_scenarios:
-        width = max(len(name) for name in SCENARIOS)
-        for name, sc in SCENARIOS.items():
+        every = {**SCENARIOS, **TASK_SCENARIOS}
+        width = max(len(name) for name in every)
+        for name, sc in every.items():
             counts = (
                 f"{sc.demo_counts[0]}-{sc.demo_counts[-1]}"
                 if len(sc.demo_counts) > 1

@@ -3,6 +3,8 @@
 The four of the paper's section V come first (``place_on_coaster``,
 ``reach_red_cup``, ``set_table``, ``set_table_no_fork``), then the project's own
 (``place_in_robot_frame``, ``align_with_box``, ``distractors``, ``heavy_noise``).
+The whole tasks (:mod:`.tasks`, recordings with grasps and releases) are in
+:data:`TASK_SCENARIOS`; :func:`get_scenario` finds both kinds.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ from .place import HEAVY_NOISE, AlignWithBox, PlaceInRobotFrame, PlaceOnCoaster
 from .reach import ReachAmongDistractors, ReachRedCup
 from .scenario import Scenario
 from .table_setting import SetTable, SetTableNoFork
+from .task_scenario import TaskScenario
+from .tasks import HandOver, PickAndPlace, SetTableTask, StackBlocks
 
 SCENARIOS: dict[str, Scenario] = {
     scenario.name: scenario
@@ -31,19 +35,27 @@ SCENARIOS: dict[str, Scenario] = {
         ),
     )
 }
-"""Every built-in scenario by name, in the order above."""
+"""Every built-in single-motion scenario by name, in the order above."""
+
+TASK_SCENARIOS: dict[str, TaskScenario] = {
+    scenario.name: scenario
+    for scenario in (PickAndPlace(), StackBlocks(), SetTableTask(), HandOver())
+}
+"""Every built-in whole-task scenario by name."""
 
 
-def get_scenario(name: str) -> Scenario:
-    """The registered scenario called ``name``.
+def get_scenario(name: str) -> Scenario | TaskScenario:
+    """The registered scenario (single motion or whole task) called ``name``.
 
     Raises
     ------
     InputError
         ``<scenario>: unknown scenario 'x' (known: ...)`` for an unknown name.
     """
+    if name in TASK_SCENARIOS:
+        return TASK_SCENARIOS[name]
     try:
         return SCENARIOS[name]
     except KeyError:
-        known = ", ".join(SCENARIOS)
+        known = ", ".join([*SCENARIOS, *TASK_SCENARIOS])
         raise InputError("<scenario>", "", f"unknown scenario {name!r} (known: {known})") from None
