@@ -5,7 +5,9 @@ the coaster.  This package builds a MuJoCo tabletop from a scenario's entities a
 a test case's true state (:mod:`._mjcf`), moves a mocap gripper along the
 decision's trajectory, releases the held object at the goal and lets the scene
 settle (:mod:`._execute`), and judges success on what physics leaves, with one
-judge per scenario family (:mod:`._judges`).  :func:`render_trials` draws the start
+judge per scenario family (:mod:`._judges`).  Whole tasks (:mod:`._task`) run plan
+step by step with fingers that close, grasps that can fail and releases
+(:func:`run_task`).  :func:`render_trials` draws the start
 and settled states offscreen (:mod:`._render`).
 
 >>> import numpy as np
@@ -28,6 +30,7 @@ from __future__ import annotations
 from ._execute import Outcome, execute
 from ._judges import JUDGES, Judge, judge_for
 from ._mjcf import MASSES, SHAPES
+from ._task import TaskOutcome, execute_task, run_task
 
 __all__ = [
     "JUDGES",
@@ -35,10 +38,13 @@ __all__ = [
     "SHAPES",
     "Judge",
     "Outcome",
+    "TaskOutcome",
     "execute",
+    "execute_task",
     "judge_for",
     "physical_success",
     "render_trials",
+    "run_task",
     "run_trial",
 ]
 
