@@ -89,6 +89,11 @@ def evaluate_command(
         raise InputError("--method", "", f"unknown method {method!r} (known: {known})")
     counts = parse_counts(demos) or list(sc.demo_counts)
     params = shared_params(alpha, bin_length, bin_angle, experts)
+    if getattr(sc, "whole_task", False):
+        if method == "oracle":
+            raise InputError("--method", "", f"{scenario} is a whole task: oracle has no plan")
+        _evaluate_task(sc, method, counts, trials, seed, params, subsets, jobs, physics, as_json)
+        return
     with progress_bar(trials * len(counts), f"{scenario} / {method}") as advance:
         result = evaluate(
             scenario,
@@ -130,6 +135,43 @@ def evaluate_command(
     Console().print(table)
 
 
+def _evaluate_task(sc, method, counts, trials, seed, params, subsets, jobs, physics, as_json):
+    """``imitrec evaluate`` on a whole task: per-step and whole-task success."""
+    from ..evaluation.tasks import TaskSpec, evaluate_tasks
+    from ..progress import progress_bar
+
+    spec = TaskSpec(sc.name, method, params, counts, trials if physics else 0)
+    with progress_bar(trials * len(counts), f"{sc.name} / {method}") as advance:
+        result = evaluate_tasks([spec], trials, seed, subsets, n_workers(jobs), advance)[0]
+    if as_json:
+        typer.echo(json.dumps(result.to_dict()))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(
+        title=f"{sc.name}: {method} step by step, closed loop (seed {seed}, {trials} trials "
+        "per count; a step counts the trials that reached it)"
+    )
+    table.add_column("demos", justify="right")
+    for k, step in enumerate(sc.steps):
+        table.add_column(f"{k + 1}. {step.label}", justify="right")
+    table.add_column("whole task", justify="right")
+    table.add_column("open loop", justify="right")
+    if physics:
+        table.add_column("physical", justify="right")
+    table.add_column("s", justify="right")
+    for r in result.results:
+        row = [str(r.demos)]
+        row += [f"{s}/{a}" for s, a in r.step_counts()]
+        row += [f"{100 * r.success_rate:.1f} %", f"{100 * r.open_loop_rate:.1f} %"]
+        if physics:
+            row.append(f"{100 * r.physical_rate:.1f} %")
+        row.append(f"{r.seconds:.1f}")
+        table.add_row(*row)
+    Console().print(table)
+
+
 @app.command("paper")
 def paper_command(
     output: Path = typer.Option(Path("report"), "-o", "--output", help="Directory of the report."),
@@ -162,6 +204,14 @@ def paper_command(
         help="Also run robust with each of its options switched off alone (smallest and "
         "largest demo count; and leave-one-out with --pbdlib).",
     ),
+    task_trials: int = typer.Option(
+        100, "--task-trials", help="Test start states per demo count of each whole task."
+    ),
+    task_physics_trials: int = typer.Option(
+        20,
+        "--task-physics-trials",
+        help="With --physics: how many whole-task trials of paper and robust run in MuJoCo.",
+    ),
     jobs: int = JOBS,
 ) -> None:
     """Reproduce the paper's whole evaluation (section V): tables and figures in DIR."""
@@ -180,5 +230,7 @@ def paper_command(
         pbdlib=pbdlib,
         physics_trials=physics_trials,
         ablation=ablation,
+        task_trials=task_trials,
+        task_physics_trials=task_physics_trials,
     )
     typer.echo(f"wrote {path}")

@@ -209,6 +209,8 @@ def write_report(
     physics_trials: int = 100,
     physics_methods: tuple[str, ...] = ("paper", "robust"),
     ablation: bool = False,
+    task_trials: int = 100,
+    task_physics_trials: int = 20,
 ) -> Path:
     """Run the evaluation and write ``output/report.md``, ``results.json`` and figures.
 
@@ -223,13 +225,20 @@ def write_report(
     With ``ablation``, ``robust`` is also run with each of its options switched
     back to the paper's value alone (:mod:`imitrec.evaluation.ablation`), on the smallest and
     the largest demo count of every scenario (and leave-one-out on ``pbdlib``).
+
+    The whole-task scenarios (:data:`imitrec.sim.TASK_SCENARIOS`, or those named in
+    ``scenarios``) get their own section (:mod:`imitrec.evaluation.task_report`):
+    ``task_trials`` trials per demo count (5 and 10), and with ``physics`` the first
+    ``task_physics_trials`` of ``physics_methods`` also run in MuJoCo.
     """
     from ..errors import InputError
     from ..progress import progress_bar
-    from ..sim import SCENARIOS, get_scenario
+    from ..sim import SCENARIOS, TASK_SCENARIOS, get_scenario
 
     methods = methods or default_methods()
     names = scenarios or list(SCENARIOS)
+    task_names = [n for n in (scenarios or TASK_SCENARIOS) if n in TASK_SCENARIOS]
+    names = [n for n in names if n not in TASK_SCENARIOS]
     known = set(default_methods()) | {"oracle"}
     for method in methods:
         if method not in known:
@@ -271,6 +280,12 @@ def write_report(
         )
         + ([f"--pbdlib {Path(pbdlib).name}"] if pbdlib is not None else [])
         + (["--ablation"] if ablation else [])
+        + ([f"--task-trials {task_trials}"] if task_names and task_trials != 100 else [])
+        + (
+            [f"--task-physics-trials {task_physics_trials}"]
+            if task_names and physics and task_physics_trials != 20
+            else []
+        )
     )
     lines = [
         "# imitrec: the paper's evaluation (section V) on the built-in simulator",
@@ -335,6 +350,21 @@ def write_report(
             for start, settled in pictures:
                 lines.append(f"![start]({start.name}) ![settled]({settled.name})")
             lines.append("")
+    task_document = None
+    if task_names:
+        from .task_report import task_section
+
+        section, task_document = task_section(
+            task_names,
+            methods,
+            task_trials,
+            seed,
+            n_jobs,
+            output,
+            task_physics_trials if physics else 0,
+            physics_methods,
+        )
+        lines += section
     loo_document = None
     drawings = None
     if pbdlib is not None:
@@ -356,6 +386,8 @@ def write_report(
         "seconds": elapsed,
         "evaluations": [e.to_dict() for e in evaluations],
     }
+    if task_document is not None:
+        document["tasks"] = task_document
     if loo_document is not None:
         document["pbdlib_leave_one_out"] = loo_document
     if ablation_document is not None:

@@ -109,8 +109,7 @@ def task_scene_xml(bodies, graspable: list[str]) -> str:
     palm = " ".join(map(str, PALM_HALF))
     finger = " ".join(map(str, FINGER_HALF))
     welds = "".join(
-        f'<weld name="grasp_{name}" body1="gripper" body2="{name}" active="false" '
-        f'solref="0.01 1"/>'
+        f'<weld name="grasp_{name}" body1="gripper" body2="{name}" active="false" solref="0.01 1"/>'
         for name in graspable
     )
     return f"""<mujoco model="imitrec_task">

@@ -1,0 +1,192 @@
+"""The whole-task section of ``imitrec paper``: per-step and whole-task success, a figure per task.
+
+For every whole-task scenario (:data:`imitrec.sim.TASK_SCENARIOS`) and every method
+of :data:`~imitrec.evaluation.tasks.TASK_METHODS` asked for, applied step by step
+by :class:`imitrec.task.Task`, :func:`task_section` runs
+:func:`~imitrec.evaluation.tasks.evaluate_tasks` at 5 and 10 demonstrations and
+writes one table per task (closed loop per step, whole task closed and open loop,
+physics) and one figure (:func:`plot_task_steps`): the first test case planned by
+``robust`` (or the first method) from five demonstrations, seen from above.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..files import save_figure
+from .tasks import TASK_METHODS, TaskEvaluation, TaskSpec, evaluate_tasks, make_task
+
+STEP_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+
+
+def _percent(value: float | None) -> str:
+    return "" if value is None or value != value else f"{100 * value:.1f}"
+
+
+def task_table(scenario, evaluations: list[TaskEvaluation]) -> list[str]:
+    """Markdown rows: method x demo count, per step (successes/attempts), whole task."""
+    physical = any(r.physical_trials for e in evaluations for r in e.results)
+    header = ["method", "demos"]
+    header += [f"{k + 1}. {step.label}" for k, step in enumerate(scenario.steps)]
+    header += ["whole task", "open loop"]
+    if physical:
+        header += ["physics (whole)", "physics trials"]
+    lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * (len(header) - 1)]
+    for evaluation in evaluations:
+        for r in evaluation.results:
+            row = [evaluation.method, str(r.demos)]
+            row += [f"{s}/{a}" for s, a in r.step_counts()]
+            row += [_percent(r.success_rate), _percent(r.open_loop_rate)]
+            if physical:
+                row += [_percent(r.physical_rate), str(r.physical_trials or "")]
+            lines.append("| " + " | ".join(row) + " |")
+    return lines
+
+
+def plot_task_steps(scenario, case, task, path: Path, seed: int = 0) -> str:
+    """Top view of one closed-loop trial: objects at the start (filled) and at the end
+    (outlined), each step's gripper path in its colour, its goal numbered.  Returns a
+    caption."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..sim.scenario import GRIPPER
+    from ..sim.tabletop import TABLE_X, TABLE_Y
+
+    state, scene = case.truth, case.scene
+    figure, axis = plt.subplots(figsize=(6.0, 5.2))
+    axis.add_patch(
+        plt.Rectangle(
+            (TABLE_Y[0], TABLE_X[0]),
+            TABLE_Y[1] - TABLE_Y[0],
+            TABLE_X[1] - TABLE_X[0],
+            color="0.93",
+            zorder=0,
+        )
+    )
+
+    def outline(poses, filled):
+        for name in scenario.objects():
+            if name not in poses:
+                continue
+            shape = scenario.shape(name)
+            xy = shape.outline(poses[name])
+            colour = str(scenario.entities[name].properties.get("color", "0.5"))
+            colour = colour if colour in ("red", "green", "blue") else "0.45"
+            closed = np.vstack([xy, xy[:1]])
+            if filled:
+                axis.fill(closed[:, 1], closed[:, 0], color=colour, alpha=0.35, lw=0)
+                axis.annotate(name, (poses[name][1], poses[name][0]), fontsize=6, ha="center")
+            else:
+                axis.plot(closed[:, 1], closed[:, 0], color=colour, lw=1.2, ls="--")
+
+    outline(state.poses, True)
+    words = []
+    for k, step in enumerate(scenario.steps, start=1):
+        try:
+            planned = task.reproduce(scene, step=k).steps[0]
+        except Exception as error:  # an undecidable step ends the picture
+            words.append(f"{k}: no plan ({error})")
+            break
+        track = np.asarray(planned.decision.trajectory.get(GRIPPER), dtype=float)
+        colour = STEP_COLOURS[(k - 1) % len(STEP_COLOURS)]
+        axis.plot(track[:, 1], track[:, 0], color=colour, lw=1.5, label=f"{k}. {step.label}")
+        goal = planned.decision.goal[GRIPPER]
+        axis.plot(goal[1], goal[0], "o", color=colour, ms=9, mfc="white")
+        axis.annotate(str(k), (goal[1], goal[0]), fontsize=7, ha="center", va="center")
+        after = scenario.apply(state, goal, planned.grip)
+        ok = scenario.step_success(k - 1, state, after)
+        words.append(f"{k} {'ok' if ok else 'FAILED'}")
+        state = after
+        if not ok:
+            break
+        scene = scenario.perceive(state, np.random.default_rng([seed, 3, 0, k + 1]))
+    outline(state.poses, False)
+    axis.set_xlim(TABLE_Y[1] + 0.12, TABLE_Y[0] - 0.12)  # y to the left, as seen from behind
+    axis.set_ylim(TABLE_X[0] - 0.2, TABLE_X[1] + 0.05)
+    axis.set_aspect("equal")
+    axis.set_xlabel("y (m, torso frame; left is +y)")
+    axis.set_ylabel("x (m, forward)")
+    axis.set_title(f"{scenario.name}: {task.method_name}, steps {', '.join(words)}", fontsize=9)
+    axis.legend(fontsize=7, loc="lower left")
+    axis.grid(alpha=0.3)
+    save_figure(figure, path, dpi=110, bbox_inches="tight")
+    plt.close(figure)
+    return ", ".join(words)
+
+
+def task_section(
+    names: list[str],
+    methods: list[str],
+    trials: int,
+    seed: int,
+    n_jobs: int,
+    output: Path,
+    physics_trials: int = 0,
+    physics_methods: tuple[str, ...] = ("paper", "robust"),
+    demo_counts: tuple[int, ...] = (5, 10),
+) -> tuple[list[str], list[dict]]:
+    """The Markdown of the whole-task section, its figures in ``output``, and its numbers."""
+    from ..progress import progress_bar
+    from ..sim import get_scenario
+    from .trials import draw, subset, subset_indices
+
+    chosen = [m for m in TASK_METHODS if m in methods] or list(TASK_METHODS)
+    scenarios = [get_scenario(name) for name in names]
+    specs = [
+        TaskSpec(
+            s.name,
+            m,
+            demo_counts=list(demo_counts),
+            physics_trials=physics_trials if m in physics_methods else 0,
+        )
+        for s in scenarios
+        for m in chosen
+    ]
+    total = trials * len(demo_counts) * len(specs)
+    with progress_bar(total, "whole tasks") as advance:
+        evaluations = evaluate_tasks(specs, trials, seed, n_jobs=n_jobs, progress=advance)
+    lines = [
+        "## Whole tasks: grasp, carry, release, step by step",
+        "",
+        f"Recordings with the gripper's opening; every method is applied step by step by the "
+        f"task layer (`imitrec.task.Task`). {trials} test start states per demo count, seed "
+        f"{seed}, closed loop: after each step the robot observes the new state (with the "
+        "same marker noise) and plans from the next step. Each step gives successes out of "
+        "the trials that reached it (a trial stops at its first failed step); 'whole task' "
+        "is the closed-loop success rate in percent (the reported number), 'open loop' the "
+        "plan made once from the start."
+        + (
+            f" Physics: the first {physics_trials} trials of "
+            f"{', '.join(m for m in chosen if m in physics_methods)} run closed loop in MuJoCo "
+            "(fingers that close, a grasp only within the tolerance, judged settled)."
+            if physics_trials
+            else ""
+        ),
+        "",
+    ]
+    for scenario in scenarios:
+        group = [e for e in evaluations if e.scenario == scenario.name]
+        steps = ", ".join(f"{k + 1}. {s.label}" for k, s in enumerate(scenario.steps))
+        lines += [f"### {scenario.name}", "", f"{scenario.description} ({steps}).", ""]
+        lines += task_table(scenario, group)
+        lines.append("")
+        shown = "robust" if "robust" in chosen else chosen[0]
+        pool, cases = draw(scenario, 1, seed)
+        n = demo_counts[0]
+        indices = subset_indices(seed, scenario.pool_size, n, 0)
+        task = make_task(shown, {}).fit(subset(pool, indices))
+        png = f"task_{scenario.name}.png"
+        words = plot_task_steps(scenario, cases[0], task, output / png, seed)
+        lines += [
+            f"![{scenario.name}: the steps]({png})",
+            "",
+            f"The first test case planned closed loop by `{shown}` from {n} demonstrations "
+            f"(steps {words}); objects filled at the start, dashed at the end.",
+            "",
+        ]
+    return lines, [e.to_dict() for e in evaluations]

@@ -1,0 +1,90 @@
+"""Whole-task evaluation: closed and open loop on the true state, and through the CLI."""
+
+import json
+from types import SimpleNamespace
+
+import numpy as np
+
+from imitrec.cli import main
+from imitrec.evaluation.tasks import TaskSpec, closed_loop, evaluate_tasks, open_loop
+from imitrec.sim import TASK_SCENARIOS
+from imitrec.sim.scenario import GRIPPER
+
+
+class RuleTask:
+    """A stand-in for a fitted Task that plans the scenario's rule from the *true* state
+    (shifted by ``error`` at step ``wrong``) -- the protocol, not a method, is under test."""
+
+    def __init__(self, scenario, case, wrong=None, error=(0.0, 0.0, 0.0)):
+        self.scenario, self.case, self.wrong, self.error = scenario, case, wrong, error
+        self.seen = []
+
+    def reproduce(self, scene, step=1):
+        self.seen.append((step, scene))
+        goals = self.scenario.teacher_goals(self.case)
+        steps = []
+        for k, (pose, grip) in enumerate(goals[step - 1 :], start=step):
+            pose = pose.copy()
+            if k == self.wrong:
+                pose[:3] += self.error
+            decision = SimpleNamespace(goal={GRIPPER: pose}, binding={"gripper": GRIPPER})
+            steps.append(SimpleNamespace(decision=decision, grip=grip))
+        return SimpleNamespace(steps=steps)
+
+
+def _observer(k):
+    return np.random.default_rng(k)
+
+
+def test_closed_loop_replans_from_each_observed_step():
+    scenario = TASK_SCENARIOS["task_stack_blocks"]
+    case = scenario.test_case(np.random.default_rng(0))
+    task = RuleTask(scenario, case)
+    verdicts, first = closed_loop(scenario, task, case, _observer)
+    assert verdicts == [True] * len(scenario.steps)
+    assert [k for k, _ in task.seen] == list(range(1, len(scenario.steps) + 1))
+    # the scene of step 3 shows green where step 2 put it, observed with noise
+    green = task.seen[2][1].poses["green_block"]
+    blue = case.truth.poses["blue_block"]
+    assert np.hypot(*(green[:2] - blue[:2])) < 0.02 and green[2] > blue[2] + 0.03
+    assert open_loop(scenario, case, first)
+
+
+def test_closed_loop_stops_at_the_first_failed_step():
+    scenario = TASK_SCENARIOS["task_pick_place"]
+    case = scenario.test_case(np.random.default_rng(1))
+    task = RuleTask(scenario, case, wrong=2, error=(0.08, 0.0, 0.0))
+    verdicts, first = closed_loop(scenario, task, case, _observer)
+    assert verdicts == [True, False, None]
+    assert not open_loop(scenario, case, first)
+
+
+def test_evaluate_tasks_counts_steps_over_the_trials_that_reached_them():
+    (evaluation,) = evaluate_tasks(
+        [TaskSpec("task_hand_over", "nearest", demo_counts=[5])], trials=4, subsets=2
+    )
+    result = evaluation.results[0]
+    assert len(result.trials) == 4
+    (s1, a1), (s2, a2) = result.step_counts()
+    assert a1 == 4 and a2 == s1
+    assert result.success_rate == sum(t.whole for t in result.trials) / 4
+    document = result.to_dict()
+    assert document["steps"][0]["label"] == "grasp the cup"
+
+
+def test_evaluate_command_on_a_whole_task(capsys):
+    code = main(
+        ["evaluate", "task_hand_over", "--method", "paper", "--demos", "5", "--trials", "3",
+         "--subsets", "1", "-j", "1", "--json"]
+    )  # fmt: skip
+    assert code == 0
+    document = json.loads(capsys.readouterr().out)
+    assert document["whole_task"] and document["method"] == "paper"
+    (result,) = document["results"]
+    assert result["trials"] == 3 and len(result["steps"]) == 2
+    assert 0.0 <= result["success_rate"] <= 1.0
+
+
+def test_evaluate_command_refuses_the_oracle_on_a_whole_task(capsys):
+    assert main(["evaluate", "task_pick_place", "--method", "oracle", "--trials", "1"]) == 2
+    assert "whole task" in capsys.readouterr().err

@@ -1,0 +1,57 @@
+"""Whole plans in MuJoCo: the rule's plan succeeds, a grasp that misses carries nothing."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from imitrec.physics import execute_task  # noqa: E402
+from imitrec.sim import TASK_SCENARIOS  # noqa: E402
+from imitrec.sim.scenario import GRIPPER  # noqa: E402
+from imitrec.sim.teacher import minimum_jerk  # noqa: E402
+
+
+def _planner(scenario, case, shift=None):
+    """Plans each step straight to the rule's goal from the gripper's observed pose,
+    coming down from 8 cm above it (``shift`` moves step 1's goal)."""
+    goals = scenario.teacher_goals(case)
+
+    def plan_step(k, scene):
+        goal, grip = goals[k - 1]
+        goal = goal.copy()
+        if k == 1 and shift is not None:
+            goal[:3] += shift
+        start = scene.poses[GRIPPER]
+        above = goal[:3] + [0.0, 0.0, 0.08]
+        tau = np.linspace(0.0, 1.0, 21)
+        path = np.vstack([minimum_jerk(start[:3], above, tau), minimum_jerk(above, goal[:3], tau)])
+        trajectory = np.hstack([path, np.repeat(goal[None, 3:], len(path), axis=0)])
+        decision = SimpleNamespace(
+            goal={GRIPPER: goal}, trajectory={GRIPPER: trajectory}, times=np.arange(42) * 0.1
+        )
+        return SimpleNamespace(decision=decision, grip=grip)
+
+    return plan_step
+
+
+def test_the_rules_plan_picks_and_places_the_cup():
+    scenario = TASK_SCENARIOS["task_pick_place"]
+    case = scenario.test_case(np.random.default_rng(0))
+    outcome = execute_task(scenario, case, _planner(scenario, case), np.random.default_rng)
+    assert outcome.verdicts == [True, True, True]
+    cup, coaster = outcome.states[-1].poses["cup"], outcome.states[-1].poses["coaster"]
+    assert np.hypot(*(cup[:2] - coaster[:2])) < 0.03 and outcome.states[-1].held is None
+
+
+def test_fingers_that_miss_the_cup_do_not_carry_it():
+    scenario = TASK_SCENARIOS["task_pick_place"]
+    case = scenario.test_case(np.random.default_rng(0))
+    start = case.truth.poses["cup"].copy()
+    # 3 cm too high: the fingertips close above the cup's rim
+    plan = _planner(scenario, case, shift=np.array([0.0, 0.0, 0.03]))
+    outcome = execute_task(scenario, case, plan, np.random.default_rng)
+    assert outcome.verdicts == [False, None, None]
+    assert outcome.states[-1].held is None
+    np.testing.assert_allclose(outcome.states[-1].poses["cup"][:2], start[:2], atol=0.01)
