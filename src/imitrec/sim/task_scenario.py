@@ -10,7 +10,8 @@ the task layer finds them in the openings.
 
 The gripper (:data:`OPEN`, :class:`Graspable`)
     Two parallel fingers closing along the gripper's own y axis, open
-    :data:`OPEN` = 10 cm apart, 5 cm long below the gripper's origin.  Closed on
+    :data:`OPEN` = 12 cm apart (a stroke for mugs: 2 cm to spare either side of
+    the 8 cm cup), 5 cm long below the gripper's origin.  Closed on
     an object they stand at the object's width across them; closed on nothing, at
     :data:`CLOSED_EMPTY`.
 
@@ -20,8 +21,8 @@ Grasp tolerance (:meth:`Graspable.closes_around`)
     object iff
 
     * across the fingers (gripper y): ``|dy| <= (OPEN - width) / 2`` -- the object
-      lies between the open fingers (1 cm for the cup, 3 cm for a block,
-      3.5 cm for the fork);
+      lies between the open fingers (2 cm for the cup, 4 cm for a block,
+      4.5 cm for the fork);
     * along the finger pads (gripper x): ``|dx| <= along`` (cup 2 cm, block
       1.2 cm, fork 6 cm);
     * vertically: ``|dz| <= vertical`` (cup 2 cm, block 1 cm, fork 6 mm);
@@ -86,7 +87,7 @@ from .tabletop import (
 )
 from .teacher import Teacher, minimum_jerk, minimum_jerk_phase
 
-OPEN = 0.10
+OPEN = 0.12
 """Finger distance of the open gripper (m)."""
 CLOSED_EMPTY = 0.0
 """Finger distance of a gripper closed on nothing (m)."""
