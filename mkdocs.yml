@@ -49,6 +49,7 @@ nav:
   - Command line: cli.md
   - Results: results.md
   - "Beyond the paper: robust": robust.md
+  - Whole tasks: whole-tasks.md
   - Baselines: baselines.md
   - From your robot: recordings.md
   - The simulator: simulator.md
@@ -58,6 +59,7 @@ nav:
   - API reference:
       - Overview: api/index.md
       - The method: api/method.md
+      - Whole tasks: api/task.md
       - Data and files: api/data.md
       - Baselines: api/baselines.md
       - Evaluation: api/evaluation.md
