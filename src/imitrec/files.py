@@ -320,19 +320,26 @@ def demonstrations_to_dict(demos: DemonstrationSet) -> dict[str, Any]:
     """The ``imitrec/demonstrations@1`` document of a demonstration set."""
     out = []
     for demo in demos.demonstrations:
+        # whole tracks to Python lists once, then one dict per sample
+        poses = [
+            (name, track.tolist(), (~np.isnan(track).any(axis=1)).tolist())
+            for name, track in demo.poses.items()
+        ]
+        openings = [
+            (name, track.tolist(), np.isfinite(track).tolist())
+            for name, track in demo.openings.items()
+        ]
         samples = []
-        for s, time in enumerate(demo.times):
-            poses = {
-                name: pose_to_dict(track[s])
-                for name, track in demo.poses.items()
-                if not np.isnan(track[s]).any()
+        for s, time in enumerate(np.asarray(demo.times, dtype=float).tolist()):
+            sample: dict[str, Any] = {
+                "time": time,
+                "poses": {
+                    name: {"position": rows[s][:3], "orientation": rows[s][3:]}
+                    for name, rows, seen in poses
+                    if seen[s]
+                },
             }
-            sample: dict[str, Any] = {"time": float(time), "poses": poses}
-            opening = {
-                name: float(track[s])
-                for name, track in demo.openings.items()
-                if np.isfinite(track[s])
-            }
+            opening = {name: values[s] for name, values, known in openings if known[s]}
             if opening:
                 sample["opening"] = opening
             samples.append(sample)
@@ -344,6 +351,29 @@ def demonstrations_to_dict(demos: DemonstrationSet) -> dict[str, Any]:
         "entities": {name: _entity_to_dict(e) for name, e in demos.entities.items()},
         "demonstrations": out,
     }
+
+
+def demonstrations_text(document: dict[str, Any]) -> str:
+    """A demonstrations document as JSON text, one sample per line.
+
+    As readable as an indented document and written by :mod:`json`'s C encoder
+    (indenting falls back to the pure-Python one, ten times slower on large files).
+    """
+    encode = json.JSONEncoder(allow_nan=False).encode
+    lines = ["{"]
+    for key, value in document.items():
+        if key != "demonstrations":
+            lines.append(f" {encode(key)}: {encode(value)},")
+    lines.append(' "demonstrations": [')
+    demonstrations = document.get("demonstrations", [])
+    for d, demo in enumerate(demonstrations):
+        head = encode({k: v for k, v in demo.items() if k != "samples"})
+        lines.append(f'  {head[:-1]}, "samples": [')
+        samples = [f"   {encode(sample)}" for sample in demo.get("samples", [])]
+        lines.append(",\n".join(samples))
+        lines.append("  ]}" + ("," if d < len(demonstrations) - 1 else ""))
+    lines += [" ]", "}"]
+    return "\n".join(lines) + "\n"
 
 
 def scene_to_dict(scene: Scene) -> dict[str, Any]:
@@ -404,7 +434,8 @@ def dumps(document: Any) -> str:
 
 
 def save_demonstrations(demos: DemonstrationSet, path: str | Path) -> None:
-    write_atomic(path, dumps(demonstrations_to_dict(demos)) + "\n")
+    """Write a demonstrations file (one sample per line), atomically."""
+    write_atomic(path, demonstrations_text(demonstrations_to_dict(demos)))
 
 
 def save_scenes(scenes: Iterable[Scene], path: str | Path) -> None:

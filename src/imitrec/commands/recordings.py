@@ -1,4 +1,4 @@
-"""``imitrec import-bag`` and ``imitrec import-pbdlib``: demonstrations from recordings.
+"""``imitrec import-bag``, ``import-hdf5`` and ``import-pbdlib``: demonstrations from recordings.
 
 Heavy imports (numpy, rosbags) happen inside the commands so ``imitrec --help``
 stays fast.  Bad input raises :class:`~imitrec.errors.InputError`, which
@@ -70,6 +70,28 @@ def _progress_bar(enabled: bool):
         yield progress
 
 
+def _apply_split(options, split: str) -> None:
+    """Set ``options.split`` (and its ranges) from the ``--split`` option's value."""
+    from ..recordings.mapping import load_ranges
+
+    if split in ("none", "standstill"):
+        options.split = split
+    else:
+        options.split = "ranges"
+        options.ranges = load_ranges(split)
+        options.ranges_source = split
+
+
+def _summary(demos, output: Path) -> None:
+    samples = sum(len(d.times) for d in demos.demonstrations)
+    openings = " with openings" if demos.has_openings else ""
+    print(
+        f"imitrec: wrote {len(demos.demonstrations)} demonstrations ({samples} samples; "
+        f"{', '.join(demos.entities)} in {demos.frame}{openings}) to {output}",
+        file=sys.stderr,
+    )
+
+
 @app.command("import-bag")
 def import_bag(
     bags: Annotated[
@@ -136,7 +158,7 @@ def import_bag(
     """Demonstrations from ROS bags (no ROS needed): tf, AlvarMarkers and PoseStamped."""
     from ..files import save_demonstrations
     from ..recordings.bags import BagOptions, import_bags
-    from ..recordings.mapping import load_map, load_ranges
+    from ..recordings.mapping import load_map
 
     _positive("--rate", rate)
     _positive("--max-gap", max_gap, zero_ok=True)
@@ -155,12 +177,7 @@ def import_bag(
         standstill_duration=standstill_duration,
         min_motion_duration=min_motion,
     )
-    if split in ("none", "standstill"):
-        options.split = split
-    else:
-        options.split = "ranges"
-        options.ranges = load_ranges(split)
-        options.ranges_source = split
+    _apply_split(options, split)
     warnings: list[str] = []  # printed once the import succeeded: an error is one line
     with _progress_bar(sys.stderr.isatty()) as progress:
         demos = import_bags(
@@ -170,12 +187,151 @@ def import_bag(
     for message in warnings:
         _warn(quiet)(message)
     if not quiet:
-        samples = sum(len(d.times) for d in demos.demonstrations)
-        print(
-            f"imitrec: wrote {len(demos.demonstrations)} demonstrations ({samples} samples; "
-            f"{', '.join(demos.entities)} in {demos.frame}) to {output}",
-            file=sys.stderr,
+        _summary(demos, output)
+
+
+_SPLIT_HELP = (
+    "'none': one demonstration per data/demo_N; 'standstill': one per motion of the end "
+    "effector between standstills; or a ranges file (YAML/JSON list of {name, start, end[, "
+    "bag]}: seconds from the demonstration's start, bag naming the demonstration, else every "
+    "one)."
+)
+
+
+@app.command("import-hdf5")
+def import_hdf5_command(
+    files: Annotated[
+        list[Path],
+        typer.Argument(
+            help="HDF5 files in robomimic's layout (robomimic, MimicGen, LIBERO, RoboCasa) or "
+            "robosuite recordings (demo.hdf5); each data/demo_N is one demonstration.",
+            show_default=False,
+        ),
+    ],
+    map_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--map",
+            "-m",
+            help="Map file (YAML or JSON): the reference frame and, per entity, its kind and "
+            "where its pose is (obs keys, slices such as object[3:7], a MuJoCo body or site), "
+            "the quaternion order (xyzw or wxyz) and the end effector's opening.",
+            show_default=False,
+        ),
+    ] = None,
+    output: Annotated[
+        Path | None,
+        typer.Option(
+            "--output", "-o", help="Demonstrations file to write (JSON).", show_default=False
+        ),
+    ] = None,
+    list_keys: Annotated[
+        bool,
+        typer.Option(
+            "--list-keys",
+            help="Print what the file holds (demonstrations, masks, the keys of the first "
+            "demonstration with their shapes, the MuJoCo model's bodies, sites and joints) "
+            "and stop: for writing a map.",
+        ),
+    ] = False,
+    rate: Annotated[
+        float | None,
+        typer.Option(help="Resampling rate, Hz (default: the file's own, every step kept)."),
+    ] = None,
+    dt: Annotated[
+        float | None,
+        typer.Option(
+            help="Seconds per step, for files that hold no control_freq (robosuite's "
+            "default: 0.05).",
+            show_default=False,
+        ),
+    ] = None,
+    mask: Annotated[
+        str | None,
+        typer.Option(
+            help="Only the demonstrations of this mask (robomimic's filter keys, e.g. train).",
+            show_default=False,
+        ),
+    ] = None,
+    demos: Annotated[
+        str | None,
+        typer.Option(
+            "--demos",
+            help="Only these demonstrations, comma-separated: names (demo_7), numbers (7) or "
+            "ranges of numbers (0-49).",
+            show_default=False,
+        ),
+    ] = None,
+    model: Annotated[
+        Path | None,
+        typer.Option(
+            help="MuJoCo XML for every demonstration, instead of each one's model_file "
+            "(meshes need not exist).",
+            show_default=False,
+        ),
+    ] = None,
+    split: Annotated[str, typer.Option(help=_SPLIT_HELP)] = "none",
+    standstill_speed: Annotated[
+        float, typer.Option(help="--split standstill: still below this speed, m/s.")
+    ] = 0.01,
+    standstill_duration: Annotated[
+        float, typer.Option(help="--split standstill: a standstill lasts at least this, s.")
+    ] = 1.0,
+    min_motion: Annotated[
+        float,
+        typer.Option(help="--split standstill: drop motions shorter than this, s."),
+    ] = 0.5,
+    action: Annotated[
+        str | None,
+        typer.Option(help="Name of the action (default: the map's 'action', else empty)."),
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No warnings.")] = False,
+) -> None:
+    """Demonstrations from robomimic-style HDF5 files and robosuite recordings (no robosuite
+    needed): observation keys, or MuJoCo bodies and sites posed from the recorded states."""
+    from ..files import save_demonstrations
+    from ..recordings.hdf5 import Hdf5Options, import_hdf5
+    from ..recordings.hdf5 import list_keys as describe
+    from ..recordings.hdf5_mapping import load_hdf5_map
+
+    if rate is not None:
+        _positive("--rate", rate)
+    if dt is not None:
+        _positive("--dt", dt)
+    _positive("--standstill-speed", standstill_speed)
+    _positive("--standstill-duration", standstill_duration, zero_ok=True)
+    _positive("--min-motion", min_motion, zero_ok=True)
+    options = Hdf5Options(
+        rate=rate,
+        dt=dt,
+        mask=mask,
+        demos=[d for d in (demos or "").split(",") if d.strip()],
+        model=model,
+        standstill_speed=standstill_speed,
+        standstill_duration=standstill_duration,
+        min_motion_duration=min_motion,
+    )
+    if list_keys:
+        for file in files:
+            print(describe(file, options))
+        return
+    if map_file is None or output is None:
+        raise InputError(
+            "import-hdf5", "", "give --map MAP and -o DEMOS (or --list-keys to see the keys)"
         )
+    _check_output(output)
+    mapping = load_hdf5_map(map_file)
+    _apply_split(options, split)
+    warnings: list[str] = []  # printed once the import succeeded: an error is one line
+    with _progress_bar(sys.stderr.isatty()) as progress:
+        demonstrations = import_hdf5(
+            files, mapping, options, action=action, warn=warnings.append, progress=progress
+        )
+    save_demonstrations(demonstrations, output)
+    for message in warnings:
+        _warn(quiet)(message)
+    if not quiet:
+        _summary(demonstrations, output)
 
 
 @app.command("import-pbdlib")

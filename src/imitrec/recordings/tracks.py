@@ -127,11 +127,13 @@ class PoseTrack:
         keep[:-1] = np.diff(times) > TIME_TOLERANCE
         self.times = times[keep]
         self.poses = poses[keep]
-        self._slerp = (
-            Slerp(self.times, Rotation.from_quat(self.poses[:, 3:]))
-            if len(self.times) > 1
-            else None
-        )
+        self._slerp_of_samples: Slerp | None = None
+
+    def _slerp(self, times: np.ndarray) -> np.ndarray:
+        """Quaternions ``(N, 4)`` interpolated at ``times`` (within the samples' span)."""
+        if self._slerp_of_samples is None:
+            self._slerp_of_samples = Slerp(self.times, Rotation.from_quat(self.poses[:, 3:]))
+        return self._slerp_of_samples(times).as_quat()
 
     def __len__(self) -> int:
         return len(self.times)
@@ -154,12 +156,19 @@ class PoseTrack:
         query = np.asarray(times, dtype=float).reshape(-1)
         out = np.full((len(query), 7), np.nan)
         ok, q = bracketed(self.times, query, max_gap)
-        if len(self.times) == 1:
-            out[ok] = self.poses[0]
-        elif ok.any():
+        if not ok.any():
+            return out
+        # a time on a sample is that sample; the others are interpolated
+        nearest = np.clip(np.searchsorted(self.times, q - TIME_TOLERANCE), 0, len(self.times) - 1)
+        on_sample = np.abs(self.times[nearest] - q) <= TIME_TOLERANCE
+        answered = out[ok]
+        answered[on_sample] = self.poses[nearest[on_sample]]
+        between = ~on_sample
+        if between.any():
             for axis in range(3):
-                out[ok, axis] = np.interp(q, self.times, self.poses[:, axis])
-            out[ok, 3:] = self._slerp(q).as_quat()
+                answered[between, axis] = np.interp(q[between], self.times, self.poses[:, axis])
+            answered[between, 3:] = self._slerp(q[between])
+        out[ok] = answered
         return out
 
     def intervals(self, max_gap: float) -> Intervals:
