@@ -52,6 +52,7 @@ nav:
   - Whole tasks: whole-tasks.md
   - Baselines: baselines.md
   - From your robot: recordings.md
+  - From datasets: datasets.md
   - The simulator: simulator.md
   - Physics and pictures: physics.md
   - Performance: performance.md

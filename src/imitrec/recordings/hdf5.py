@@ -707,7 +707,7 @@ def list_keys(path: str | Path, options: Hdf5Options | None = None) -> str:
             steps.append(len(states) if isinstance(states, h5py.Dataset) else 0)
         lines.append(
             f"{source}: {len(all_names)} demonstrations "
-            f"({_span(all_names).removeprefix('the file holds ')})"
+            f"({all_names[0]}{f' to {all_names[-1]}' if len(all_names) > 1 else ''})"
             + (f", {sum(steps)} steps" if any(steps) else "")
         )
         env = _find(_attribute_json(data, "env_args"), "env_name") or _text(

@@ -99,7 +99,8 @@ def _unknown(kind: str, name: str, names: list[str]) -> str:
     close = difflib.get_close_matches(name, named, n=3, cutoff=0.6)
     hint = f"; did you mean {', '.join(close)}?" if close else ""
     shown = ", ".join(named[:12]) + (", ..." if len(named) > 12 else "")
-    return f"no {kind} {name!r} in the model{hint} ({len(named)} {kind}s: {shown or 'none'})"
+    plural = {"body": "bodies", "site": "sites", "joint": "joints"}.get(kind, "bodies and sites")
+    return f"no {kind} {name!r} in the model{hint} ({len(named)} {plural}: {shown or 'none'})"
 
 
 class StateKinematics:
