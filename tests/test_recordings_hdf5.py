@@ -289,7 +289,7 @@ def test_list_keys_shows_what_a_map_needs(recorded, capsys):
     root, file = recorded
     code, out, err = run(capsys, "import-hdf5", file, "--list-keys")
     assert code == 0, err
-    assert "4 demonstrations (demo_0 to demo_3), 140 steps" in out
+    assert "4 demonstrations (demo_0 to demo_3), 150 steps" in out
     assert "time step: 0.05 s (control_freq 20 Hz in data's env_args)" in out
     assert "masks: train (3), valid (1)" in out
     assert "obs/object" in out and "(10,)" in out and "obs/robot0_eef_quat" in out
