@@ -88,3 +88,19 @@ def test_evaluate_command_on_a_whole_task(capsys):
 def test_evaluate_command_refuses_the_oracle_on_a_whole_task(capsys):
     assert main(["evaluate", "task_pick_place", "--method", "oracle", "--trials", "1"]) == 2
     assert "whole task" in capsys.readouterr().err
+
+
+def test_paper_command_writes_the_whole_task_section(tmp_path):
+    out = tmp_path / "report"
+    code = main(
+        ["paper", "-o", str(out), "--scenarios", "task_hand_over", "--methods", "nearest",
+         "--task-trials", "2", "-j", "1"]
+    )  # fmt: skip
+    assert code == 0
+    report = (out / "report.md").read_text()
+    assert "## Whole tasks" in report and "### task_hand_over" in report
+    assert "| nearest | 5 |" in report and "| nearest | 10 |" in report
+    assert (out / "task_task_hand_over.png").stat().st_size > 0
+    document = json.loads((out / "results.json").read_text())
+    assert [t["scenario"] for t in document["tasks"]] == ["task_hand_over"]
+    assert document["evaluations"] == []  # no single-motion scenario asked for
