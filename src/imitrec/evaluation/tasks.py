@@ -173,7 +173,7 @@ def closed_loop(scenario, task, case, observe: Callable[[int], np.random.Generat
         except InputError:
             verdicts[k - 1] = False
             break
-        first = first or plan
+        first = plan if first is None else first
         step = plan.steps[0]
         after = scenario.apply(state, step.decision.goal[_gripper(step)], step.grip)
         verdicts[k - 1] = bool(scenario.step_success(k - 1, state, after))

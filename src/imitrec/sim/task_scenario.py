@@ -34,8 +34,9 @@ Grasp tolerance (:meth:`Graspable.closes_around`)
     again: the imprecision is redrawn until it closes around the object).
 
 The teacher (:class:`~imitrec.sim.teacher.Teacher`, plus)
-    *Reach*: the hand goes to a pre-grasp point 6-8 cm above the grasp, then
-    straight down in ``U(1, 1.5)`` s.  Where it closes on the object varies: the
+    *Reach*: the hand rises straight up 6-8 cm (clear of what it may just have
+    let go), goes to a pre-grasp point 6-8 cm above the grasp, then straight down,
+    each vertical move in ``U(1, 1.5)`` s.  Where it closes on the object varies: the
     grasp point moves ``U(-v, v)`` along the pads and vertically (:attr:`Graspable.variation`),
     then the hand's imprecision (3 mm, 2°) is added.  The fingers close slowly,
     over ``U(0.5, 1.0)`` s with a minimum-jerk profile, while the hand trembles
@@ -494,9 +495,16 @@ class TaskScenario(ABC):
         """The hand's path ``(N, 7)`` (first row ``start``) of one step, at the teacher's rate."""
         teacher = self.teacher
         if step.kind == "reach":
+            # the hand rises straight up first (clear of what it may just have let go)
+            rise = start.copy()
+            rise[2] += rng.uniform(*self.pregrasp)
+            samples = int(round(rng.uniform(*self.descent) * teacher.rate)) + 1
+            up = np.repeat(start[None, :], samples, axis=0)
+            up[:, :3] = minimum_jerk(start[:3], rise[:3], np.linspace(0.0, 1.0, samples))
             above = goal.copy()
             above[2] += rng.uniform(*self.pregrasp)
-            _, first = teacher.path(start, above, rng, lifted=False)
+            _, over = teacher.path(rise, above, rng, lifted=False)
+            first = np.concatenate([up, over[1:]])
             samples = int(round(rng.uniform(*self.descent) * teacher.rate)) + 1
             s = minimum_jerk_phase(np.linspace(0.0, 1.0, samples))
             down = np.repeat(goal[None, :], samples, axis=0)
