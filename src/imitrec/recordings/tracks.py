@@ -189,14 +189,14 @@ class PoseTrack:
 class ValueTrack:
     """A number measured at increasing times (an end effector's opening), linearly interpolated.
 
+    :meth:`at` answers where :meth:`PoseTrack.at` would for the same times.
+
     Parameters
     ----------
     times : array_like, shape (K,)
         Seconds, in any order; samples at the same instant keep the last one.
     values : array_like, shape (K,)
         Finite values.
-
-    :meth:`at` answers where :meth:`PoseTrack.at` would for the same times.
     """
 
     def __init__(self, times, values):
