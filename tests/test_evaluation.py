@@ -1,7 +1,9 @@
 """The evaluation protocol (section V), ``imitrec evaluate`` / ``imitrec paper``, baselines.
 
 * results depend on the seed only: one worker or two, one spec at a time or many;
-* the oracle (the true candidate forced) is never below the paper's method;
+* the oracle (the true candidate forced, robust's reproduction) is never below the
+  paper's method nor robust's;
+* per-demo-count seconds are measured, not the total split evenly;
 * ``imitrec evaluate --json`` prints exactly one JSON object, for every method;
 * bad input exits 2 with one line on stderr and nothing on stdout;
 * ``imitrec paper`` writes a report whose every figure exists;
@@ -79,6 +81,30 @@ def test_another_seed_draws_other_cases():
     a = evaluate("set_table", "paper", [5], trials=20, seed=0)
     b = evaluate("set_table", "paper", [5], trials=20, seed=1)
     assert numbers(a) != numbers(b)
+
+
+@pytest.mark.parametrize("name", ["set_table", "heavy_noise", "place_on_coaster"])
+def test_the_oracle_is_an_upper_bound_of_robust(name):
+    counts = [5]
+    robust, oracle = evaluate_many(
+        [Spec(name, "robust", demo_counts=counts), Spec(name, "oracle", demo_counts=counts)],
+        trials=30,
+        seed=0,
+    )
+    template = get_scenario(name).oracle[0]
+    r, o = robust.results[0], oracle.results[0]
+    assert o.success_rate >= r.success_rate
+    assert o.templates == {template: 30}
+    # where robust chose the true template, both made the same decision
+    if r.templates.get(template) == 30:
+        assert o.successes == r.successes
+
+
+def test_seconds_are_measured_per_demo_count():
+    result = evaluate("set_table", "paper", [5, 12], trials=10, seed=0)
+    seconds = [r.seconds for r in result.results]
+    assert all(s > 0 for s in seconds)
+    assert seconds[0] != pytest.approx(seconds[1], rel=1e-9)  # not one total split in two
 
 
 @pytest.mark.parametrize("name", PAPER_SCENARIOS)
@@ -165,7 +191,16 @@ def test_paper_writes_the_report_and_its_figures(tmp_path, capsys):
     )
     assert code == 0, err
     report = (out / "report.md").read_text(encoding="utf-8")
-    assert "| demos | paper | robust | paper (reported) |" in report
+    assert "| demos | `paper` | `robust` | reported by Abdo et al. |" in report
+    assert "## How to read this" in report and "**fallback**" in report
+    assert "place_on_coaster with 5: " in report  # the gap from the paper, measured
+    # not a terminal: a line per section and progress within the long one
+    lines = err.splitlines()
+    assert lines[0].startswith("imitrec paper: 2 scenario(s) x 2 method(s)")
+    assert "imitrec paper: section V, reproductions: 0/" in err
+    assert re.search(r"section V, reproductions: (\d+)/\1 done in", err)
+    assert "imitrec paper: place_on_coaster: tables and figures" in err
+    assert "imitrec paper: Fig. 2, two features for one new start" in err
     assert "## place_on_coaster" in report and "## set_table_no_fork" in report
     # the paper's own figures beside ours: 75.8 % (5) and 93.6 % (10); 82 % (12)
     assert re.search(r"^\| 5 \| [\d.]+ \| [\d.]+ \| 75\.8 \|$", report, re.M)

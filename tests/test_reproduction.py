@@ -14,6 +14,7 @@ from imitrec.method.reproduction import (
     map_goal,
     map_trajectory,
     nearest_demonstration,
+    smooth_track,
     start_spread,
     warp,
 )
@@ -207,3 +208,70 @@ def test_map_trajectory_maps_warps_and_drops_unseen_samples():
     w = s**3 * (10 - 15 * s + 6 * s**2)
     expected = np.array([1.0, 0.2, 0.2]) + (1 - w) * np.array([0, 0.05, 0]) + w * np.zeros(3)
     np.testing.assert_allclose(out[1, :3], expected, atol=1e-12)
+
+
+# ------------------------------------------------------- smoothing (robust)
+def jittery_track(rng, samples=41, rate=10.0):
+    """A smooth reach with 2-3 mm zig-zags and a few degrees of wobble, sign flips too."""
+    times = np.arange(samples) / rate
+    s = times / times[-1]
+    blend = s**3 * (10 - 15 * s + 6 * s**2)
+    xyz = np.array([0.3, 0.1, 0.2]) + blend[:, None] * np.array([0.2, -0.3, -0.1])
+    zigzag = 0.0025 * np.where(np.arange(samples) % 2 == 0, 1.0, -1.0)
+    xyz += zigzag[:, None] * np.array([1.0, -1.0, 1.0]) + rng.normal(0, 0.0005, xyz.shape)
+    yaw = 0.8 * blend + np.radians(3) * rng.normal(size=samples)
+    track = pose_from_xyz_yaw(xyz, yaw)
+    track[1::3, 3:] *= -1  # the same rotations, quaternions of the other sign
+    return times, track
+
+
+def roughness(track):
+    """Mean size (m) of the second difference of the positions: zig-zags are large."""
+    return float(np.linalg.norm(np.diff(track[:, :3], 2, axis=0), axis=1).mean())
+
+
+def test_smoothing_keeps_both_ends_exactly(rng):
+    for _ in range(20):
+        times, track = jittery_track(rng, samples=int(rng.integers(5, 60)))
+        smoothed = smooth_track(track, times, float(rng.uniform(0.05, 0.5)))
+        assert smoothed.shape == track.shape
+        np.testing.assert_array_equal(smoothed[0], track[0])
+        np.testing.assert_array_equal(smoothed[-1], track[-1])
+
+
+def test_smoothing_removes_the_zigzag_and_keeps_the_path(rng):
+    times, track = jittery_track(rng)
+    smoothed = smooth_track(track, times, 0.15)
+    assert roughness(smoothed) < 0.25 * roughness(track)
+    # the path stays where it was: within the jitter's size of the input
+    assert np.abs(smoothed[:, :3] - track[:, :3]).max() < 0.006
+    np.testing.assert_allclose(np.linalg.norm(smoothed[:, 3:], axis=1), 1.0, atol=1e-12)
+
+
+def test_smoothing_rotations_ignores_the_quaternions_sign(rng):
+    times, track = jittery_track(rng)
+    flipped = track.copy()
+    flipped[:, 3:] *= np.where(np.arange(len(track)) % 2 == 0, 1.0, -1.0)[:, None]
+    a, b = smooth_track(track, times, 0.2), smooth_track(flipped, times, 0.2)
+    for q1, q2 in zip(a[1:-1, 3:], b[1:-1, 3:], strict=True):
+        assert angle_between(q1, q2) < 1e-9
+    # and the wobble is gone: neighbours turn less than in the input
+    steps_in = [angle_between(p, q) for p, q in zip(track[:-1, 3:], track[1:, 3:], strict=True)]
+    steps_out = [angle_between(p, q) for p, q in zip(a[:-1, 3:], a[1:, 3:], strict=True)]
+    assert np.mean(steps_out) < 0.5 * np.mean(steps_in)
+
+
+def test_no_smoothing_and_short_tracks_are_unchanged(rng):
+    times, track = jittery_track(rng)
+    np.testing.assert_array_equal(smooth_track(track, times, 0.0), track)
+    np.testing.assert_array_equal(smooth_track(track[:2], times[:2], 0.3), track[:2])
+
+
+def test_map_trajectory_smoothing_keeps_start_and_goal(rng):
+    times, track = jittery_track(rng)
+    mappings = np.array([pose_from_xyz_yaw([0.05, 0.02, 0.0], 0.4)])
+    current, goal = pose_from_xyz_yaw([0.2, 0.3, 0.25], 0.1), pose_from_xyz_yaw([0.5, 0.0, 0.1])
+    _, plain = map_trajectory(mappings, np.ones(1), times, track, current, goal)
+    _, smooth = map_trajectory(mappings, np.ones(1), times, track, current, goal, smoothing=0.15)
+    np.testing.assert_array_equal(smooth[[0, -1]], plain[[0, -1]])
+    assert roughness(smooth) < 0.25 * roughness(plain)

@@ -106,3 +106,114 @@ def test_the_picture_marks_the_demonstrations_combined_into_the_goal():
         plt.close(figure)
         assert f"demonstration reproduced ({decision.demonstration})" in labels
         assert (combined in labels) if combined else not any("combined" in x for x in labels)
+
+
+@pytest.mark.parametrize("suffix, magic", [(".pdf", b"%PDF"), (".svg", b"<?xml"), (".PNG", PNG)])
+def test_the_format_follows_the_suffix(tmp_path, suffix, magic):
+    out = tmp_path / f"picture{suffix}"
+    assert main(["show", DEMOS, SCENE, "-o", str(out)]) == 0
+    assert out.read_bytes()[: len(magic)] == magic
+    assert [p.name for p in tmp_path.iterdir()] == [out.name]
+
+
+def test_an_unknown_picture_format_exits_2_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "picture.jpg"
+    assert main(["show", DEMOS, SCENE, "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "picture.jpg" in err[0] and "unknown picture format" in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def _decision(method="robust"):
+    from imitrec.files import load_demonstrations, load_scene
+    from imitrec.methods import make_method
+
+    demos, scene = load_demonstrations(DEMOS), load_scene(SCENE)
+    model = make_method(method).fit(demos)
+    decision = model.reproduce(scene)
+    return model, scene, decision, mapped_goals(model, scene, decision)
+
+
+def test_the_side_view_draws_heights_and_the_top_view_the_heading():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from imitrec.commands.show import _draw
+
+    model, scene, decision, (names, goals, what) = _decision()
+    figure, (top, side) = plt.subplots(1, 2)
+    top_points = _draw(top, model, scene, decision, goals, names, what, labels=True, zoom=True)
+    side_points = _draw(side, model, scene, decision, goals, names, what, True, view="side")
+    gripper, cup = decision.goal["gripper"], decision.goal["cup"]
+    # top: (y, x); side: (x, z) -- the gripper's goal 7 cm above the cup's shows only there
+    assert np.isclose(top_points, gripper[[1, 0]]).all(axis=1).any()
+    assert np.isclose(side_points, gripper[[0, 2]]).all(axis=1).any()
+    # the cup's silhouette at its goal: its bottom 5 cm below its centre
+    bottom = np.isclose(side_points[:, 1], cup[2] - 0.05) & (abs(side_points[:, 0] - cup[0]) < 0.05)
+    assert bottom.sum() >= 2
+    top_labels, side_labels = (
+        top.get_legend_handles_labels()[1],
+        side.get_legend_handles_labels()[1],
+    )
+    heading = "gripper heading (its x axis) now and at the goal"
+    assert heading in top_labels and heading not in side_labels
+    for labels in (top_labels, side_labels):
+        assert "chosen goal (gripper)" in labels and "chosen goal (cup)" in labels
+    # the goal star is drawn above every marker and every label
+    star = next(line for line in top.get_lines() if line.get_label() == "chosen goal (gripper)")
+    others = [a for a in [*top.get_lines(), *top.texts, *top.patches] if a is not star]
+    assert all(star.get_zorder() > a.get_zorder() for a in others)
+    plt.close(figure)
+
+
+def test_the_zoom_keeps_objects_as_outlines():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from imitrec.commands.show import _draw
+
+    model, scene, decision, (names, goals, what) = _decision("paper")
+    figure, (whole, zoom) = plt.subplots(1, 2)
+    _draw(whole, model, scene, decision, goals, names, what, labels=False)
+    _draw(zoom, model, scene, decision, goals, names, what, labels=True, zoom=True)
+    assert max(p.get_facecolor()[3] for p in zoom.patches) <= 0.1
+    assert min(p.get_facecolor()[3] for p in whole.patches) >= 0.3
+    plt.close(figure)
+
+
+def test_a_size_property_sets_the_shape_drawn():
+    from imitrec.commands.show import shape_of
+    from imitrec.physics import SHAPES
+
+    assert shape_of({"category": "box"}) == SHAPES["box"]
+    assert shape_of({}) is None
+    box = shape_of({"category": "box", "size": [0.3, 0.2, 0.1]})
+    assert (box.length, box.width, box.height, box.radius) == (0.3, 0.2, 0.1, None)
+    cube = shape_of({"category": "block", "size": 0.05})
+    assert (cube.length, cube.width, cube.height) == (0.05, 0.05, 0.05)
+    cup = shape_of({"category": "cup", "size": 0.09})
+    assert (cup.radius, cup.height) == (0.045, SHAPES["cup"].height)
+    tall = shape_of({"category": "cup", "size": [0.07, 0.07, 0.15]})
+    assert (tall.radius, tall.height) == (0.035, 0.15)
+    unknown = shape_of({"size": 0.1})
+    assert unknown.length == 0.1
+
+
+@pytest.mark.parametrize("size", ["big", -0.1, [0.1, 0.2], [0.1, 0.0, 0.1], True, None])
+def test_a_bad_size_exits_2_with_one_line(tmp_path, capsys, size):
+    import json
+
+    scene = json.loads(Path(SCENE).read_text())
+    entities = scene.setdefault("entities", {})
+    entities["coaster"] = {"kind": "object", "properties": {"category": "coaster", "size": size}}
+    path = tmp_path / "scene.json"
+    path.write_text(json.dumps(scene))
+    out = tmp_path / "p.png"
+    code = main(["show", DEMOS, str(path), "-o", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "size" in err[0] and not out.exists()

@@ -173,12 +173,11 @@ def test_paper_figures():
         "gripper_and_held_relative_to_X",
         {"gripper": "gripper", "held": "cup", "X": "coaster"},
     )
-    assert get_scenario("set_table").oracle[1] == {
-        "gripper": "gripper",
-        "held": "cup",
-        "X": "plate",
-        "Y": "fork",
-    }
+    # the success rule's frame; the fork's side is the oracle's context
+    assert get_scenario("set_table").oracle == (
+        "held_relative_to_X",
+        {"gripper": "gripper", "held": "cup", "X": "plate"},
+    )
 
 
 # ---------------------------------------------------------------- demonstrations

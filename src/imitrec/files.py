@@ -423,10 +423,11 @@ def write_atomic(path: str | Path, text: str) -> None:
         tmp.write_text(text, encoding="utf-8")
 
 
-def save_figure(figure, path: str | Path, **savefig) -> None:
-    """``figure.savefig(path, **savefig)`` as a PNG, atomically (:func:`atomic_output`)."""
-    with atomic_output(path, suffix=".png") as tmp:
-        figure.savefig(tmp, format="png", **savefig)
+def save_figure(figure, path: str | Path, format: str = "png", **savefig) -> None:
+    """``figure.savefig(path, **savefig)`` in ``format`` (PNG unless told), atomically
+    (:func:`atomic_output`)."""
+    with atomic_output(path, suffix=f".{format}") as tmp:
+        figure.savefig(tmp, format=format, **savefig)
 
 
 def dumps(document: Any) -> str:

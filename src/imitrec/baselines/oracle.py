@@ -1,20 +1,39 @@
-"""``oracle``: the paper's reproduction with the true candidate forced.
+"""``oracle``: the true relation, reproduced as well as the project can.
 
-The upper bound of what choosing a template can achieve: the scenario names the
-template and binding that truly explain the action, and this method skips the
-recommender and the model selection to reproduce that candidate (Eq. 12 as in the
-paper).  For evaluation only -- a real user has no oracle.
+An upper bound on what choosing a template can achieve: the scenario names the
+template and binding that truly explain the action, and this method reproduces
+that candidate with the best reproduction there is -- ``robust``'s (the nearest
+demonstration in context, the goals of every agreeing demonstration combined and
+regressed, denoised poses, the grasp prior), with one addition: the context in
+which the nearest demonstration is sought holds the arrangement of the true
+candidate's own frames too (the fork relative to the plate, for a cup placed
+relative to both), which ``robust`` leaves out of a candidate's context.  A
+two-sided goal then never copies a demonstration made with the frames the other
+way round.
+
+For evaluation only -- a real user has no oracle.
 """
 
 from __future__ import annotations
 
 from ..errors import InputError
-from ..method.what_to_imitate import WhatToImitate
-from ..scene import DemonstrationSet
+from ..method.decision import Decision
+from ..method.robust import RobustWhatToImitate
+from ..scene import DemonstrationSet, Scene
 
 
-class Oracle(WhatToImitate):
-    """The paper's method with ``Theta`` replaced by one given candidate."""
+class Oracle(RobustWhatToImitate):
+    """``robust`` with the choice among ``Theta`` forced to one given candidate.
+
+    Parameters
+    ----------
+    template : str
+        The true template's name.
+    binding : dict of str to str
+        Its true binding (the ``robot`` role, if given, is ignored).
+    **params
+        Options of :class:`~imitrec.method.robust.RobustWhatToImitate`.
+    """
 
     name = "oracle"
 
@@ -29,12 +48,32 @@ class Oracle(WhatToImitate):
         for candidate in self.all_candidates_:
             bound = {k: v for k, v in candidate.binding.items() if k != "robot"}
             if candidate.template.name == self.template and bound == wanted:
-                self.candidates_ = [candidate]
-                self.candidate_experts_ = [["oracle"]]
-                self._fit_features()
-                return self
-        raise InputError(
-            demonstrations.source,
-            "",
-            f"the oracle's candidate {self.template}{wanted} does not exist",
-        )
+                break
+        else:
+            raise InputError(
+                demonstrations.source,
+                "",
+                f"the oracle's candidate {self.template}{wanted} does not exist",
+            )
+        if candidate not in self.candidates_:  # no expert recommends it: add it
+            self.candidates_ = [*self.candidates_, candidate]
+            self.candidate_experts_ = [*self.candidate_experts_, ["oracle"]]
+            self._fit_features()
+        self.true_candidate_ = self.candidates_.index(candidate)
+        return self
+
+    def _context_exclusions(self, candidate) -> list[str]:
+        """Only the entities that are not frames (the gripper, the held object): the
+        frames' arrangement relative to each other is context too."""
+        return [n for n in candidate.entities if n not in candidate.frames]
+
+    def reproduce(self, scene: Scene) -> Decision:
+        """The true candidate's decision (``robust``'s reproduction) for ``scene``."""
+        scored = self.score(scene)
+        if self.true_candidate_ not in set(int(c) for c in scored["ranking"]):
+            raise InputError(
+                scene.source,
+                ".".join(p for p in (scene.where, "poses") if p),
+                f"the oracle's candidate {self.template} cannot explain this scene",
+            )
+        return self.reproduce_candidate(scene, scored, self.true_candidate_)

@@ -1,4 +1,5 @@
-"""``imitrec show DEMOS SCENE -o PICTURE``: a decision drawn from above (matplotlib, PNG)."""
+"""``imitrec show DEMOS SCENE -o PICTURE``: a decision drawn from above and from the side
+(matplotlib; PNG, PDF or SVG)."""
 
 from __future__ import annotations
 
@@ -81,81 +82,177 @@ def mapped_goals(estimator, scene, decision) -> tuple[list[str], np.ndarray, str
     return names, goals, what
 
 
-def _shape(properties):
+ROUND = ("cup", "coaster", "plate")
+"""Categories drawn round (a cylinder) when a ``size`` property gives their extent."""
+
+FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+"""Picture formats by the output's suffix."""
+
+
+def shape_of(properties, source: str = "", where: str = ""):
+    """The :class:`~imitrec.sim.tabletop.Shape` drawn for an object, or None (unknown).
+
+    ``category`` picks a known shape (:data:`imitrec.physics.SHAPES`); a ``size``
+    property overrides its size, in metres: a number ``s`` is the diameter of a round
+    category (cup, coaster, plate: a cylinder ``s`` wide, as high as the category's
+    shape or ``s``) and otherwise the edge of a cube; ``[x, y, z]`` is a box
+    ``x`` long along the object's own x axis, ``y`` wide and ``z`` high, or for a
+    round category a cylinder of diameter ``x`` and height ``z``.
+
+    Raises
+    ------
+    InputError
+        For a ``size`` that is not a positive number or three of them (``source``
+        and ``where`` name the file and the place).
+    """
+    from ..errors import InputError
     from ..physics import SHAPES
+    from ..sim.tabletop import Shape
 
-    return SHAPES.get(str(properties.get("category", "")))
+    category = str(properties.get("category", ""))
+    known = SHAPES.get(category)
+    if "size" not in properties:
+        return known
+    size = properties["size"]
+    values = size if isinstance(size, list | tuple) else [size]
+    numbers = all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+    if len(values) not in (1, 3) or not numbers or not all(np.isfinite(values)) or min(values) <= 0:
+        raise InputError(
+            source, where, f"size must be a positive number or [x, y, z] in metres, got {size!r}"
+        )
+    values = [float(v) for v in values]
+    if len(values) == 1:
+        s = values[0]
+        if category in ROUND:
+            return Shape(height=known.height if known else s, radius=s / 2)
+        return Shape(height=s, length=s, width=s)
+    x, y, z = values
+    if category in ROUND:
+        return Shape(height=z, radius=x / 2)
+    return Shape(height=z, length=x, width=y)
 
 
-def _outline(shape, pose: np.ndarray) -> np.ndarray:
-    """Footprint ``(N, 2)`` of ``shape`` at ``pose``; a small disc for an unknown shape."""
+def _solid(shape, pose: np.ndarray) -> np.ndarray:
+    """Points ``(N, 3)`` whose convex hull is ``shape`` at ``pose``; a small ball if unknown."""
+    from scipy.spatial.transform import Rotation
+
+    angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    ring = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], 1)
     if shape is None:
-        angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
-        return pose[:2] + DEFAULT_RADIUS * np.stack([np.cos(angles), np.sin(angles)], 1)
-    return shape.outline(pose)
+        sphere = np.vstack([ring, ring[:, [0, 2, 1]], ring[:, [2, 0, 1]]])
+        return pose[:3] + DEFAULT_RADIUS * sphere
+    if shape.radius is not None:
+        local = np.vstack(
+            [shape.radius * ring + [0, 0, h] for h in (-0.5, 0.5) * np.array(shape.height)]
+        )
+    else:
+        half = np.array([shape.length, shape.width, shape.height]) / 2
+        local = half * np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+    return Rotation.from_quat(pose[3:]).apply(local) + pose[:3]
 
 
-def _draw(axis, estimator, scene, decision, goals, names, what, labels: bool) -> np.ndarray:
-    """Draw everything on ``axis`` (x of the robot frame up, y to the left); the points drawn."""
+VIEWS = {"top": (1, 0), "side": (0, 2)}
+"""Which robot-frame axes a view draws (horizontal, vertical): from above, y (left on
+the left) across and x (forward) up; from the robot's right side, x across and z up."""
+
+
+def _outline(shape, pose: np.ndarray, view: str = "top") -> np.ndarray:
+    """The silhouette ``(N, 2)`` of ``shape`` at ``pose`` in ``view``'s coordinates."""
+    from scipy.spatial import ConvexHull
+
+    h, v = VIEWS[view]
+    flat = _solid(shape, pose)[:, [h, v]]
+    return flat[ConvexHull(flat).vertices]
+
+
+def _draw(
+    axis,
+    estimator,
+    scene,
+    decision,
+    goals,
+    names,
+    what,
+    labels: bool,
+    view: str = "top",
+    zoom=False,
+) -> np.ndarray:
+    """Draw everything on ``axis`` in ``view`` (:data:`VIEWS`); the points drawn ``(N, 2)``.
+
+    ``zoom`` draws objects as outlines only (a large object must not fill the panel)
+    and puts their names at their edges, clear of the goal.
+    """
     import matplotlib
+    from matplotlib.lines import Line2D
     from matplotlib.patches import Polygon
 
     from ..poses import yaw_of
 
+    h, v = VIEWS[view]
     entities = {**estimator.demonstrations_.entities, **scene.entities}
     gripper_name = next(iter(decision.goal))
     held = estimator.held_.get(gripper_name)
     colours = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     points = []
 
-    def plot_xy(xy, *args, **kwargs):
-        xy = np.atleast_2d(xy)
-        points.append(xy[:, :2])
-        return axis.plot(xy[:, 1], xy[:, 0], *args, **kwargs)
+    def plot(poses, *args, **kwargs):
+        flat = np.atleast_2d(poses)[:, [h, v]]
+        points.append(flat)
+        return axis.plot(flat[:, 0], flat[:, 1], *args, **kwargs)
 
     for e, (name, pose) in enumerate(scene.poses.items()):
         entity = entities.get(name)
         if entity is None or entity.kind != "object" or not np.isfinite(pose).all():
             continue
-        outline = _outline(_shape(entity.properties), pose)
+        outline = _outline(shape_of(entity.properties), pose, view)
         points.append(outline)
         colour = entity.properties.get("color")
         known = isinstance(colour, str) and colour in matplotlib.colors.CSS4_COLORS
+        colour = colour if known else colours[e % len(colours)]
         axis.add_patch(
             Polygon(
-                outline[:, ::-1],
+                outline,
                 closed=True,
-                facecolor=colour if known else colours[e % len(colours)],
-                alpha=0.3,
-                edgecolor="black",
-                lw=1.0,
+                facecolor=matplotlib.colors.to_rgba(colour, 0.08 if zoom else 0.3),
+                edgecolor=colour if zoom else "black",
+                lw=1.6 if zoom else 1.0,
+                zorder=1,
             )
         )
         label = f"{name} (held)" if name == held else name
+        if zoom:  # at the edge (top of the silhouette), away from the goal at its centre
+            top = outline[np.argmax(outline[:, 1])]
+            where, va = (top[0], top[1]), "bottom"
+        else:
+            where, va = (pose[h], pose[v]), "bottom"
         axis.annotate(
             label,
-            (pose[1], pose[0]),
+            where,
             ha="center",
-            va="bottom",
+            va=va,
             fontsize=8,
-            xytext=(0, 4),
+            color="0.15",
+            xytext=(0, 2),
             textcoords="offset points",
-            clip_on=True,
+            annotation_clip=True,
+            zorder=2,
         )
 
     seen = np.isfinite(goals).all(axis=1)
     if seen.any():
-        plot_xy(goals[seen], "x", color="0.2", ms=7, mew=1.5, label=what, zorder=5)
+        plot(goals[seen], "x", color="0.2", ms=7, mew=1.5, label=what, zorder=4)
         if labels:
             for name, goal in zip(np.array(names)[seen], goals[seen], strict=True):
                 axis.annotate(
                     name.replace("demo-", ""),
-                    (goal[1], goal[0]),
-                    xytext=(3, 3),
+                    (goal[h], goal[v]),
+                    xytext=(4, -4),
                     textcoords="offset points",
+                    va="top",
                     fontsize=6,
-                    color="0.3",
-                    clip_on=True,
+                    color="0.35",
+                    annotation_clip=True,
+                    zorder=3,
                 )
     combined = [
         names.index(n)
@@ -163,7 +260,7 @@ def _draw(axis, estimator, scene, decision, goals, names, what, labels: bool) ->
         if n != decision.demonstration and n in names and seen[names.index(n)]
     ]
     if combined:
-        plot_xy(
+        plot(
             goals[combined],
             "o",
             mfc="none",
@@ -171,10 +268,11 @@ def _draw(axis, estimator, scene, decision, goals, names, what, labels: bool) ->
             ms=9,
             mew=1.0,
             label=f"also combined into the goal ({len(combined)})",
+            zorder=4,
         )
     if decision.demonstration in names and seen[names.index(decision.demonstration)]:
         k = names.index(decision.demonstration)
-        plot_xy(
+        plot(
             goals[k],
             "o",
             mfc="none",
@@ -182,52 +280,94 @@ def _draw(axis, estimator, scene, decision, goals, names, what, labels: bool) ->
             ms=12,
             mew=1.5,
             label=f"demonstration reproduced ({decision.demonstration})",
+            zorder=4,
         )
 
     track = np.asarray(decision.trajectory[gripper_name])
-    plot_xy(track, "-", color="tab:orange", lw=2, label="trajectory (gripper)")
+    plot(track, "-", color="tab:orange", lw=2, label="trajectory (gripper)", zorder=5)
     start, goal = track[0], decision.goal[gripper_name]
-    plot_xy(start, "s", color="tab:orange", ms=8, label="gripper now")
-    plot_xy(goal, "*", color="tab:red", ms=14, alpha=0.7, label="chosen goal (gripper)")
-    for pose in (start, goal):
-        yaw = float(yaw_of(pose[3:]))
-        axis.annotate(
-            "",
-            (pose[1] + 0.04 * np.sin(yaw), pose[0] + 0.04 * np.cos(yaw)),
-            (pose[1], pose[0]),
-            arrowprops={"arrowstyle": "->", "color": "tab:red"},
-        )
+    plot(start, "s", color="tab:orange", mec="black", ms=8, label="gripper now", zorder=6)
     if held is not None and held in decision.goal:
         entity = entities.get(held)
-        outline = _outline(_shape(entity.properties) if entity else None, decision.goal[held])
+        shape = shape_of(entity.properties) if entity else None
+        outline = _outline(shape, decision.goal[held], view)
         points.append(outline)
         closed = np.vstack([outline, outline[:1]])
         axis.plot(
-            closed[:, 1], closed[:, 0], "--", color="tab:red", lw=1.2, label=f"chosen goal ({held})"
+            closed[:, 0],
+            closed[:, 1],
+            "--",
+            color="tab:red",
+            lw=1.4,
+            label=f"chosen goal ({held})",
+            zorder=7,
+        )
+    # the goal star above everything, a white rim so that it shows on any colour
+    plot(
+        goal,
+        "*",
+        color="tab:red",
+        mec="white",
+        mew=1.0,
+        ms=17,
+        label="chosen goal (gripper)",
+        zorder=10,
+    )
+    if view == "top":
+        for pose in (start, goal):
+            yaw = float(yaw_of(pose[3:]))
+            axis.annotate(
+                "",
+                (pose[1] + 0.04 * np.sin(yaw), pose[0] + 0.04 * np.cos(yaw)),
+                (pose[1], pose[0]),
+                arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 1.3},
+                zorder=9,
+            )
+        # the arrows are annotations: a proxy gives them their legend entry
+        axis.add_line(
+            Line2D(
+                [],
+                [],
+                color="tab:red",
+                marker=r"$\rightarrow$",
+                ms=14,
+                ls="none",
+                label="gripper heading (its x axis) now and at the goal",
+            )
         )
     return np.vstack(points)
 
 
-def _frame(axis, centre: np.ndarray, half: float, frame: str) -> None:
+def _frame(axis, centre: np.ndarray, half, frame: str, view: str = "top") -> None:
+    """Limits (``half`` a number, or per axis), equal aspect, labels of ``view``."""
     from matplotlib.ticker import MaxNLocator
 
-    axis.set_ylim(centre[0] - half, centre[0] + half)
-    axis.set_xlim(centre[1] + half, centre[1] - half)  # +y (left) on the left
+    half_h, half_v = np.broadcast_to(np.asarray(half, dtype=float), (2,))
+    if view == "top":  # +y (left) on the left
+        axis.set_xlim(centre[0] + half_h, centre[0] - half_h)
+        axis.set_xlabel(f"y in {frame} (m), left ←")
+        axis.set_ylabel(f"x in {frame} (m), forward ↑")
+    else:
+        axis.set_xlim(centre[0] - half_h, centre[0] + half_h)
+        axis.set_xlabel(f"x in {frame} (m), forward →")
+        axis.set_ylabel(f"z in {frame} (m), up ↑")
+    axis.set_ylim(centre[1] - half_v, centre[1] + half_v)
     axis.set_aspect("equal")
-    axis.xaxis.set_major_locator(MaxNLocator(6))
-    axis.yaxis.set_major_locator(MaxNLocator(6))
-    axis.set_xlabel(f"y in {frame} (m), left ←")
-    axis.set_ylabel(f"x in {frame} (m), forward ↑")
+    axis.xaxis.set_major_locator(MaxNLocator(5))
+    axis.yaxis.set_major_locator(MaxNLocator(5))
     axis.grid(alpha=0.3)
 
 
 def draw_decision(estimator, scene, decision, path: Path, method: str) -> None:
-    """Draw ``decision`` for ``scene`` top-down and write the PNG ``path`` atomically.
+    """Draw ``decision`` for ``scene`` and write the picture ``path`` atomically.
 
-    Left: the whole scene; right: 10 cm around the chosen goal, where the mapped
-    demonstration goals are labelled with their numbers.  The horizontal axis is
-    the robot frame's y (left is left, as seen from behind the robot), the vertical
-    one its x (forward is up).
+    Three views: the whole scene from above; from above, the few centimetres
+    around the chosen goal, where the mapped demonstration goals are labelled
+    with their numbers; and the same neighbourhood from the robot's right side
+    (forward to the right, up), which shows heights -- a cup set *into* a box,
+    *onto* a coaster.  From above, the horizontal axis is the robot frame's y
+    (left is left, as seen from behind the robot) and the vertical one its x
+    (forward is up).  The format follows the suffix of ``path`` (:data:`FORMATS`).
     """
     import matplotlib
 
@@ -236,34 +376,61 @@ def draw_decision(estimator, scene, decision, path: Path, method: str) -> None:
 
     frame = estimator.demonstrations_.frame
     names, goals, what = mapped_goals(estimator, scene, decision)
-    figure, (whole, zoom) = plt.subplots(1, 2, figsize=(12.5, 6.0))
+    figure, (whole, zoom, side) = plt.subplots(
+        1, 3, figsize=(16.5, 6.0), gridspec_kw={"width_ratios": [1.15, 1, 1]}
+    )
     points = _draw(whole, estimator, scene, decision, goals, names, what, labels=False)
     low, high = points.min(axis=0) - 0.05, points.max(axis=0) + 0.05
     _frame(whole, (low + high) / 2, (high - low).max() / 2, frame)
-    whole.set_title("the scene", fontsize=9)
-    _draw(zoom, estimator, scene, decision, goals, names, what, labels=True)
+    whole.set_title("the scene, from above", fontsize=9)
+
     gripper_name = next(iter(decision.goal))
     held = estimator.held_.get(gripper_name)
-    focus = decision.goal.get(held, decision.goal[gripper_name])
+    gripper_goal = decision.goal[gripper_name]
+    focus = decision.goal.get(held, gripper_goal)
     seen = np.isfinite(goals).all(axis=1)
-    spread = np.abs(goals[seen, :2] - focus[:2]).max() if seen.any() else 0.05
-    _frame(zoom, focus[:2], float(np.clip(1.3 * spread, 0.015, 0.10)), frame)
-    zoom.set_title("around the chosen goal (demonstrations numbered)", fontsize=9)
-    handles, labels = zoom.get_legend_handles_labels()
-    figure.legend(handles, labels, fontsize=8, loc="lower center", ncol=3, frameon=False)
+    # what must show around the goal: the mapped goals, the held object's silhouette
+    # at its goal and the gripper's goal (above a held object)
+    near = [focus[:3], gripper_goal[:3], *goals[seen, :3]]
+    if held is not None and held in decision.goal:
+        entity = {**estimator.demonstrations_.entities, **scene.entities}.get(held)
+        near += list(_solid(shape_of(entity.properties) if entity else None, focus))
+    near = np.array(near)
+    low, high = near.min(axis=0), near.max(axis=0)
+    centre = (low + high) / 2
+    half = float(np.clip(0.6 * (high - low).max() + 0.01, 0.03, 0.15))
+    _draw(zoom, estimator, scene, decision, goals, names, what, labels=True, zoom=True)
+    _frame(zoom, centre[[1, 0]], half, frame)
+    zoom.set_title("from above, around the chosen goal (demonstrations numbered)", fontsize=9)
+    _draw(side, estimator, scene, decision, goals, names, what, labels=True, view="side", zoom=True)
+    _frame(side, centre[[0, 2]], half, frame, view="side")
+    side.set_title("from the robot's right side, around the chosen goal", fontsize=9)
+
+    handles = {}
+    for axis in (zoom, side, whole):
+        for handle, label in zip(*axis.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    figure.legend(
+        list(handles.values()),
+        list(handles),
+        fontsize=8,
+        loc="lower center",
+        ncol=3,
+        frameon=False,
+    )
     free = ", ".join(f"{k}={v}" for k, v in decision.binding.items())
     figure.suptitle(
         f"{decision.template} ({free})\n{method}, score {decision.score:.2f}, "
         f"reproducing {decision.demonstration}",
         fontsize=11,
     )
-    figure.subplots_adjust(bottom=0.2, top=0.86, wspace=0.25)
+    figure.subplots_adjust(bottom=0.2, top=0.86, wspace=0.28)
     _save(figure, path)
     plt.close(figure)
 
 
 def draw_plan(task, plan, path: Path, method: str) -> None:
-    """Draw a whole task's ``plan`` top-down, one panel per step, and write the PNG ``path``.
+    """Draw a whole task's ``plan`` top-down, one panel per step, and write the picture ``path``.
 
     Each panel is the scene the step starts from (predicted for the later steps),
     drawn as :func:`draw_decision` draws a single decision, every panel on the same
@@ -315,14 +482,37 @@ def _save(figure, path: Path) -> None:
     """``figure.savefig`` to a temporary file beside ``path``, then a rename."""
     from ..files import save_figure
 
-    save_figure(figure, path, dpi=110, bbox_inches="tight")
+    save_figure(
+        figure, path, dpi=110, bbox_inches="tight", format=FORMATS[Path(path).suffix.lower()]
+    )
+
+
+def check_output(path: Path) -> None:
+    """:class:`~imitrec.errors.InputError` unless ``path`` ends in a picture suffix."""
+    from ..errors import InputError
+
+    if Path(path).suffix.lower() not in FORMATS:
+        known = ", ".join(FORMATS)
+        raise InputError(str(path), "", f"unknown picture format {Path(path).suffix!r} ({known})")
+
+
+def check_sizes(demonstrations, scene) -> None:
+    """Every ``size`` property of the demonstrations and the scene is valid (:func:`shape_of`)."""
+    for source, entities in (
+        (demonstrations.source, demonstrations.entities),
+        (scene.source, scene.entities),
+    ):
+        for name, entity in entities.items():
+            shape_of(entity.properties, source, f"entities.{name}.properties.size")
 
 
 @app.command("show")
 def show(
     demos: Path = typer.Argument(..., help="Demonstrations file (imitrec/demonstrations@1)."),
     scene: str = typer.Argument(..., help="Scene file, or JSON Lines file of scenes (.jsonl)."),
-    output: Path = typer.Option(..., "-o", "--output", help="The picture to write (PNG)."),
+    output: Path = typer.Option(
+        ..., "-o", "--output", help="The picture to write (.png, .pdf or .svg)."
+    ),
     scene_index: int = typer.Option(
         0, "--scene-index", help="Which scene of a JSON Lines file (0 = the first line)."
     ),
@@ -333,8 +523,9 @@ def show(
     experts: Path = EXPERTS,
     step: int = STEP,
 ) -> None:
-    """Draw a decision from above: the objects, every demonstration's goal mapped into
-    the scene for the chosen candidate, the chosen goal and the trajectory.
+    """Draw a decision from above and from the side: the objects, every demonstration's
+    goal mapped into the scene for the chosen candidate, the chosen goal and the
+    trajectory.
 
     For demonstrations with openings (a whole task), one panel per step of the plan."""
     from ..errors import InputError
@@ -344,6 +535,7 @@ def show(
         raise InputError("--scene-index", "", f"must be at least 0, got {scene_index}")
     if step < 1:
         raise InputError("--step", "", f"must be at least 1, got {step}")
+    check_output(output)
     demonstrations = load_demonstrations(demos)
     estimator = fit_estimator(demonstrations, method, alpha, bin_length, bin_angle, experts)
     check_step(estimator, step)
@@ -356,6 +548,7 @@ def show(
         count += 1
     if chosen is None:
         raise InputError(scene, "", f"no scene at --scene-index {scene_index} ({count} scenes)")
+    check_sizes(demonstrations, chosen)
     from ..task import Plan
 
     decision = decide(estimator, chosen, step)

@@ -6,7 +6,9 @@ The options are those whose default differs between
 new option joins the ablation by being given a robust default.  Each variant is
 ``robust`` with one option set back to the paper's value; all see the same pools,
 subsets and test cases (:func:`~imitrec.evaluation.trials.evaluate_many`), and the same
-leave-one-out on real demonstrations.
+leave-one-out on real demonstrations.  Options that cannot change a goal
+(:data:`GOAL_NEUTRAL`, such as the trajectory's smoothing) are left out: the
+ablation judges goals only.
 """
 
 from __future__ import annotations
@@ -22,6 +24,10 @@ from ..method.what_to_imitate import WhatToImitate
 from ..scene import DemonstrationSet
 from .leave_one_out import LeaveOneOut, leave_one_out
 from .trials import Evaluation, Spec, evaluate_many
+
+
+#: Options of ``robust`` that never change a goal (so never a success rate).
+GOAL_NEUTRAL = ("trajectory_smoothing",)
 
 
 def _defaults(cls) -> dict[str, Any]:
@@ -42,7 +48,7 @@ def ablation_variants() -> list[tuple[str, dict[str, Any]]]:
     paper, robust = _defaults(WhatToImitate), _defaults(RobustWhatToImitate)
     variants: list[tuple[str, dict[str, Any]]] = [("robust", {})]
     for option, value in paper.items():
-        if option in robust and robust[option] != value:
+        if option in robust and robust[option] != value and option not in GOAL_NEUTRAL:
             off = 0 if value is None else value
             variants.append((f"{option}={value}", {option: off}))
     return variants

@@ -39,87 +39,235 @@ def _savefig(figure, path: Path) -> None:
     save_figure(figure, path, dpi=110, bbox_inches="tight")
 
 
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">")
+NO_TEMPLATE_COLOUR = "0.6"
+
+
+def template_colours() -> dict[str, tuple]:
+    """One colour per template of the default library, the same in every figure.
+
+    Colours follow the library's order (``tab10``, then ``tab20``'s lighter shades);
+    ``(none)`` -- no decision -- is grey.
+    """
+    import matplotlib
+
+    from ..method.library import Library
+    from .trials import NO_DECISION
+
+    names = [t.name for t in Library.default().templates]
+    tab10 = matplotlib.colormaps["tab10"].colors
+    light = matplotlib.colormaps["tab20"].colors[1::2]
+    palette = list(tab10) + list(light)
+    colours = {name: palette[k % len(palette)] for k, name in enumerate(names)}
+    colours[NO_DECISION] = matplotlib.colors.to_rgb(NO_TEMPLATE_COLOUR)
+    return colours
+
+
 def plot_success(scenario, evaluations: list[Evaluation], path: Path) -> None:
-    """Success rate against the number of demonstrations, one line per method."""
-    import matplotlib
+    """Success rate against the number of demonstrations, one line per method.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axis = plt.subplots(figsize=(5.5, 3.6))
-    for evaluation in evaluations:
-        x = [r.demos for r in evaluation.results]
-        y = [100 * r.success_rate for r in evaluation.results]
-        style = "--" if evaluation.method == "oracle" else "-"
-        axis.plot(x, y, style, marker="o", ms=3, label=evaluation.method)
-    if scenario.paper_success:
-        counts = sorted(scenario.paper_success)
-        axis.plot(
-            counts,
-            [100 * scenario.paper_success[n] for n in counts],
-            "k*",
-            ms=10,
-            label="paper (reported)",
-        )
-    axis.set_xlabel("demonstrations")
-    axis.set_ylabel("success rate (%)")
-    axis.set_ylim(-2, 102)
-    axis.set_title(scenario.name)
-    axis.grid(alpha=0.3)
-    axis.legend(fontsize=7, loc="lower right")
-    _savefig(figure, path)
-    plt.close(figure)
-
-
-def plot_templates(evaluation: Evaluation, path: Path) -> None:
-    """How often each template was chosen, per demo count (stacked bars)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    names = sorted({t for r in evaluation.results for t in r.templates})
-    figure, axis = plt.subplots(figsize=(5.5, 3.6))
-    x = np.arange(len(evaluation.results))
-    bottom = np.zeros(len(x))
-    for name in names:
-        share = np.array([100 * r.templates.get(name, 0) / r.trials for r in evaluation.results])
-        axis.bar(x, share, bottom=bottom, label=name)
-        bottom += share
-    axis.set_xticks(x, [str(r.demos) for r in evaluation.results])
-    axis.set_xlabel("demonstrations")
-    axis.set_ylabel("chosen (% of trials)")
-    axis.set_title(f"{evaluation.scenario}: templates chosen by {evaluation.method}")
-    axis.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    _savefig(figure, path)
-    plt.close(figure)
-
-
-def plot_feature_distributions(path: Path, seed: int = 0) -> str:
-    """A Fig. 2-like plot: two features of ``place_on_coaster`` for one new start.
-
-    Left of each pair: the 2-D histogram ``I_i`` of (start bin, end bin) over ten
-    demonstrations, the new start's bin marked; right: the conditional end
-    distribution used for the entropy (Eq. 6-7).  Returns a caption.
+    Methods are told apart by marker and nudged sideways (a few hundredths of a
+    demonstration) so that lines on one value -- several at 100 % -- stay visible;
+    the paper's own figures are black stars.  With a single demo count the
+    figure is a bar per method.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    figure, axis = plt.subplots(figsize=(6.4, 3.6))
+    counts = sorted({r.demos for e in evaluations for r in e.results})
+    reported = scenario.paper_success or {}
+    if len(counts) == 1:
+        names = [e.method for e in evaluations]
+        rates = [100 * e.results[0].success_rate for e in evaluations]
+        bars = axis.bar(range(len(names)), rates, color="tab:blue", alpha=0.8)
+        for bar, rate in zip(bars, rates, strict=True):
+            axis.annotate(
+                f"{rate:.0f}",
+                (bar.get_x() + bar.get_width() / 2, rate),
+                ha="center",
+                va="bottom",
+                fontsize=7,
+            )
+        labels = list(names)
+        if counts[0] in reported:
+            labels.append("reported by\nAbdo et al.")
+            paper_rate = 100 * reported[counts[0]]
+            axis.bar(len(names), paper_rate, color="black", alpha=0.8)
+            axis.annotate(
+                f"{paper_rate:.0f}", (len(names), paper_rate), ha="center", va="bottom", fontsize=7
+            )
+        axis.set_xticks(range(len(labels)), labels, fontsize=7, rotation=20)
+        axis.set_xlabel(f"method ({counts[0]} demonstrations)")
+    else:
+        spread = 0.06 * (counts[-1] - counts[0]) / max(len(counts) - 1, 1)
+        for m, evaluation in enumerate(evaluations):
+            x = np.array([r.demos for r in evaluation.results], dtype=float)
+            x += (m - (len(evaluations) - 1) / 2) * spread
+            y = [100 * r.success_rate for r in evaluation.results]
+            axis.plot(
+                x,
+                y,
+                "--" if evaluation.method == "oracle" else "-",
+                marker=MARKERS[m % len(MARKERS)],
+                ms=4,
+                lw=1.2,
+                alpha=0.85,
+                label=evaluation.method,
+            )
+        if reported:
+            shown = sorted(reported)
+            axis.plot(
+                shown,
+                [100 * reported[n] for n in shown],
+                "k*",
+                ms=10,
+                label="reported by Abdo et al.",
+            )
+        axis.set_xticks(counts)
+        axis.set_xlabel("demonstrations")
+    axis.set_ylabel("success rate (%)")
+    axis.set_ylim(-2, 105)
+    axis.set_title(scenario.name)
+    axis.grid(alpha=0.3)
+    if len(counts) > 1:
+        axis.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    _savefig(figure, path)
+    plt.close(figure)
+
+
+def template_label(name: str, bindings: dict[str, int]) -> str:
+    """``name (X=coaster)``, or with shares when one template had several bindings."""
+    if not bindings:
+        return name
+    total = sum(bindings.values())
+    if len(bindings) == 1:
+        return f"{name} ({next(iter(bindings))})"
+    parts = sorted(bindings.items(), key=lambda kv: (-kv[1], kv[0]))
+    return f"{name} (" + ", ".join(f"{b} {100 * n / total:.0f} %" for b, n in parts) + ")"
+
+
+def plot_templates(evaluation: Evaluation, path: Path) -> None:
+    """How often each template was chosen, per demo count (stacked bars).
+
+    Each template has its colour of :func:`template_colours` in every figure; the
+    legend gives the objects its roles were bound to.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colours = template_colours()
+    names = sorted({t for r in evaluation.results for t in r.templates}, key=_library_order)
+    bindings: dict[str, dict[str, int]] = {}
+    for r in evaluation.results:
+        for name, counts in r.bindings.items():
+            for binding, n in counts.items():
+                bindings.setdefault(name, {}).setdefault(binding, 0)
+                bindings[name][binding] += n
+    figure, axis = plt.subplots(figsize=(5.5, 3.6))
+    x = np.arange(len(evaluation.results))
+    bottom = np.zeros(len(x))
+    for name in names:
+        share = np.array([100 * r.templates.get(name, 0) / r.trials for r in evaluation.results])
+        axis.bar(
+            x,
+            share,
+            bottom=bottom,
+            color=colours.get(name, NO_TEMPLATE_COLOUR),
+            label=template_label(name, bindings.get(name, {})),
+            width=0.7 if len(x) > 1 else 0.4,
+        )
+        bottom += share
+    axis.set_xticks(x, [str(r.demos) for r in evaluation.results])
+    if len(x) == 1:
+        axis.set_xlim(-1, 1)
+    axis.set_ylim(0, 100)
+    axis.set_xlabel("demonstrations")
+    axis.set_ylabel("chosen (% of trials)")
+    axis.set_title(f"{evaluation.scenario}: templates chosen by {evaluation.method}", fontsize=9)
+    axis.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
+    _savefig(figure, path)
+    plt.close(figure)
+
+
+def _library_order(name: str) -> tuple[int, str]:
+    order = list(template_colours())
+    return (order.index(name) if name in order else len(order), name)
+
+
+FIG2_POOL = 60
+FIG2_BIN = 0.04  # m
+FIG2_FEATURES = ("rel_x(cup|coaster)", "pos_x(gripper)")  # relevant, irrelevant
+FIG2_SEARCH = 200  # test starts searched
+
+
+def fig2_start(model, scenario, seed: int) -> tuple[int, object, dict]:
+    """The test start that shows the paper's Fig. 2 best, and its scores.
+
+    Among the first :data:`FIG2_SEARCH` test cases: those where neither feature's
+    column is empty (no fallback) and both hold at least two demonstrations; of
+    those, the one where the relevant feature's conditional is the most
+    concentrated against the irrelevant one's (the largest
+    ``H(irrelevant) - H(relevant)``).
+    """
+    from ..method.histograms import conditional_column
+
+    columns = [model.feature_names_.index(name) for name in FIG2_FEATURES]
+    best = None
+    for t in range(FIG2_SEARCH):
+        case = scenario.test_case(np.random.default_rng([seed, 1, t]))
+        scored = model.score(case.scene)
+        query = model.quantisation_.bins(scored["query"][None, :], model.kinds_)[0, columns]
+        members, fallback = conditional_column(
+            model.start_bins_[:, columns], model.end_bins_[:, columns], query
+        )
+        if fallback.any() or (members.sum(axis=0) < 2).any():
+            continue
+        entropy = scored["entropy"][columns]
+        gap = float(entropy[1] - entropy[0])
+        if best is None or gap > best[0]:
+            best = (gap, t, case, scored)
+    if best is None:  # every start falls back: show the first
+        case = scenario.test_case(np.random.default_rng([seed, 1, 0]))
+        return 0, case, model.score(case.scene)
+    return best[1], best[2], best[3]
+
+
+def plot_feature_distributions(path: Path, seed: int = 0) -> str:
+    """A Fig. 2-like plot: a relevant and an irrelevant feature of ``place_on_coaster``.
+
+    The paper's method on a pool of :data:`FIG2_POOL` demonstrations with
+    :data:`FIG2_BIN` bins (denser than the evaluation's, so that the histograms
+    can be read), at the start :func:`fig2_start` picks.  Left of each pair: the 2-D
+    histogram ``I_i`` of (start bin, end bin), the new start's column outlined;
+    right: the conditional end distribution of that column, whose entropy enters
+    Eq. (7)-(8).  Returns a caption.
+    """
+    import dataclasses
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
     from ..method.histograms import conditional_column
     from ..method.what_to_imitate import WhatToImitate
     from ..sim import get_scenario
 
-    scenario = get_scenario("place_on_coaster")
+    scenario = dataclasses.replace(get_scenario("place_on_coaster"), pool_size=FIG2_POOL)
     pool = scenario.demonstration_pool(np.random.default_rng([seed, 0]))
-    case = scenario.test_case(np.random.default_rng([seed, 1, 0]))
-    model = WhatToImitate().fit(pool)
-    scored = model.score(case.scene)
-    wanted = ["rel_x(cup|coaster)", "pos_x(gripper)"]
-    figure, axes = plt.subplots(1, 4, figsize=(12, 3.0))
+    model = WhatToImitate(bin_length=FIG2_BIN).fit(pool)
+    t, case, scored = fig2_start(model, scenario, seed)
+    figure, axes = plt.subplots(
+        1, 4, figsize=(14, 3.4), gridspec_kw={"width_ratios": [1.25, 1, 1.25, 1]}
+    )
     captions = []
-    for f, name in enumerate(wanted):
+    for f, name in enumerate(FIG2_FEATURES):
         i = model.feature_names_.index(name)
         start, end = model.start_bins_[:, i], model.end_bins_[:, i]
         query = model.quantisation_.bins(scored["query"][None, :], model.kinds_)[0, i]
@@ -129,33 +277,53 @@ def plot_feature_distributions(path: Path, seed: int = 0) -> str:
         low = int(min(start.min(), end.min(), query)) - 1
         high = int(max(start.max(), end.max(), query)) + 1
         grid = np.zeros((high - low + 1, high - low + 1))
-        for s, e in zip(start, end, strict=True):
-            grid[int(e) - low, int(s) - low] += 1
+        for s_, e_ in zip(start, end, strict=True):
+            grid[int(e_) - low, int(s_) - low] += 1
         width = model.quantisation_.widths(model.kinds_)[i]
         extent = [(low - 0.5) * width, (high + 0.5) * width] * 2
         ax = axes[2 * f]
-        ax.imshow(grid, origin="lower", extent=extent, cmap="Blues", aspect="auto")
-        ax.axvline(query * width, color="red", lw=1, label="new start s*")
+        shown = np.ma.masked_equal(grid, 0)  # empty cells white
+        image = ax.imshow(
+            shown, origin="lower", extent=extent, cmap="viridis", aspect="equal", vmin=0.5
+        )
+        figure.colorbar(image, ax=ax, label="demonstrations", fraction=0.046, pad=0.03)
+        ax.add_patch(
+            Rectangle(
+                ((query - 0.5) * width, extent[2]),
+                width,
+                extent[3] - extent[2],
+                fill=False,
+                edgecolor="red",
+                lw=1.5,
+                label="column of the new start s*",
+            )
+        )
         ax.set_xlabel(f"start {name} (m)")
         ax.set_ylabel(f"end {name} (m)")
         ax.set_title(f"I for {name}", fontsize=9)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="upper left")
         ax = axes[2 * f + 1]
         chosen = end[members[:, 0]]
         values, counts = np.unique(chosen, return_counts=True)
         ax.bar(values * width, counts / counts.sum(), width=width * 0.9, color="tab:orange")
+        ax.set_xlim(extent[2], extent[3])
+        ax.set_ylim(0, 1.05)
         entropy = scored["entropy"][i]
         ax.set_title(
-            f"end | s*{' (fallback: all demos)' if fallback[0] else ''}: H = {entropy:.2f}",
+            f"end | s* ({int(members[:, 0].sum())} demos"
+            f"{', fallback: all' if fallback[0] else ''}): H = {entropy:.2f}",
             fontsize=9,
         )
         ax.set_xlabel(f"end {name} (m)")
         ax.set_ylabel("probability")
-        captions.append(f"{name}: H = {entropy:.2f}" + (" (fallback)" if fallback[0] else ""))
+        captions.append(
+            f"{name}: H = {entropy:.2f} over {int(members[:, 0].sum())} demonstrations"
+            + (" (fallback)" if fallback[0] else "")
+        )
     figure.tight_layout()
     _savefig(figure, path)
     plt.close(figure)
-    return "; ".join(captions)
+    return f"test start {t + 1}; " + "; ".join(captions)
 
 
 def _percent(value: float | None) -> str:
@@ -167,10 +335,10 @@ def scenario_table(scenario, evaluations: list[Evaluation]) -> list[str]:
     methods = [e.method for e in evaluations]
     executed = [e for e in evaluations if any(r.physical_successes is not None for r in e.results)]
     physical = bool(executed)
-    header = ["demos", *methods]
+    header = ["demos", *[f"`{m}`" for m in methods]]
     if physical:
-        header += [f"{e.method} (physics)" for e in executed]
-    header.append("paper (reported)")
+        header += [f"`{e.method}` (physics)" for e in executed]
+    header.append("reported by Abdo et al.")
     lines = ["| " + " | ".join(header) + " |", "|" + "---:|" * len(header)]
     for k, n in enumerate(evaluations[0].results):
         row = [str(n.demos)]
@@ -194,6 +362,92 @@ def template_table(evaluation: Evaluation) -> list[str]:
     for name in names:
         cells = [f"{100 * r.templates.get(name, 0) / r.trials:.0f}" for r in evaluation.results]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
+METHOD_NOTES = {
+    "paper": "the paper's method as published (Eq. 1-12), `--method paper`",
+    "robust": "the paper's method with the project's improvements (`--method robust`, "
+    "the default of every command; the ablation section prices each one)",
+    "all-features": "every feature at once, no template choice (Abdo et al. 2013)",
+    "nearest": "the nearest demonstration replayed in the robot frame",
+    "tpgmm": "a task-parameterised Gaussian model of the goal (after Calinon 2016), "
+    "every object a candidate frame",
+    "oracle": "the upper bound of choosing a template: the scenario's true template and "
+    "binding, forced, reproduced with `robust`'s reproduction (whose search for the nearest "
+    "demonstration also weighs the arrangement of the candidate's own frames). Where "
+    "`robust` chooses a true candidate of one frame, both decide the same; the gap "
+    "between them is what the choice costs",
+}
+
+
+def how_to_read(chosen: list, by_scenario: dict[str, list[Evaluation]], physics: bool) -> list[str]:
+    """The report's "how to read this" section: the columns, the terms, the gaps from
+    the paper's figures (measured in this run)."""
+    methods = [e.method for e in next(iter(by_scenario.values()))] if by_scenario else []
+    lines = [
+        "## How to read this",
+        "",
+        "* **A trial** is one new start state (objects, gripper, table height) drawn by the "
+        "scenario. A method learns from a subset of the demonstration pool, decides, and the "
+        "trial succeeds when the scenario's success rule accepts the decision's *goal* on the "
+        "true (noise-free) state -- the geometric rate. Every method sees the same "
+        "demonstrations and start states, so compare methods along a row.",
+        "* **Methods** (the columns named in code type):",
+    ]
+    lines += [f"  `{m}` -- {METHOD_NOTES[m]}." for m in methods if m in METHOD_NOTES]
+    lines += [
+        "* **reported by Abdo et al.** is the figure the paper gives for *its own* simulator, "
+        "which its text describes only in part (object sizes, noise, start regions and "
+        "tolerances are ours). It is a reference for the trend, not a number to match.",
+    ]
+    if physics:
+        lines.append(
+            "* **(physics)** columns: the first trials of `paper` and `robust` at the smallest "
+            "and the largest demo count executed in MuJoCo -- the gripper follows the "
+            "reproduced trajectory, releases, the scene settles, and the same rule judges "
+            "where the objects came to rest. They differ from the geometric rate where "
+            "contact matters: a cup shoved by the path, or one that still rests on the "
+            "coaster though its goal was off."
+        )
+    lines += [
+        "* **fallback** (Fig. 2's captions, `--explain`'s `*`): Eq. (6)-(7) condition a "
+        "feature's end on the start bin of the new scene; when no demonstration started in "
+        "that bin the column is empty and, as the paper says, every demonstration's end is "
+        "used instead. The entropy is then that of the feature's whole end distribution: "
+        "low only if the feature ends the same whatever the start.",
+        "* **Templates chosen**: how often each template won (Eq. 10), in percent of the "
+        "trials; each template keeps one colour in every figure, its binding in the legend.",
+        "",
+    ]
+    gaps = []
+    for scenario in chosen:
+        group = {e.method: e for e in by_scenario.get(scenario.name, [])}
+        if "paper" not in group or not scenario.paper_success:
+            continue
+        for result in group["paper"].results:
+            reported = scenario.paper_success.get(result.demos)
+            if reported is not None:
+                gaps.append(
+                    f"{scenario.name} with {result.demos}: {100 * result.success_rate:.1f} % "
+                    f"here, {100 * reported:.1f} % reported"
+                )
+    if gaps:
+        lines += [
+            "**Where this run and the paper differ** (`paper` against the paper's figures: "
+            + "; ".join(gaps)
+            + "). Our simulator is rebuilt from the paper's text, so absolute rates are not "
+            "comparable: on the coaster and the red cup our teacher and markers are likely "
+            "cleaner than the paper's, and the template the paper's method often chose there "
+            "with five demonstrations (its T1, the coaster relative to the robot) hardly "
+            "ever wins in our scenes (see the template tables). On the table setting the goal is two-sided (the "
+            "cup goes opposite the fork) and no template holds which side the fork is on, so "
+            "Eq. (12) picks the nearest demonstration blind to it and maps a fork-on-the-right "
+            "demonstration into a fork-on-the-left scene about half of the time; the paper "
+            "does not say how it avoided this. `robust` adds the other objects' arrangement "
+            "to the distance of Eq. (12) (`context_weight`), which is what closes that gap.",
+            "",
+        ]
     return lines
 
 
@@ -232,7 +486,7 @@ def write_report(
     ``task_physics_trials`` of ``physics_methods`` also run in MuJoCo.
     """
     from ..errors import InputError
-    from ..progress import progress_bar
+    from ..progress import announce, progress_bar
     from ..sim import SCENARIOS, TASK_SCENARIOS, get_scenario
 
     methods = methods or default_methods()
@@ -258,7 +512,11 @@ def write_report(
     output = Path(output)
     output.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    with progress_bar(total, "section V") as advance:
+    announce(
+        f"imitrec paper: {len(chosen)} scenario(s) x {len(methods)} method(s), "
+        f"{trials} trials per demo count"
+    )
+    with progress_bar(total, "imitrec paper: section V, reproductions", lines=True) as advance:
         evaluations = evaluate_many(
             specs, trials, seed, n_jobs=n_jobs, physics=physics, progress=advance
         )
@@ -296,9 +554,11 @@ def write_report(
         "Success rates in percent; every method sees the same demonstrations and test cases.",
         "The paper's figures are those it reports for its own simulator (section V).",
         "",
+        *how_to_read(chosen, by_scenario, physics),
     ]
     for scenario in chosen:
         group = by_scenario[scenario.name]
+        announce(f"imitrec paper: {scenario.name}: tables and figures")
         lines += [f"## {scenario.name}", "", scenario.description, ""]
         lines += scenario_table(scenario, group)
         lines.append("")
@@ -313,12 +573,19 @@ def write_report(
                 lines += template_table(evaluation)
                 lines += ["", f"![templates: {scenario.name}, {evaluation.method}]({png})", ""]
     if "place_on_coaster" in names:
+        announce("imitrec paper: Fig. 2, two features for one new start")
         caption = plot_feature_distributions(output / "fig2_feature_distributions.png", seed)
         lines += [
             "## Two features for one new start (after the paper's Fig. 2)",
             "",
-            "place_on_coaster, ten demonstrations, the first test start state: the histogram "
-            f"I of each feature and its conditional end distribution ({caption}).",
+            f"place_on_coaster, the paper's method on {FIG2_POOL} demonstrations with "
+            f"{100 * FIG2_BIN:.0f} cm bins (denser than the evaluation's, so that the "
+            "histograms can be read), at the test start where the relevant feature's "
+            "conditional is the most concentrated against the irrelevant one's: the "
+            f"histogram I of each feature and its conditional end distribution ({caption}). "
+            "The cup always ends on the coaster whatever the start (one end bin: H near 0); "
+            "the gripper's forward position ends wherever the coaster was (spread: H large). "
+            "Eq. (8) weighs each feature by exp(-H).",
             "",
             "![feature distributions](fig2_feature_distributions.png)",
             "",
@@ -336,6 +603,7 @@ def write_report(
             "",
         ]
         for scenario in chosen:
+            announce(f"imitrec paper: physics pictures of {scenario.name}")
             lines += [f"### {scenario.name}", ""]
             try:
                 pictures = render_trials(scenario.name, output, seed, n=3, method=shown)
@@ -370,6 +638,7 @@ def write_report(
     if pbdlib is not None:
         from ..recordings.pbdlib import import_pbdlib
 
+        announce(f"imitrec paper: leave-one-out on {Path(pbdlib).name}")
         drawings = import_pbdlib(pbdlib)  # read once, for both sections
         section, loo_document = pbdlib_section(pbdlib, drawings)
         lines += section
@@ -379,6 +648,7 @@ def write_report(
             chosen, trials, seed, n_jobs, pbdlib, drawings
         )
         lines += section
+    announce(f"imitrec paper: writing {output / 'report.md'}")
     write_atomic(output / "report.md", "\n".join(lines) + "\n")
     document = {
         "trials": trials,
@@ -451,7 +721,8 @@ def ablation_section(
         run_ablation,
     )
 
-    with progress_bar(ablation_trials(scenarios, trials), "ablation") as advance:
+    total = ablation_trials(scenarios, trials)
+    with progress_bar(total, "imitrec paper: ablation, reproductions", lines=True) as advance:
         results = run_ablation(scenarios, trials, seed, n_jobs, progress=advance)
     loo = None if drawings is None else ablation_leave_one_out(drawings)
     lines = [

@@ -42,9 +42,12 @@ class CountResult:
     trials: int
     successes: int
     templates: dict[str, int]
+    #: Measured: time spent fitting and deciding these trials, summed over workers.
     seconds: float
     physical_successes: int | None = None
     physical_trials: int = 0
+    #: Template -> its free roles' binding (``"X=coaster"``) -> how often chosen so.
+    bindings: dict[str, dict[str, int]] = field(default_factory=dict)
 
     @property
     def success_rate(self) -> float:
@@ -58,6 +61,8 @@ class CountResult:
             "templates": dict(self.templates),
             "seconds": round(self.seconds, 3),
         }
+        if self.bindings:
+            out["bindings"] = {k: dict(v) for k, v in self.bindings.items()}
         if self.physical_successes is not None:
             out["physical_success_rate"] = self.physical_successes / self.physical_trials
             out["physical_trials"] = self.physical_trials
@@ -117,11 +122,13 @@ def run_chunk(
     indices: np.ndarray,
     cases: list,
     physics: bool | list[bool] = False,
-) -> list[tuple[bool, str, bool | None]]:
-    """Fit once on ``pool[indices]`` and decide every case: ``(success, template, physical)``.
+) -> list[tuple[bool, str, bool | None, str]]:
+    """Fit once on ``pool[indices]`` and decide every case:
+    ``(success, template, physical, binding)``.
 
     ``physics`` (one flag, or one per case) says which cases are also executed in
-    MuJoCo; ``physical`` is ``None`` for the others.
+    MuJoCo; ``physical`` is ``None`` for the others.  ``binding`` names the objects
+    the template's free roles were bound to (``"X=coaster"``; empty if none).
     """
     from ..sim import get_scenario
 
@@ -133,7 +140,7 @@ def run_chunk(
         try:
             decision = estimator.reproduce(case.scene)
         except InputError:
-            out.append((False, NO_DECISION, False if execute else None))
+            out.append((False, NO_DECISION, False if execute else None, ""))
             continue
         ok = bool(scenario.success(case, decision.goal))
         physical = None
@@ -141,8 +148,18 @@ def run_chunk(
             from ..physics import physical_success
 
             physical = bool(physical_success(scenario, case, decision))
-        out.append((ok, decision.template, physical))
+        free = ", ".join(
+            f"{k}={v}" for k, v in decision.binding.items() if k not in ("gripper", "held")
+        )
+        out.append((ok, decision.template, physical, free))
     return out
+
+
+def timed_chunk(*args) -> tuple[float, list[tuple[bool, str, bool | None, str]]]:
+    """:func:`run_chunk` and the seconds it took in its worker (fit and decisions)."""
+    started = time.perf_counter()
+    rows = run_chunk(*args)
+    return time.perf_counter() - started, rows
 
 
 @dataclass
@@ -215,11 +232,10 @@ def evaluate_many(
                     (s, n, (spec.scenario, spec.method, spec.params, pool, indices, members, flags))
                 )
 
-    started = time.perf_counter()
-    outputs: list = []
+    timed: list = []  # (seconds, rows) per job
     if n_jobs == 1:
         for job in jobs:
-            outputs.append(run_chunk(*job[2]))
+            timed.append(timed_chunk(*job[2]))
             if progress:
                 progress(len(job[2][5]))
     else:
@@ -227,32 +243,35 @@ def evaluate_many(
 
         runner = Parallel(n_jobs=n_jobs, return_as="generator")
         for job, result in zip(
-            jobs, runner(delayed(run_chunk)(*job[2]) for job in jobs), strict=True
+            jobs, runner(delayed(timed_chunk)(*job[2]) for job in jobs), strict=True
         ):
-            outputs.append(result)
+            timed.append(result)
             if progress:
                 progress(len(job[2][5]))
-    elapsed = time.perf_counter() - started
-    total = sum(len(out) for out in outputs)
+    outputs = [rows for _, rows in timed]
 
     evaluations = []
     for s, spec in enumerate(specs):
         evaluation = Evaluation(spec.scenario, spec.method, seed, _public(spec.params))
         for n in spec.demo_counts:
-            rows = [
-                r for job, out in zip(jobs, outputs, strict=True) if job[:2] == (s, n) for r in out
-            ]
-            templates = Counter(template for _, template, _ in rows)
-            executed = [p for _, _, p in rows if p is not None]
+            mine = [k for k, job in enumerate(jobs) if job[:2] == (s, n)]
+            rows = [r for k in mine for r in outputs[k]]
+            templates = Counter(row[1] for row in rows)
+            executed = [row[2] for row in rows if row[2] is not None]
+            bindings: dict[str, Counter] = {}
+            for row in rows:
+                if row[3]:
+                    bindings.setdefault(row[1], Counter())[row[3]] += 1
             evaluation.results.append(
                 CountResult(
                     demos=n,
                     trials=len(rows),
-                    successes=sum(ok for ok, _, _ in rows),
+                    successes=sum(row[0] for row in rows),
                     templates=dict(sorted(templates.items(), key=lambda kv: (-kv[1], kv[0]))),
-                    seconds=elapsed * len(rows) / max(1, total),
+                    seconds=sum(timed[k][0] for k in mine),
                     physical_successes=sum(executed) if executed else None,
                     physical_trials=len(executed),
+                    bindings={k: dict(v.most_common()) for k, v in sorted(bindings.items())},
                 )
             )
         evaluations.append(evaluation)
@@ -284,8 +303,9 @@ def evaluate(
 
     Notes
     -----
-    ``seconds`` of each count is its share of the wall time (all counts run in one
-    pool of workers).
+    ``seconds`` of each count is measured: the time its workers spent fitting and
+    deciding its trials, summed over the workers (so with ``n_jobs > 1`` the counts
+    add up to more than the wall time).
     """
     spec = Spec(scenario_name, method, dict(params or {}), demo_counts)
     return evaluate_many([spec], trials, seed, subsets, n_jobs, physics, progress)[0]

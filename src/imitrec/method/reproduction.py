@@ -13,6 +13,8 @@
    grasp seen in the new scene.
 4. :func:`map_trajectory` -- the demonstration's samples mapped the same way and
    warped to begin at the current end-effector pose and end at the goal.
+5. :func:`smooth_track` (an improvement, not in the paper) -- the teacher's jitter
+   filtered out of the mapped track, its first and last poses kept exactly.
 
 Steps 2-4 take and return pose arrays ``(..., 7)``; each has a ``*_matrix`` twin on
 homogeneous matrices ``(..., 4, 4)`` that holds the formula, so that a decision
@@ -247,6 +249,66 @@ def warp(track: np.ndarray, times: np.ndarray, begin: np.ndarray, end: np.ndarra
     )
 
 
+def smooth_track_matrix(track: np.ndarray, times: np.ndarray, sigma: float) -> np.ndarray:
+    """:func:`smooth_track` on matrices ``(T, 4, 4)``."""
+    from scipy.ndimage import gaussian_filter1d
+    from scipy.spatial.transform import Rotation
+
+    track = np.asarray(track, dtype=float)
+    times = np.asarray(times, dtype=float)
+    if sigma <= 0 or len(track) < 3:
+        return track.copy()
+    step = float(np.median(np.diff(times)))
+    samples = sigma / step if step > 0 else 0.0
+    if not samples > 0:
+        return track.copy()
+    out = np.empty_like(track)
+    out[:, :3, 3] = gaussian_filter1d(track[:, :3, 3], samples, axis=0, mode="nearest")
+    quats = Rotation.from_matrix(track[:, :3, :3]).as_quat()
+    flips = np.cumsum(np.einsum("ij,ij->i", quats[1:], quats[:-1]) < 0) % 2 == 1
+    quats[1:] *= np.where(flips, -1.0, 1.0)[:, None]  # sign-continuous: q and -q are one
+    filtered = gaussian_filter1d(quats, samples, axis=0, mode="nearest")
+    out[:, :3, :3] = Rotation.from_quat(filtered).as_matrix()  # normalised by Rotation
+    out[:, 3] = (0.0, 0.0, 0.0, 1.0)
+    # the filter moved the ends: fade the corrections in and out (Eq. of :func:`warp`)
+    out = warp_matrix(out, times, track[0], track[-1])
+    out[0], out[-1] = track[0], track[-1]  # exactly, not to rounding
+    return out
+
+
+def smooth_track(track: np.ndarray, times: np.ndarray, sigma: float) -> np.ndarray:
+    """A pose track with its jitter filtered out and its two ends kept exactly.
+
+    Positions go through a Gaussian filter of standard deviation ``sigma`` seconds
+    (:func:`scipy.ndimage.gaussian_filter1d`, edges repeated); rotations through the
+    same filter on their quaternions made sign-continuous (``q`` and ``-q`` are one
+    rotation) and renormalised by :class:`scipy.spatial.transform.Rotation` -- the
+    weighted chordal mean of the rotations around each sample.  The filter moves the
+    ends; :func:`warp` carries them back (the corrections fade along the track), and
+    the first and last poses are then the input's, bit for bit: the start pose and
+    the goal do not move.
+
+    Parameters
+    ----------
+    track : ndarray, shape (T, 7)
+        Poses ``[x, y, z, qx, qy, qz, qw]``, every sample seen.
+    times : ndarray, shape (T,)
+        Seconds, increasing; the filter assumes the median sampling step.
+    sigma : float
+        Seconds; 0 returns the track unchanged.
+
+    Returns
+    -------
+    ndarray, shape (T, 7)
+    """
+    track = np.array(track, dtype=float)
+    if sigma <= 0 or len(track) < 3:
+        return track
+    out = pose_from_matrix(smooth_track_matrix(matrix_from_pose(track), times, sigma))
+    out[0], out[-1] = track[0], track[-1]
+    return out
+
+
 def map_trajectory(
     mappings: np.ndarray,
     weights: np.ndarray,
@@ -254,12 +316,15 @@ def map_trajectory(
     gripper_track: np.ndarray,
     current_gripper: np.ndarray,
     gripper_goal: np.ndarray,
+    smoothing: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The demonstration's gripper track mapped into the new scene and warped.
 
     Samples where the gripper was not seen are dropped.  Each frame's mapped track
     is fused sample by sample with the frames' confidences, then warped to begin at
-    ``current_gripper`` and end at ``gripper_goal`` (:func:`warp`).
+    ``current_gripper`` and end at ``gripper_goal`` (:func:`warp`); with
+    ``smoothing`` (seconds, 0 in the paper) its jitter is then filtered out, the two
+    ends kept (:func:`smooth_track`).
 
     Returns
     -------
@@ -274,6 +339,7 @@ def map_trajectory(
         matrix_from_pose(gripper_track),
         matrix_from_pose(current_gripper),
         matrix_from_pose(gripper_goal),
+        smoothing,
     )
     return times, pose_from_matrix(track)
 
@@ -285,13 +351,17 @@ def map_trajectory_matrix(
     gripper_track: np.ndarray,
     current_gripper: np.ndarray,
     gripper_goal: np.ndarray,
+    smoothing: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`map_trajectory` on matrices: ``mappings`` ``(K, 4, 4)``, the track
     ``(T, 4, 4)`` (NaN where unseen), the current gripper and its goal ``(4, 4)``."""
     seen = seen_samples(gripper_track)
     times, gripper_track = times[seen], gripper_track[seen]
     fused = weighted_mean_matrix(mappings[:, None] @ gripper_track[None], weights)
-    return times - times[0], warp_matrix(fused, times, current_gripper, gripper_goal)
+    track = warp_matrix(fused, times, current_gripper, gripper_goal)
+    if smoothing > 0:
+        track = smooth_track_matrix(track, times, smoothing)
+    return times - times[0], track
 
 
 def seen_samples(track: np.ndarray) -> np.ndarray:

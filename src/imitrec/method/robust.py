@@ -26,6 +26,9 @@ defaults.  What each one fixes (measured in the README and the report):
   orientation (pbdlib's drawings) measured no gain once the bins are scaled.
 * ``grasp_prior=True`` -- the grasp seen in the new scene is a single noisy marker
   observation; it is fused with the demonstrations' grasps by precision.
+* ``trajectory_smoothing=0.15`` -- the reproduced trajectory replayed the
+  teacher's jitter (2-3 mm zig-zags as the hand settles); it is filtered with a
+  Gaussian of 0.15 s, its start and goal kept exactly.  Goals do not change.
 """
 
 from __future__ import annotations
@@ -55,6 +58,7 @@ class RobustWhatToImitate(WhatToImitate):
         drop_unobserved_yaw: bool = False,
         grasp_prior: bool = True,
         regression: bool = True,
+        trajectory_smoothing: float = 0.15,
     ):
         super().__init__(
             alpha=alpha,
@@ -70,4 +74,5 @@ class RobustWhatToImitate(WhatToImitate):
             drop_unobserved_yaw=drop_unobserved_yaw,
             grasp_prior=grasp_prior,
             regression=regression,
+            trajectory_smoothing=trajectory_smoothing,
         )

@@ -108,6 +108,11 @@ class WhatToImitate:
         mean when no dependence predicts clearly better).  It needs three agreeing
         demonstrations, so ``neighbours`` None or at least 3; with fewer it does
         nothing.
+    trajectory_smoothing : float
+        Improvement, 0 in the paper: the reproduced trajectory replays the nearest
+        demonstration's jitter; it is filtered with a Gaussian of this many seconds,
+        its start and its goal kept exactly (:func:`~imitrec.method.reproduction.smooth_track`).
+        The goal, and so every success rate, does not depend on it.
 
     Attributes
     ----------
@@ -142,6 +147,7 @@ class WhatToImitate:
         drop_unobserved_yaw: bool = False,
         grasp_prior: bool = False,
         regression: bool = False,
+        trajectory_smoothing: float = 0.0,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
@@ -156,6 +162,7 @@ class WhatToImitate:
         self.drop_unobserved_yaw = drop_unobserved_yaw
         self.grasp_prior = grasp_prior
         self.regression = regression
+        self.trajectory_smoothing = trajectory_smoothing
 
     # ------------------------------------------------------------------ fit
 
@@ -264,6 +271,11 @@ class WhatToImitate:
         if self.context_weight > 0:
             self._fit_context()
 
+    def _context_exclusions(self, candidate: Candidate) -> list[str]:
+        """The entities left out of ``candidate``'s context: its own (the context is
+        the arrangement of the *other* objects)."""
+        return list(candidate.entities)
+
     def _fit_context(self) -> None:
         """Context features: every other object's pose relative to each candidate frame."""
         demos = self.demonstrations_
@@ -275,7 +287,8 @@ class WhatToImitate:
         candidate_frames = [[frame_index[f] for f in c.frames] for c in self.candidates_]
         others = np.ones((len(self.candidates_), len(objects)), dtype=bool)
         for c, candidate in enumerate(self.candidates_):
-            others[c, [object_index[n] for n in candidate.entities if n in object_index]] = False
+            mine = self._context_exclusions(candidate)
+            others[c, [object_index[n] for n in mine if n in object_index]] = False
         used = np.zeros((len(frames), len(objects)), dtype=bool)
         for c, mine in enumerate(candidate_frames):
             used[mine] |= others[c]
@@ -548,7 +561,13 @@ class WhatToImitate:
         def trajectory():  # built when it is read (the evaluation only judges goals)
             current = scene_matrices[idx[gripper_name]]
             _, track = map_trajectory_matrix(
-                mappings, weights, demo.times, demo_track, current, gripper_goal
+                mappings,
+                weights,
+                demo.times,
+                demo_track,
+                current,
+                gripper_goal,
+                float(self.trajectory_smoothing or 0.0),
             )
             out = {gripper_name: pose_from_matrix(track)}
             if held_goal is not None:

@@ -25,8 +25,9 @@ side along its own x axis, ``category=fork``).  "Left" is the plate's +y side.
     Success: the cup's true final centre, in the plate's frame, has
     ``y in [-0.26, -0.10]`` (the side opposite the fork), ``|x| < 0.08``, its
     bottom within 2 cm of the table and a tilt of at most 20°.  Pool 12, 5-12
-    demonstrations.  Oracle ``held_relative_to_X_and_Y`` with ``X = plate``,
-    ``Y = fork``.  Paper: 65 % with 5, 96 % with 12 demonstrations.
+    demonstrations.  Oracle ``held_relative_to_X`` with ``X = plate`` (the rule's
+    frame; the fork's side is the context of the oracle's reproduction).  Paper:
+    65 % with 5, 96 % with 12 demonstrations.
 ``set_table_no_fork``
     The same demonstrations (the fork present); the test scenes have no fork at
     all.  Success: the cup on either side, ``|y| in [0.10, 0.26]``, the rest as
@@ -70,10 +71,12 @@ class SetTable(HeldPlacement):
     description: str = "place the grasped cup beside the plate, on the side opposite the fork"
     pool_size: int = 12
     demo_counts: tuple[int, ...] = (5, 6, 7, 8, 9, 10, 11, 12)
+    # the success rule is the cup's place in the plate's frame; the fork only says
+    # which side, which the oracle reads from the arrangement (its context)
     oracle: tuple[str, dict[str, str]] = field(
         default_factory=lambda: (
-            "held_relative_to_X_and_Y",
-            {"gripper": GRIPPER, "held": "cup", "X": "plate", "Y": "fork"},
+            "held_relative_to_X",
+            {"gripper": GRIPPER, "held": "cup", "X": "plate"},
         )
     )
     paper_success: dict[int, float] = field(default_factory=lambda: {5: 0.65, 12: 0.96})
