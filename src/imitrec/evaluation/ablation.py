@@ -25,7 +25,6 @@ from ..scene import DemonstrationSet
 from .leave_one_out import LeaveOneOut, leave_one_out
 from .trials import Evaluation, Spec, evaluate_many
 
-
 #: Options of ``robust`` that never change a goal (so never a success rate).
 GOAL_NEUTRAL = ("trajectory_smoothing",)
 
