@@ -205,9 +205,40 @@ def test_render_trials_writes_pictures(tmp_path):
         data = path.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
     assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "physics_place_on_coaster_1_settled.png",
-        "physics_place_on_coaster_1_start.png",
+        "physics_place_on_coaster_paper_1_settled.png",
+        "physics_place_on_coaster_paper_1_start.png",
     ]
+
+
+def test_a_cup_set_beyond_the_tables_edge_falls():
+    """The table top has its real extent: no contact beyond its edge (a plane would
+    hold the cup up in the air beside the table)."""
+    case = coaster_case(0)
+    table = case.truth.table_z
+    beyond = np.array([np.mean(TABLE_X), TABLE_Y[0] - 0.08])  # 8 cm past the right edge
+    _, outcome = run_trial(COASTER_SCENARIO, case, place_cup_at(case, beyond, table + 0.002))
+    assert outcome.settled["cup"][2] < table - 0.3
+    inside = np.array([np.mean(TABLE_X), TABLE_Y[0] + 0.08])
+    _, outcome = run_trial(COASTER_SCENARIO, case, place_cup_at(case, inside, table + 0.002))
+    assert CUP.bottom_z(outcome.settled["cup"]) == pytest.approx(table, abs=0.003)
+
+
+def test_the_camera_frames_every_point():
+    from imitrec.physics._render import CAMERA, FOVY, fit_camera
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        points = rng.uniform([0.3, -0.7, -0.3], [1.0, 0.7, 0.2], size=(30, 3))
+        lookat, distance = fit_camera(points, aspect=4 / 3, margin=0.9)
+        assert distance >= CAMERA["distance"]
+        el = np.radians(CAMERA["elevation"])
+        forward = np.array([np.cos(el), 0.0, np.sin(el)])
+        rel = points - (lookat - distance * forward)
+        depth = rel @ forward
+        right, up = np.array([0.0, -1.0, 0.0]), np.cross([0.0, -1.0, 0.0], forward)
+        limit = np.tan(np.radians(FOVY) / 2)
+        assert (np.abs(rel @ up / depth) <= limit).all()
+        assert (np.abs(rel @ right / depth) <= limit * 4 / 3).all()
 
 
 def test_evaluate_physics_through_the_command_line(capsys):

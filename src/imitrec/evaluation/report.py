@@ -594,35 +594,46 @@ def write_report(
     if physics:
         from ..physics import render_trials
 
-        shown = "paper" if "paper" in methods else methods[0]
+        shown = [m for m in physics_methods if m in methods] or methods[:1]
         lines += [
             "## Physics: start and settled states",
             "",
-            f"The first trials of each scenario executed in MuJoCo by `{shown}` with the most "
-            "demonstrations: the planned gripper path in yellow and the goal of the held cup "
-            "translucent at the start; what physics left after the release and settling.",
+            "The first trials of each scenario executed in MuJoCo by "
+            + " and ".join(f"`{m}`" for m in shown)
+            + " with the most demonstrations, one method per row: at the start, the "
+            "planned gripper path in yellow and the goal of the held cup translucent magenta; "
+            "then what physics left after the release and settling (judged as in the "
+            "(physics) columns).",
             "",
         ]
+        failed = False
         for scenario in chosen:
             announce(f"imitrec paper: physics pictures of {scenario.name}")
             lines += [f"### {scenario.name}", ""]
-            try:
-                pictures = render_trials(scenario.name, output, seed, n=3, method=shown)
-            except Exception as error:  # no offscreen OpenGL here (OSMesa or EGL)
-                lines += [
-                    f"(No pictures: MuJoCo could not render offscreen here -- {error}. "
-                    "Install Debian's `libosmesa6`; the physical success rates above do "
-                    "not need it.)",
-                    "",
-                ]
+            for method in shown:
+                try:
+                    pictures = render_trials(scenario.name, output, seed, n=3, method=method)
+                except Exception as error:  # no offscreen OpenGL here (OSMesa or EGL)
+                    lines += [
+                        f"(No pictures: MuJoCo could not render offscreen here -- {error}. "
+                        "Install Debian's `libosmesa6`; the physical success rates above do "
+                        "not need it.)",
+                        "",
+                    ]
+                    failed = True
+                    break
+                lines.append(f"`{method}`:")
+                lines.append("")
+                for start, settled in pictures:
+                    lines.append(f"![start]({start.name}) ![settled]({settled.name})")
+                lines.append("")
+            if failed:
                 break
-            for start, settled in pictures:
-                lines.append(f"![start]({start.name}) ![settled]({settled.name})")
-            lines.append("")
     task_document = None
     if task_names:
         from .task_report import task_section
 
+        announce(f"imitrec paper: whole tasks ({', '.join(task_names)})")
         section, task_document = task_section(
             task_names,
             methods,

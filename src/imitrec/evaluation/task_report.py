@@ -148,7 +148,7 @@ def task_section(
         for m in chosen
     ]
     total = trials * len(demo_counts) * len(specs)
-    with progress_bar(total, "whole tasks") as advance:
+    with progress_bar(total, "imitrec paper: whole tasks, trials", lines=True) as advance:
         evaluations = evaluate_tasks(specs, trials, seed, n_jobs=n_jobs, progress=advance)
     lines = [
         "## Whole tasks: grasp, carry, release, step by step",

@@ -5,7 +5,9 @@ The scene is built from a scenario's entities and a test case's true state:
 * the table, a 40 x 80 cm top 3 cm thick (the table area of
   :mod:`imitrec.sim.tabletop`, ``x in [0.45, 0.85]``, ``y in [-0.40, 0.40]``)
   whose upper face is at the true ``table_z``, on a mocap body so that one compiled
-  model serves every table height; a floor 0.75 m below the top;
+  model serves every table height.  The top is a box of the table's real extent
+  (a MuJoCo plane would be infinite for contacts: a cup set beyond the edge would
+  rest on air); what falls off lands on a floor 0.75 m below the top;
 * every object present as a free body, a cylinder or a box of the sizes of
   :mod:`imitrec.sim.tabletop` (chosen by its ``category`` property) and the mass
   of :data:`MASSES`, uniform density;
@@ -189,13 +191,11 @@ def scene_xml(bodies: tuple[BodySpec, ...], held: str | None) -> str:
     <light name="sun" pos="0.3 0.4 1.5" dir="0.2 -0.2 -1" directional="true"
            diffuse="0.5 0.5 0.5" castshadow="false"/>
     <body name="floor" mocap="true" pos="0 0 {-FLOOR_BELOW_TABLE}">
-      <geom name="floor" type="plane" size="3 3 0.1" material="floor" contype="0" conaffinity="0"/>
+      <geom name="floor" type="plane" size="3 3 0.1" material="floor"/>
     </body>
     <body name="table" mocap="true" pos="{cx:.3f} {cy:.3f} 0">
-      <geom name="table" type="plane" size="{fx:.3f} {fy:.3f} 0.01" material="table"/>
-      <geom name="table_edge" type="box" size="{fx:.3f} {fy:.3f} {TABLE_THICKNESS / 2}"
-            pos="0 0 {-TABLE_THICKNESS / 2 - 0.0005}" material="table" contype="0"
-            conaffinity="0"/>
+      <geom name="table" type="box" size="{fx:.3f} {fy:.3f} {TABLE_THICKNESS / 2}"
+            pos="0 0 {-TABLE_THICKNESS / 2}" material="table"/>
     </body>
     <body name="gripper" mocap="true" pos="{cx:.3f} 0 0.3">{gripper}</body>
     {"".join(objects)}

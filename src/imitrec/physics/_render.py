@@ -2,11 +2,14 @@
 
 MuJoCo renders on the CPU through OSMesa (``MUJOCO_GL=osmesa``, Debian package
 ``libosmesa6``; :mod:`._backend` picks it).  The start picture shows the gripper's
-planned path (yellow) and, translucent green, where the held object would stand
-at the goal (a small disc at the gripper's goal when nothing is held); the settled
-one what physics left.  Each picture is titled with the trial, the settled one
-with the verdicts, and written atomically (a temporary file in the same directory,
-then a rename).
+planned path (yellow) and, translucent magenta (a colour no object has), where
+the held object would stand at the goal (a small disc at the gripper's goal when
+nothing is held); the settled one what physics left.  The camera looks from
+behind the robot and is placed so that the table, every object, the path and the
+goal are in the frame (:func:`fit_camera`).  Each picture is titled with the
+trial (wrapped to its width), the start one carries a legend, the settled one the
+verdicts; written atomically (a temporary file in the same directory, then a
+rename).
 """
 
 from __future__ import annotations
@@ -21,17 +24,81 @@ from ..sim.scenario import GRIPPER
 
 WIDTH, HEIGHT = 560, 420
 CAMERA = {"distance": 1.05, "azimuth": 0.0, "elevation": -42.0}
-"""A view from behind and above the robot, looking forward (+x) at the table."""
+"""A view from behind and above the robot, looking forward (+x) at the table;
+``distance`` is the nearest the camera comes (:func:`fit_camera` moves it back)."""
+FOVY = 45.0  # degrees, MuJoCo's default vertical field of view
+PATH_RGBA = (1.0, 0.85, 0.1, 1.0)
+GOAL_RGBA = (0.85, 0.15, 0.85, 0.4)
 
 
-def _camera(mujoco, table_z: float):
+def fit_camera(points: np.ndarray, aspect: float = WIDTH / HEIGHT, margin: float = 0.9):
+    """``(lookat (3,), distance)`` of the free camera of :data:`CAMERA` that shows
+    every one of ``points`` ``(N, 3)`` within ``margin`` of the picture's half-size.
+
+    The camera looks at the centre of the points' bounding box, from the azimuth
+    and elevation of :data:`CAMERA`, and backs off until every point projects
+    inside the frame (a perspective camera of :data:`FOVY`).
+    """
+    points = np.asarray(points, dtype=float)
+    points = points[np.isfinite(points).all(axis=1)]
+    lookat = (points.min(axis=0) + points.max(axis=0)) / 2
+    azimuth, elevation = np.radians(CAMERA["azimuth"]), np.radians(CAMERA["elevation"])
+    forward = np.array(
+        [
+            np.cos(elevation) * np.cos(azimuth),
+            np.cos(elevation) * np.sin(azimuth),
+            np.sin(elevation),
+        ]
+    )
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    tan_v = np.tan(np.radians(FOVY) / 2) * margin
+    tan_h = tan_v * aspect
+    distance = CAMERA["distance"]
+    for _ in range(200):
+        eye = lookat - distance * forward
+        rel = points - eye
+        depth = rel @ forward
+        if (depth > 0.05).all():
+            x, y = (rel @ right) / depth, (rel @ up) / depth
+            if (np.abs(x) <= tan_h).all() and (np.abs(y) <= tan_v).all():
+                break
+        distance *= 1.05
+    return lookat, float(distance)
+
+
+def _camera(mujoco, lookat: np.ndarray, distance: float):
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-    camera.lookat[:] = [0.62, 0.0, table_z + 0.05]
-    camera.distance = CAMERA["distance"]
+    camera.lookat[:] = lookat
+    camera.distance = distance
     camera.azimuth = CAMERA["azimuth"]
     camera.elevation = CAMERA["elevation"]
     return camera
+
+
+def scene_points(case, track: np.ndarray | None, entities=None) -> np.ndarray:
+    """What a picture must show ``(N, 3)``: the table's corners, every object's true
+    pose widened by its size, and the gripper's planned path."""
+    from ..sim.tabletop import TABLE_X, TABLE_Y
+    from ._mjcf import SHAPES
+
+    truth = case.truth
+    corners = [[x, y, truth.table_z] for x in TABLE_X for y in TABLE_Y]
+    points = list(corners)
+    for name, pose in truth.poses.items():
+        if not np.isfinite(pose[:3]).all():
+            continue
+        entity = (entities or {}).get(name) or case.scene.entities.get(name)
+        shape = SHAPES.get(str(entity.properties.get("category", ""))) if entity else None
+        reach = 0.05 if shape is None else max(shape.radius or 0.0, (shape.length or 0) / 2)
+        for dx in (-reach, reach):
+            for dy in (-reach, reach):
+                points.append(pose[:3] + [dx, dy, 0.0])
+    if track is not None and track.ndim == 2:
+        points += list(track[:, :3])
+    return np.array(points, dtype=float)
 
 
 def _add_path(mujoco, scene, points: np.ndarray, rgba) -> None:
@@ -65,23 +132,36 @@ def _add_ghost(mujoco, scene, pose: np.ndarray, radius: float, height: float) ->
         np.array([radius, radius, height / 2]),
         pose[:3],
         Rotation.from_quat(pose[3:]).as_matrix().flatten(),
-        np.array([0.2, 0.8, 0.3, 0.35], dtype=np.float32),
+        np.array(GOAL_RGBA, dtype=np.float32),
     )
     scene.ngeom += 1
 
 
-def save_png(image: np.ndarray, path: Path, title: str) -> Path:
-    """Write ``image`` ``(H, W, 3)`` with ``title`` to ``path`` atomically."""
+def save_png(image: np.ndarray, path: Path, title: str, legend: bool = False) -> Path:
+    """Write ``image`` ``(H, W, 3)`` with ``title`` (wrapped to the picture's width)
+    to ``path`` atomically; ``legend`` adds the key of the start picture's marks."""
+    import textwrap
+
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
-    figure = plt.figure(figsize=(image.shape[1] / 100, image.shape[0] / 100 + 0.35), dpi=100)
-    axis = figure.add_axes((0, 0, 1, image.shape[0] / (image.shape[0] + 35)))
+    lines = textwrap.wrap(title, width=max(30, image.shape[1] // 7))
+    head = 16 * len(lines) + 8  # pixels above the image
+    figure = plt.figure(figsize=(image.shape[1] / 100, (image.shape[0] + head) / 100), dpi=100)
+    axis = figure.add_axes((0, 0, 1, image.shape[0] / (image.shape[0] + head)))
     axis.imshow(image)
     axis.set_axis_off()
-    figure.suptitle(title, fontsize=9, y=0.995, va="top")
+    figure.suptitle("\n".join(lines), fontsize=9, y=0.995, va="top")
+    if legend:
+        handles = [
+            Line2D([], [], color=PATH_RGBA[:3], lw=3, label="planned gripper path"),
+            Patch(facecolor=GOAL_RGBA[:3], alpha=0.6, label="goal of the held object"),
+        ]
+        axis.legend(handles=handles, loc="lower left", fontsize=7, framealpha=0.85)
     path = Path(path)
     try:
         save_figure(figure, path, dpi=100)
@@ -93,7 +173,7 @@ def save_png(image: np.ndarray, path: Path, title: str) -> Path:
 class TrialRenderer:
     """Renders the ``on_frame`` callbacks of :func:`~._execute.execute` to images."""
 
-    def __init__(self, case, decision, width: int = WIDTH, height: int = HEIGHT):
+    def __init__(self, case, decision, width: int = WIDTH, height: int = HEIGHT, entities=None):
         from ._backend import import_mujoco
 
         self.mujoco = import_mujoco()
@@ -101,16 +181,22 @@ class TrialRenderer:
         self.decision = decision
         self.size = (height, width)
         self.images: dict[str, np.ndarray] = {}
+        track = np.asarray(decision.trajectory.get(GRIPPER), dtype=float)
+        self.track = track if track.ndim == 2 and np.isfinite(track).all() else None
+        # one camera for both pictures, fitted to the scene and the path
+        self.lookat, self.distance = fit_camera(
+            scene_points(case, self.track, entities), width / height
+        )
 
     def __call__(self, label: str, model, data) -> None:
         mujoco = self.mujoco
         renderer = mujoco.Renderer(model, *self.size)
         try:
-            renderer.update_scene(data, camera=_camera(mujoco, self.case.truth.table_z))
+            renderer.update_scene(data, camera=_camera(mujoco, self.lookat, self.distance))
+            track = self.track
             if label == "start":
-                track = np.asarray(self.decision.trajectory.get(GRIPPER), dtype=float)
-                if track.ndim == 2 and np.isfinite(track).all():
-                    _add_path(mujoco, renderer.scene, track[:, :3], (1.0, 0.85, 0.1, 1.0))
+                if track is not None:
+                    _add_path(mujoco, renderer.scene, track[:, :3], PATH_RGBA)
                     truth = self.case.truth
                     if truth.held is not None:
                         from ._mjcf import SHAPES
@@ -138,8 +224,8 @@ def render_trials(
     ----------
     scenario_name : str
     out_dir : path
-        Created if needed; pictures ``physics_{scenario}_{t}_start.png`` and
-        ``physics_{scenario}_{t}_settled.png`` (``t`` from 1).
+        Created if needed; pictures ``physics_{scenario}_{method}_{t}_start.png``
+        and ``physics_{scenario}_{method}_{t}_settled.png`` (``t`` from 1).
     seed : int
     n : int
         Number of trials.
@@ -172,13 +258,15 @@ def render_trials(
             decision = fitted[j].reproduce(case.scene)
         except InputError:
             continue
-        renderer = TrialRenderer(case, decision)
+        renderer = TrialRenderer(case, decision, entities=scenario.entities)
         physical, _ = run_trial(scenario, case, decision, on_frame=renderer)
         geometric = scenario.success(case, decision.goal)
         verdict = lambda ok: "success" if ok else "failure"  # noqa: E731
-        stem = f"physics_{scenario.name}_{t + 1}"
+        stem = f"physics_{scenario.name}_{method}_{t + 1}"
         head = f"{scenario.name}, trial {t + 1} ({method}, {demos} demos): {decision.template}"
-        start = save_png(renderer.images["start"], out_dir / f"{stem}_start.png", f"{head}: start")
+        start = save_png(
+            renderer.images["start"], out_dir / f"{stem}_start.png", f"{head}: start", legend=True
+        )
         settled = save_png(
             renderer.images["settled"],
             out_dir / f"{stem}_settled.png",
