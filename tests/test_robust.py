@@ -12,6 +12,8 @@ and shown *not* doing it when switched off -- so that every test can fail:
 * ``drop_unobserved_yaw`` -- no yaw features for an entity with no orientation;
 * ``grasp_prior`` -- the scene's grasp fused with the demonstrations' by precision;
 * ``regression`` -- an end that depends on the start is followed, not averaged;
+* ``trajectory_smoothing`` -- the teacher's jitter gone from the trajectory, the goal,
+  the start and every choice unchanged;
 
 then the two presets (``robust`` all on, ``paper`` all off) and robust against paper
 on the paper's four scenarios.
@@ -568,3 +570,30 @@ def test_robust_is_never_below_the_paper(name):
     robust = evaluate(name, "robust", [5], trials=40, seed=0).results[0]
     assert robust.trials == paper.trials == 40
     assert robust.success_rate >= paper.success_rate
+
+
+# --------------------------------------------------------- trajectory_smoothing
+def test_trajectory_smoothing_changes_the_path_only():
+    from imitrec.methods import make_method
+    from imitrec.sim import get_scenario
+
+    scenario = get_scenario("place_on_coaster")
+    pool = scenario.demonstration_pool(np.random.default_rng([0, 0]))
+    smooth = make_method("robust").fit(pool)
+    rough = make_method("robust", trajectory_smoothing=0.0).fit(pool)
+    paper = make_method("paper").fit(pool)
+    assert smooth.trajectory_smoothing > 0 and paper.trajectory_smoothing == 0
+    reversals = {"smooth": 0, "rough": 0}
+    for t in range(8):
+        case = scenario.test_case(np.random.default_rng([0, 1, t]))
+        a, b = smooth.reproduce(case.scene), rough.reproduce(case.scene)
+        assert (a.template, a.binding, a.demonstration) == (b.template, b.binding, b.demonstration)
+        for name in a.goal:
+            np.testing.assert_array_equal(a.goal[name], b.goal[name])
+        ta, tb = a.trajectory["gripper"], b.trajectory["gripper"]
+        np.testing.assert_array_equal(ta[[0, -1]], tb[[0, -1]])
+        assert np.abs(ta[:, :3] - tb[:, :3]).max() < 0.01  # the same path, less jitter
+        for key, track, times in (("smooth", ta, a.times), ("rough", tb, b.times)):
+            last = np.diff(track[times >= times[-1] - 0.5, :3], axis=0)
+            reversals[key] += int((np.diff(np.sign(last), axis=0) != 0).sum())
+    assert reversals["smooth"] < 0.3 * reversals["rough"]
