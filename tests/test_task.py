@@ -297,3 +297,54 @@ def test_openings_without_events_are_one_step_deciding_as_without_openings(place
     plan = task.reproduce(scene)
     alone = make_method("robust").fit(place_demos).reproduce(scene)
     assert plan.steps[0].to_dict() == {"step": 1, **alone.to_dict(), "held": "cup", "grip": None}
+
+
+def test_every_seeded_variation_of_the_task_shows_one_grasp_and_one_release():
+    rng = np.random.default_rng(404)
+    for _ in range(30):
+        demo = pick_and_place_demonstration(
+            "demo",
+            rng,
+            noise=rng.uniform(0.0, 0.003),
+            opening_noise=rng.uniform(0.0, 0.0015),
+            close_samples=int(rng.integers(1, 15)),
+            regrip=bool(rng.integers(0, 2)),
+        )
+        events = EventDetection().detect(demo.openings["gripper"], demo.times, "gripper")
+        assert kinds(events) == ["grasp", "release"]
+        # the carrying samples hold the cup: it moves with the gripper, not before, not after
+        grasp, release = events[0].index, events[1].index
+        assert 20 <= grasp <= 20 + 16 and release >= grasp + 25
+
+
+def test_events_of_two_end_effectors_are_ordered_and_named(whole_task):
+    from imitrec.task.steps import demonstration_events
+
+    demo = whole_task.demonstrations[0]
+    late = np.roll(demo.openings["gripper"], 5)
+    late[:5] = late[5]
+    two = Demonstration(demo.name, demo.times, demo.poses, {"gripper": demo.openings["gripper"],
+                                                            "left": late})  # fmt: skip
+    events = demonstration_events(two)
+    assert [(e.kind, e.end_effector) for e in events] == [
+        ("grasp", "gripper"), ("grasp", "left"), ("release", "gripper"), ("release", "left")
+    ]  # fmt: skip
+    from imitrec.task.events import sequence_text
+
+    assert sequence_text(events[:1], several=True).startswith("grasp (gripper) at ")
+
+
+def test_events_that_leave_a_step_without_motion_are_an_error(whole_task):
+    times = np.arange(6.0)
+    opening = np.array([0.08, 0.08, 0.03, 0.08, 0.08, 0.08])
+    demos = replace(
+        whole_task,
+        demonstrations=[
+            Demonstration(f"d{k}", times, {"gripper": np.zeros((6, 7))}, {"gripper": opening})
+            for k in range(2)
+        ],
+    )
+    sharp = EventDetection(median_window=1, min_dwell=0.0)
+    with pytest.raises(InputError, match=r"'d0': step 2 ends where it starts \(sample 2, 2.00 s\)"):
+        task_events(demos, sharp)
+    assert task_events(demos) == [[], []]  # the default rule sees a one-sample spike only
