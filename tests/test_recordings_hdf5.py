@@ -520,3 +520,13 @@ def test_imported_file_feeds_leave_one_out(tmp_path, capsys):
     (result,) = json.loads(out)["results"]
     assert {t["template"] for t in result["trials"]} == {"gripper_relative_to_X"}
     assert result["median_error"] < 0.03
+
+
+def test_dt_when_the_file_holds_none_and_over_the_files(tmp_path, truths, capsys):
+    file = hf.write(tmp_path / "nofreq.hdf5", truths[:2], control_freq=None, states=False)
+    demos, _ = imported(capsys, tmp_path, file, OBS_MAP, "--dt", "0.1")
+    assert np.allclose(demos.demonstrations[0].times, np.arange(truths[0].steps) * 0.1)
+    file = hf.write(tmp_path / "freq.hdf5", truths[:2])
+    demos, err = imported(capsys, tmp_path, file, OBS_MAP, "--dt", "0.1")
+    assert "--dt 0.1 s overrides the file's 0.05 s per step" in err
+    assert demos.demonstrations[1].times[-1] == pytest.approx((truths[1].steps - 1) * 0.1)

@@ -437,8 +437,9 @@ class _Models:
     def kinematics(self, file, source: str, name: str, options: Hdf5Options) -> StateKinematics:
         xml, where = _model_xml(file, source, name, options)
         if xml not in self.by_xml:
-            place = source if where.startswith("data/") else where
-            model = model_without_assets(xml, place, where if place == source else "")
+            # a model_file attribute is a place in the file; a model file is its own source
+            inside = where.startswith("data/")
+            model = model_without_assets(xml, source if inside else where, where if inside else "")
             self.by_xml[xml] = StateKinematics(model, source, where)
         return self.by_xml[xml]
 
