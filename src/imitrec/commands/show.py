@@ -12,6 +12,9 @@ from ..cli import app
 from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS, METHOD, STEP, check_step, decide, fit_estimator
 
 DEFAULT_RADIUS = 0.02  # m, an object of unknown size
+ZOOM_REACH = (
+    0.08  # m: mapped goals farther than this from the chosen one are left to the whole view
+)
 
 
 def mapped_goals(estimator, scene, decision) -> tuple[list[str], np.ndarray, str]:
@@ -389,9 +392,12 @@ def draw_decision(estimator, scene, decision, path: Path, method: str) -> None:
     gripper_goal = decision.goal[gripper_name]
     focus = decision.goal.get(held, gripper_goal)
     seen = np.isfinite(goals).all(axis=1)
-    # what must show around the goal: the mapped goals, the held object's silhouette
+    # what must show around the goal: the mapped goals near it, the held object's silhouette
     # at its goal and the gripper's goal (above a held object)
-    near = [focus[:3], gripper_goal[:3], *goals[seen, :3]]
+    # mapped goals far from the chosen one (the other side of a two-sided goal) are
+    # for the whole view: the close-ups stay on the chosen goal
+    close = goals[seen, :3][np.linalg.norm(goals[seen, :3] - focus[:3], axis=1) < ZOOM_REACH]
+    near = [focus[:3], gripper_goal[:3], *close]
     if held is not None and held in decision.goal:
         entity = {**estimator.demonstrations_.entities, **scene.entities}.get(held)
         near += list(_solid(shape_of(entity.properties) if entity else None, focus))
