@@ -536,3 +536,34 @@ def test_worker_processes_stop_at_the_first_bad_line(capsys, tmp_path, monkeypat
     out = tmp_path / "out.jsonl"
     assert run(capsys, "reproduce", DEMOS, path, "--jobs", "2", "-o", out)[0] == 2
     assert not out.exists()
+
+
+def test_a_coaster_given_without_orientation_is_a_point_with_the_robots_axes(capsys, tmp_path):
+    demos, scene = demos_document(), scene_document()
+    for demo in demos["demonstrations"]:
+        for sample in demo["samples"]:
+            sample["poses"]["coaster"].pop("orientation", None)
+        for pose in demo.get("static", {}).values():
+            pose.pop("orientation", None)
+    scene["poses"]["coaster"].pop("orientation")
+    out = tmp_path / "out.json"
+    code, stdout, stderr = run(
+        capsys, "reproduce", write_json(tmp_path / "d.json", demos),
+        write_json(tmp_path / "s.json", scene), "-o", out,
+    )  # fmt: skip
+    assert (code, stderr) == (0, "")
+    decision = json.loads(out.read_text(encoding="utf-8"))
+    assert decision["binding"].get("X") == "coaster"
+    check_on_coaster(decision, scene_document())
+    names = {f["name"] for c in decision["candidates"] for f in c["features"]}
+    assert not any(n.startswith(("rel_yaw(coaster", "pos_yaw(coaster")) for n in names)
+
+
+def test_a_scene_without_an_orientation_that_matters_is_refused(capsys, tmp_path):
+    scene = scene_document()
+    scene["poses"]["cup"].pop("orientation")
+    code, stdout, stderr = run(
+        capsys, "reproduce", DEMOS, write_json(tmp_path / "s.json", scene), "--method", "paper"
+    )
+    assert code == 2 and stdout == ""
+    assert stderr.count("\n") == 1 and "s.json: poses.cup: no orientation" in stderr

@@ -29,10 +29,10 @@ def features(*specs):
 
 def test_pairwise_pose_features_in_a_rotated_frame_by_hand():
     out = pairwise_pose_features(np.stack([TORSO, GRIPPER, CUP, COASTER]))
-    assert out.shape == (4, 4, 5)
+    assert out.shape == (4, 4, 7)
     # the cup in the coaster's frame (turned +90 deg about z, at (1, 2, 0.5)):
     # world offset (-0.5, 0.3, 0.2) -> (0.3, 0.5, 0.2); yaw 120 - 90 = 30 deg
-    x, y, z, yaw, dist = out[2, 3]
+    x, y, z, yaw, dist = out[2, 3, :5]
     assert (x, y, z) == pytest.approx((0.3, 0.5, 0.2))
     assert yaw == pytest.approx(np.radians(30))
     assert dist == pytest.approx(np.sqrt(0.3**2 + 0.5**2 + 0.2**2))

@@ -337,3 +337,59 @@ def test_a_scene_may_carry_the_current_opening():
     )
     assert scene.openings == {"gripper": 0.02}
     assert scene_to_dict(scene)["opening"] == {"gripper": 0.02}
+
+
+# ------------------------------------------------------------ orientation omitted
+
+
+def without_orientation(doc: dict, name: str) -> dict:
+    for demo in doc["demonstrations"]:
+        for sample in demo["samples"]:
+            sample["poses"][name].pop("orientation")
+    return doc
+
+
+def test_a_pose_may_omit_its_orientation():
+    demos = demonstrations_from_dict(without_orientation(tiny_document(), "cup"))
+    assert demos.entities["cup"].oriented is False and demos.entities["gripper"].oriented
+    track = demos.demonstrations[0].poses["cup"]
+    np.testing.assert_array_equal(track[:, 3:], np.broadcast_to([0.0, 0.0, 0.0, 1.0], (2, 4)))
+    # written back without orientation, read back the same
+    again = demonstrations_from_dict(json.loads(json.dumps(demonstrations_to_dict(demos))))
+    assert (
+        "orientation"
+        not in demonstrations_to_dict(demos)["demonstrations"][0]["samples"][0]["poses"]["cup"]
+    )
+    assert again.entities["cup"].oriented is False
+
+
+def test_an_orientation_given_in_some_poses_only_is_refused():
+    doc = tiny_document()
+    doc["demonstrations"][1]["samples"][1]["poses"]["cup"].pop("orientation")
+    with pytest.raises(InputError) as error:
+        demonstrations_from_dict(doc, "d.json")
+    assert str(error.value).startswith(
+        "d.json: demonstrations[1].samples[1].poses.cup: no orientation, but "
+        "demonstrations[0].samples[0].poses.cup gives one"
+    )
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [(None, "orientation must be 4 numbers"), ([0, 0, 1], "at least 4"), ([0, 0, 0, 0], "zero")],
+)
+def test_a_bad_orientation_is_still_refused(value, message):
+    doc = tiny_document()
+    doc["demonstrations"][0]["samples"][0]["poses"]["cup"]["orientation"] = value
+    with pytest.raises(InputError, match=message):
+        demonstrations_from_dict(doc, "d.json")
+
+
+def test_a_scene_may_omit_an_orientation():
+    doc = scene_document()
+    name = next(iter(doc["poses"]))
+    doc["poses"][name].pop("orientation")
+    scene = scene_from_dict(doc)
+    assert scene.unoriented == {name}
+    np.testing.assert_array_equal(scene.poses[name][3:], [0.0, 0.0, 0.0, 1.0])
+    assert "orientation" not in scene_to_dict(scene)["poses"][name]

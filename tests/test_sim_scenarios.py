@@ -13,7 +13,14 @@ from imitrec.sim.scenario import gripper_holding_at
 from imitrec.sim.tabletop import BLOCK, COASTER, CUP, FORK, PLATE, point_in, separated
 
 PAPER = ["place_on_coaster", "reach_red_cup", "set_table", "set_table_no_fork"]
-EXTRA = ["place_in_robot_frame", "align_with_box", "distractors", "heavy_noise"]
+EXTRA = [
+    "place_in_robot_frame",
+    "align_with_box",
+    "distractors",
+    "heavy_noise",
+    "pour_into_bowl",
+    "tilted_insertion",
+]
 TEMPLATES = {
     "gripper_relative_to_X",
     "gripper_and_held_relative_to_X",
@@ -118,7 +125,51 @@ def _distractor_goals(case):
     return right, wrong
 
 
+def _pour_goals(case):
+    """Tilted towards the robot's right over the bowl: right; upright, towards the left,
+    or over the bowl's rim: wrong."""
+    from scipy.spatial.transform import Rotation
+
+    from imitrec.sim.tilt import BOWL, gripper_for_held
+
+    bowl, grasp = case.truth.poses["bowl"], case.truth.grasp
+    mouth = np.array([bowl[0], bowl[1], BOWL.top_z(bowl) + 0.05])
+    top = [0.0, 0.0, CUP.height / 2]
+
+    def at(rotation, point=mouth):
+        return {"gripper": gripper_for_held(rotation, point, top, grasp)}
+
+    right = [at(Rotation.from_euler("zx", [40, 110], degrees=True))]  # twisted about its axis
+    wrong = [
+        at(Rotation.identity()),  # upright: nothing is poured
+        at(Rotation.from_euler("x", -110, degrees=True)),  # towards the robot's left
+        at(Rotation.from_euler("xz", [110, -60], degrees=True)),  # 60 degrees off the side
+        at(Rotation.from_euler("x", 110, degrees=True), mouth + [0.07, 0.0, 0.0]),  # the rim
+    ]
+    return right, wrong
+
+
+def _insertion_goals(case):
+    """Along the hole's axis: right; upright at the same point, or 2 cm off: wrong."""
+    from scipy.spatial.transform import Rotation
+
+    from imitrec.sim.tilt import PEG, gripper_for_held
+
+    scenario = get_scenario("tilted_insertion")
+    rotation, bottom = scenario.hole(case.truth.poses["holder"])
+    grasp, end = case.truth.grasp, [0.0, 0.0, -PEG.height / 2]
+    twisted = rotation * Rotation.from_euler("z", 25, degrees=True)
+    right = [{"gripper": gripper_for_held(twisted, bottom, end, grasp)}]
+    wrong = [
+        {"gripper": gripper_for_held(Rotation.identity(), bottom, end, grasp)},
+        {"gripper": gripper_for_held(rotation, bottom + [0.0, 0.02, 0.0], end, grasp)},
+    ]
+    return right, wrong
+
+
 GOALS = {
+    "pour_into_bowl": _pour_goals,
+    "tilted_insertion": _insertion_goals,
     "place_on_coaster": _coaster_goals,
     "heavy_noise": _coaster_goals,
     "reach_red_cup": _reach_goals,

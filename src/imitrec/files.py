@@ -19,6 +19,7 @@ import sys
 import tempfile
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -41,21 +42,33 @@ class _Model(BaseModel):
 
 
 class PoseModel(_Model):
-    """``{"position": [x, y, z], "orientation": [qx, qy, qz, qw]}``; metres, scalar last."""
+    """``{"position": [x, y, z], "orientation": [qx, qy, qz, qw]}``; metres, scalar last.
+
+    The orientation may be omitted where it means nothing (a point, a round bowl):
+    the pose is then held with the identity rotation (the robot's axes), and an
+    entity given so must be given so everywhere in its file (see
+    :attr:`~imitrec.scene.Entity.oriented`).
+    """
 
     position: Annotated[list[Finite], Field(min_length=3, max_length=3)]
-    orientation: Annotated[list[Finite], Field(min_length=4, max_length=4)]
+    orientation: Annotated[list[Finite], Field(min_length=4, max_length=4)] | None = None
 
     @field_validator("orientation")
     @classmethod
-    def _unit_quaternion(cls, q: list[float]) -> list[float]:
+    def _unit_quaternion(cls, q: list[float] | None) -> list[float] | None:
+        if q is None:
+            raise ValueError("orientation must be 4 numbers (or omit the key)")
         norm = math.sqrt(sum(c * c for c in q))
         if norm < 1e-9:
             raise ValueError("zero quaternion")
         return [c / norm for c in q]
 
+    @property
+    def oriented(self) -> bool:
+        return self.orientation is not None
+
     def array(self) -> np.ndarray:
-        return np.array([*self.position, *self.orientation])
+        return np.array([*self.position, *(self.orientation or (0.0, 0.0, 0.0, 1.0))])
 
 
 class EntityModel(_Model):
@@ -190,6 +203,7 @@ def demonstrations_from_dict(data: Any, source: str = "<demonstrations>") -> Dem
         raise InputError(source, "entities", "no entity of kind end_effector")
     names = set()
     demos = []
+    orientation = _OrientationCheck(source)
     for d, demo in enumerate(model.demonstrations):
         if demo.name in names:
             raise InputError(source, f"demonstrations[{d}].name", f"duplicate name {demo.name!r}")
@@ -200,6 +214,7 @@ def demonstrations_from_dict(data: Any, source: str = "<demonstrations>") -> Dem
                 where = f"demonstrations[{d}].static.{name}"
                 raise InputError(source, where, f"unknown entity {name!r}")
             tracks[name][:] = pose.array()
+            orientation.see(name, pose, f"demonstrations[{d}].static.{name}")
         openings: dict[str, np.ndarray] = {}
         for s, sample in enumerate(demo.samples):
             for name, pose in sample.poses.items():
@@ -210,6 +225,7 @@ def demonstrations_from_dict(data: Any, source: str = "<demonstrations>") -> Dem
                     where = f"demonstrations[{d}].samples[{s}].poses.{name}"
                     raise InputError(source, where, f"{name!r} is static in this demonstration")
                 tracks[name][s] = pose.array()
+                orientation.see(name, pose, f"demonstrations[{d}].samples[{s}].poses.{name}")
             for name, value in sample.opening.items():
                 where = f"demonstrations[{d}].samples[{s}].opening.{name}"
                 _check_end_effector(entities, name, source, where)
@@ -218,7 +234,35 @@ def demonstrations_from_dict(data: Any, source: str = "<demonstrations>") -> Dem
         demos.append(Demonstration(demo.name, times, tracks, openings))
     if len(demos) < 2:
         raise InputError(source, "demonstrations", f"too few demonstrations ({len(demos)}; need 2)")
+    for name in orientation.omitted:
+        entities[name] = replace(entities[name], oriented=False)
     return DemonstrationSet(model.action, model.frame, entities, demos, source)
+
+
+class _OrientationCheck:
+    """An entity's orientation is given in every pose of a file or in none."""
+
+    def __init__(self, source: str):
+        self.source = source
+        self.first: dict[str, tuple[bool, str]] = {}
+
+    def see(self, name: str, pose: PoseModel, where: str) -> None:
+        given, first = self.first.setdefault(name, (pose.oriented, where))
+        if given != pose.oriented:
+            problem = (
+                f"no orientation, but {first} gives one"
+                if given
+                else f"an orientation, but {first} gives none"
+            )
+            raise InputError(
+                self.source,
+                where,
+                problem + f" (give {name!r} an orientation everywhere or nowhere)",
+            )
+
+    @property
+    def omitted(self) -> list[str]:
+        return [name for name, (given, _) in self.first.items() if not given]
 
 
 def _check_end_effector(entities: dict[str, Entity], name: str, source: str, where: str) -> None:
@@ -238,7 +282,12 @@ def scene_from_dict(data: Any, source: str = "<scene>", prefix: str = "") -> Sce
     model = _validate(SceneModel, data, source, prefix)
     entities = _entities(model.entities, model.frame, source, "entities")
     poses = {name: pose.array() for name, pose in model.poses.items()}
-    return Scene(model.frame, poses, entities, source, prefix, dict(model.opening))
+    unoriented = frozenset(name for name, pose in model.poses.items() if not pose.oriented)
+    for name in unoriented & set(entities):
+        entities[name] = replace(entities[name], oriented=False)
+    return Scene(
+        model.frame, poses, entities, source, prefix, dict(model.opening), unoriented=unoriented
+    )
 
 
 def load_demonstrations(path: str | Path) -> DemonstrationSet:
@@ -304,8 +353,10 @@ def scene_from_line(line: str, source: str, number: int) -> Scene:
 # --------------------------------------------------------------------------- writing
 
 
-def pose_to_dict(pose: np.ndarray) -> dict[str, list[float]]:
+def pose_to_dict(pose: np.ndarray, oriented: bool = True) -> dict[str, list[float]]:
     values = np.asarray(pose, dtype=float).tolist()
+    if not oriented:
+        return {"position": values[:3]}
     return {"position": values[:3], "orientation": values[3:]}
 
 
@@ -322,7 +373,12 @@ def demonstrations_to_dict(demos: DemonstrationSet) -> dict[str, Any]:
     for demo in demos.demonstrations:
         # whole tracks to Python lists once, then one dict per sample
         poses = [
-            (name, track.tolist(), (~np.isnan(track).any(axis=1)).tolist())
+            (
+                name,
+                track.tolist(),
+                (~np.isnan(track).any(axis=1)).tolist(),
+                demos.entities[name].oriented,
+            )
             for name, track in demo.poses.items()
         ]
         openings = [
@@ -334,8 +390,12 @@ def demonstrations_to_dict(demos: DemonstrationSet) -> dict[str, Any]:
             sample: dict[str, Any] = {
                 "time": time,
                 "poses": {
-                    name: {"position": rows[s][:3], "orientation": rows[s][3:]}
-                    for name, rows, seen in poses
+                    name: (
+                        {"position": rows[s][:3], "orientation": rows[s][3:]}
+                        if oriented
+                        else {"position": rows[s][:3]}
+                    )
+                    for name, rows, seen, oriented in poses
                     if seen[s]
                 },
             }
@@ -381,7 +441,9 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
     out: dict[str, Any] = {"format": SCENE_FORMAT, "frame": scene.frame}
     if scene.entities:
         out["entities"] = {name: _entity_to_dict(e) for name, e in scene.entities.items()}
-    out["poses"] = {name: pose_to_dict(p) for name, p in scene.poses.items()}
+    out["poses"] = {
+        name: pose_to_dict(p, name not in scene.unoriented) for name, p in scene.poses.items()
+    }
     if scene.openings:
         out["opening"] = {name: float(x) for name, x in scene.openings.items()}
     return out

@@ -25,11 +25,17 @@ PropertyValue = str | float | int | bool
 
 @dataclass(frozen=True)
 class Entity:
-    """Something whose pose is tracked: an end effector, an object, or the robot frame."""
+    """Something whose pose is tracked: an end effector, an object, or the robot frame.
+
+    ``oriented`` is False for an entity whose file gives only positions (a point, or
+    an object whose orientation means nothing): its poses then hold the identity
+    rotation (the robot's axes) and no feature sees its orientation.
+    """
 
     name: str
     kind: EntityKind
     properties: Mapping[str, PropertyValue] = field(default_factory=dict)
+    oriented: bool = True
 
 
 @dataclass
@@ -109,7 +115,9 @@ class Scene:
 
     ``entities`` holds declarations made by the scene file itself (for objects the
     demonstrations never saw); ``poses`` maps entity names to ``(7,)`` arrays;
-    ``openings`` maps end effectors to their current finger distance, where known.
+    ``openings`` maps end effectors to their current finger distance, where known;
+    ``unoriented`` names the entities whose pose the scene gives without orientation
+    (held as the identity rotation).
     """
 
     frame: str
@@ -118,6 +126,7 @@ class Scene:
     source: str = "<scene>"
     where: str = ""
     openings: dict[str, float] = field(default_factory=dict)
+    unoriented: frozenset[str] = frozenset()
 
     def stacked(self, names: list[str]) -> np.ndarray:
         """Poses ``(E, 7)`` in the order of ``names``; the frame is the identity, absent NaN."""

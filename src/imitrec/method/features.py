@@ -6,6 +6,10 @@ applied to entities.
 * Pairwise pose functions ``g(o1, o2)`` (Eq. 2): the pose of ``o1`` in the frame of
   ``o2`` -- ``x``, ``y``, ``z`` (metres), ``yaw`` (radians, on the circle) -- and the
   distance ``dist`` between them.  Pairs are ordered.  Named ``rel_x(cup|coaster)``.
+  The tilt, ``roll`` and ``pitch`` (the other two angles of the ``ZYX`` Euler
+  decomposition whose first is ``yaw``, so that the three give the whole
+  orientation), is a feature only where a template or the ``tilt`` option asks
+  for it (the paper's features are x, y, z and yaw).
 * Unary pose functions ``f(o)`` (Eq. 1): the same with ``o2`` the robot reference
   frame, named ``pos_x(gripper)``.  Internally they *are* ``g(o, robot)``: the robot
   frame is an entity with the identity pose (see :mod:`imitrec.scene`).
@@ -26,10 +30,12 @@ from ..poses import invert_matrix, matrix_from_pose, pose_is_missing, yaw_of_mat
 
 #: Components of the pairwise pose function, in the order of the last axis of
 #: :func:`pairwise_pose_features`.
-POSE_FUNCTIONS = ("x", "y", "z", "yaw", "dist")
+POSE_FUNCTIONS = ("x", "y", "z", "yaw", "dist", "roll", "pitch")
 POSE_INDEX = {name: i for i, name in enumerate(POSE_FUNCTIONS)}
 
 LENGTH, ANGLE, CATEGORY, NUMBER = "length", "angle", "category", "number"
+ANGLE_FUNCTIONS = ("yaw", "roll", "pitch")
+TILT_FUNCTIONS = ("roll", "pitch")
 
 
 @dataclass(frozen=True, order=True)
@@ -57,7 +63,7 @@ class Feature:
                 if isinstance(property_value, int | float) and not isinstance(property_value, bool)
                 else CATEGORY
             )
-        return ANGLE if self.function == "yaw" else LENGTH
+        return ANGLE if self.function in ANGLE_FUNCTIONS else LENGTH
 
     def name(self, robot_frame: str) -> str:
         """The readable name: ``rel_x(cup|coaster)``, ``pos_yaw(gripper)``, ``color(cup)``."""
@@ -71,11 +77,21 @@ class Feature:
 
 
 def pose_feature_components(relative: np.ndarray) -> np.ndarray:
-    """``[x, y, z, yaw, dist]`` ``(..., 5)`` of relative poses given as matrices ``(..., 4, 4)``."""
-    out = np.empty(relative.shape[:-2] + (5,))
+    """``[x, y, z, yaw, dist, roll, pitch]`` ``(..., 7)`` of relative poses given as
+    matrices ``(..., 4, 4)``.
+
+    With ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (intrinsic ``ZYX``):
+    ``pitch = atan2(-R_20, sqrt(R_21^2 + R_22^2))`` in ``[-pi/2, pi/2]`` and
+    ``roll = atan2(R_21, R_22)``; radians.
+    """
+    out = np.empty(relative.shape[:-2] + (7,))
     out[..., :3] = relative[..., :3, 3]
     out[..., 3] = yaw_of_matrix(relative)
     out[..., 4] = np.linalg.norm(relative[..., :3, 3], axis=-1)
+    out[..., 5] = np.arctan2(relative[..., 2, 1], relative[..., 2, 2])
+    out[..., 6] = np.arctan2(
+        -relative[..., 2, 0], np.hypot(relative[..., 2, 1], relative[..., 2, 2])
+    )
     return out
 
 
@@ -89,9 +105,9 @@ def pairwise_pose_features(poses: np.ndarray) -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape (..., E, E, 5)
-        ``out[..., a, b, :]`` is ``[x, y, z, yaw, dist]`` of entity ``a`` in the
-        frame of entity ``b``; NaN where either is missing.
+    ndarray, shape (..., E, E, 7)
+        ``out[..., a, b, :]`` is ``[x, y, z, yaw, dist, roll, pitch]`` of entity ``a``
+        in the frame of entity ``b``; NaN where either is missing.
     """
     matrices = matrix_from_pose(poses)
     relative = invert_matrix(matrices)[..., None, :, :, :] @ matrices[..., :, None, :, :]

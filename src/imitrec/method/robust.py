@@ -24,6 +24,11 @@ defaults.  What each one fixes (measured in the README and the report):
   averaged out over each demonstration (:mod:`imitrec.method.denoising`).
 * ``drop_unobserved_yaw`` stays off: dropping the yaw of a point without
   orientation (pbdlib's drawings) measured no gain once the bins are scaled.
+* ``round_objects=True`` -- a bowl's marker yaw is arbitrary: objects whose
+  relation turns one for one with their yaw are found round, and their frames take
+  the robot's axes (or the gripper's heading) (:mod:`imitrec.method.round_objects`).
+* ``tilt=True`` -- the features see roll and pitch as well as yaw, so that pouring
+  and an upright carry differ.
 * ``grasp_prior=True`` -- the grasp seen in the new scene is a single noisy marker
   observation; it is fused with the demonstrations' grasps by precision.
 * ``trajectory_smoothing=0.15`` -- the reproduced trajectory replayed the
@@ -59,6 +64,8 @@ class RobustWhatToImitate(WhatToImitate):
         grasp_prior: bool = True,
         regression: bool = True,
         trajectory_smoothing: float = 0.15,
+        round_objects: bool = True,
+        tilt: bool = True,
     ):
         super().__init__(
             alpha=alpha,
@@ -75,4 +82,6 @@ class RobustWhatToImitate(WhatToImitate):
             grasp_prior=grasp_prior,
             regression=regression,
             trajectory_smoothing=trajectory_smoothing,
+            round_objects=round_objects,
+            tilt=tilt,
         )

@@ -8,7 +8,8 @@ A template such as "gripper and held object relative to X" is written
       features: ["rel_{x,y,z,yaw}(gripper|X)", "rel_{x,y,z,yaw}(held|X)"]
       frames: [X]
 
-Feature syntax: ``rel_F(A|B)`` (``F`` one of ``x y z yaw``), ``dist(A|B)``,
+Feature syntax: ``rel_F(A|B)`` (``F`` one of ``x y z yaw``, or the tilt ``roll``,
+``pitch``), ``dist(A|B)``,
 ``pos_F(A)`` (the same as ``rel_F(A|robot)``), ``prop_KEY(A)`` (a declared
 property); ``{a,b}`` expands into several features.  ``frames`` are the roles whose
 frames the reproduction is expressed in (``robot`` for the robot frame).
@@ -35,7 +36,7 @@ import re
 from dataclasses import dataclass, field
 from importlib import resources
 
-from .features import POSE_FUNCTIONS, Feature
+from .features import POSE_FUNCTIONS, TILT_FUNCTIONS, Feature
 
 FIXED_ROLES = ("gripper", "held", "robot")
 _FEATURE = re.compile(r"^(?:(rel|pos|prop)_([A-Za-z0-9_]+)|(dist))\(([^|()]+)(?:\|([^|()]+))?\)$")
@@ -154,8 +155,10 @@ def parse_feature(text: str) -> FeatureSpec:
         if reference is not None:
             raise ValueError(f"feature {text!r}: a property takes one role")
         return FeatureSpec(f"property:{function}", role, None)
-    if function not in POSE_FUNCTIONS[:4]:
-        raise ValueError(f"feature {text!r}: unknown pose function {function!r} (x, y, z, yaw)")
+    if function not in POSE_FUNCTIONS or function == "dist":
+        raise ValueError(
+            f"feature {text!r}: unknown pose function {function!r} (x, y, z, yaw, roll, pitch)"
+        )
     if kind == "pos":
         if reference is not None:
             raise ValueError(f"feature {text!r}: pos_ takes one role; use rel_ for two")
@@ -226,4 +229,27 @@ def instantiate(
             used = {role: binding[role] for role in template.roles}
             frames = tuple(binding[r] for r in template.frames)
             out.append(Candidate(template, used, features, frames))
+    return out
+
+
+def with_tilt(candidates: list[Candidate]) -> list[Candidate]:
+    """The candidates with the tilt of every pose they see (the ``tilt`` option).
+
+    Wherever a candidate has ``yaw(A|B)``, it gains ``roll(A|B)`` and ``pitch(A|B)``
+    (:data:`~imitrec.method.features.TILT_FUNCTIONS`), so that its features see ``A``'s
+    whole orientation in ``B``'s frame: pouring, a tilted placing and an upright carry
+    differ there, and not in ``x, y, z, yaw``.
+    """
+    out = []
+    for candidate in candidates:
+        features = list(candidate.features)
+        for f in candidate.features:
+            if f.function == "yaw":
+                for function in TILT_FUNCTIONS:
+                    tilt = Feature(function, f.entity, f.reference)
+                    if tilt not in features:
+                        features.append(tilt)
+        out.append(
+            Candidate(candidate.template, candidate.binding, tuple(features), candidate.frames)
+        )
     return out

@@ -50,8 +50,9 @@ from .reproduction import (
     seen_samples,
     start_spread,
 )
+from .round_objects import RoundObjects, round_objects, scene_unoriented_problem, without_headings
 from .selection import DEFAULT_ALPHA, model_selection_score, ranking
-from .templates import Candidate, instantiate
+from .templates import Candidate, instantiate, with_tilt
 
 POSE_KINDS = ("x", "y", "z", "yaw")
 
@@ -101,6 +102,18 @@ class WhatToImitate:
         Improvement, off in the paper: the held object's grasp in the new scene is
         one noisy observation; it is fused with the grasps of the demonstrations,
         each weighted by its precision (:class:`~imitrec.method.held.GraspPrior`).
+    round_objects : bool
+        Improvement, off in the paper: objects whose heading the demonstrations show
+        to mean nothing (a bowl: the relation turns one for one with its yaw) are
+        found (:func:`~imitrec.method.round_objects.detect_round`); their frames take
+        their position with the robot's axes (or the gripper's heading) and their yaw
+        is no feature.  Objects *declared* round (property ``round: true``) and
+        entities given without orientation are treated so by every method.
+    tilt : bool
+        Improvement, off in the paper (whose features are x, y, z, yaw): every
+        candidate also sees the ``roll`` and ``pitch`` of each pose whose ``yaw`` it
+        sees (:func:`~imitrec.method.templates.with_tilt`), so that pouring, a tilted
+        placing and an upright carry are told apart.
     regression : bool
         Improvement, off in the paper: the goal position is regressed on the
         candidate's start features over the agreeing demonstrations, the ridge
@@ -148,6 +161,8 @@ class WhatToImitate:
         grasp_prior: bool = False,
         regression: bool = False,
         trajectory_smoothing: float = 0.0,
+        round_objects: bool = False,
+        tilt: bool = False,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
@@ -163,6 +178,8 @@ class WhatToImitate:
         self.grasp_prior = grasp_prior
         self.regression = regression
         self.trajectory_smoothing = trajectory_smoothing
+        self.round_objects = round_objects
+        self.tilt = tilt
 
     # ------------------------------------------------------------------ fit
 
@@ -187,7 +204,9 @@ class WhatToImitate:
                     self.grasp_priors_[gripper] = estimate_grasp_prior(demos, gripper, obj)
         if self.denoise:
             demos = denoise(demos, self.held_, detection)
-            self.demonstrations_ = demos
+        self.round_: RoundObjects = round_objects(demos, self.held_, detect=self.round_objects)
+        demos = self.round_.demonstrations(demos)
+        self.demonstrations_ = demos
 
         end_effectors = [n for n, e in demos.entities.items() if e.kind == "end_effector"]
         objects = [n for n, e in demos.entities.items() if e.kind == "object"]
@@ -196,6 +215,9 @@ class WhatToImitate:
             candidates += instantiate(template, end_effectors, objects, self.held_, demos.frame)
         if self.drop_unobserved_yaw:
             candidates = without_unobserved_yaw(candidates, demos)
+        if self.tilt:
+            candidates = with_tilt(candidates)
+        candidates = without_headings(candidates, self.round_)
         self.all_candidates_ = candidates
         self.expert_names_ = [e.name for e in library.experts]
         context = ExpertContext(demos, self.held_)
@@ -314,8 +336,22 @@ class WhatToImitate:
     # ------------------------------------------------------------ reproduce
 
     def check_scene(self, scene: Scene) -> np.ndarray:
-        """Validate ``scene`` against the demonstrations; its poses ``(E, 7)`` in fit order."""
-        return scene_poses(self.demonstrations_, scene)
+        """Validate ``scene`` against the demonstrations; its poses ``(E, 7)`` in fit order.
+
+        Round objects take the axes of their frames (:mod:`~imitrec.method.round_objects`).
+        """
+        poses = scene_poses(self.demonstrations_, scene)
+        if scene.unoriented:
+            name = scene_unoriented_problem(scene, self.round_, self.demonstrations_)
+            if name is not None:
+                where = ".".join(p for p in (scene.where, "poses", name) if p)
+                raise InputError(
+                    scene.source,
+                    where,
+                    f"no orientation, but the demonstrations give {name!r} one that matters"
+                    " (give it one, or declare it round)",
+                )
+        return self.round_.scene(poses, self.entity_names_)
 
     def entropies(self, query_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Conditional entropies ``H_i`` (Eq. 6-7) of every feature for a new start.

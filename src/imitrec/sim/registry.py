@@ -2,7 +2,8 @@
 
 The four of the paper's section V come first (``place_on_coaster``,
 ``reach_red_cup``, ``set_table``, ``set_table_no_fork``), then the project's own
-(``place_in_robot_frame``, ``align_with_box``, ``distractors``, ``heavy_noise``).
+(``place_in_robot_frame``, ``align_with_box``, ``distractors``, ``heavy_noise``,
+``pour_into_bowl``, ``tilted_insertion``).
 The whole tasks (:mod:`.tasks`, recordings with grasps and releases) are in
 :data:`TASK_SCENARIOS`; :func:`get_scenario` finds both kinds.
 """
@@ -16,6 +17,7 @@ from .scenario import Scenario
 from .table_setting import SetTable, SetTableNoFork
 from .task_scenario import TaskScenario
 from .tasks import HandOver, PickAndPlace, SetTableTask, StackBlocks
+from .tilt import PourIntoBowl, TiltedInsertion
 
 SCENARIOS: dict[str, Scenario] = {
     scenario.name: scenario
@@ -33,6 +35,8 @@ SCENARIOS: dict[str, Scenario] = {
             noise=HEAVY_NOISE,
             paper_success={},
         ),
+        PourIntoBowl(),
+        TiltedInsertion(),
     )
 }
 """Every built-in single-motion scenario by name, in the order above."""
