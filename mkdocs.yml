@@ -45,6 +45,7 @@ plugins:
 nav:
   - Home: index.md
   - Files: files.md
+  - Objects as they are: objects.md
   - The method: method.md
   - Command line: cli.md
   - Results: results.md
