@@ -24,6 +24,14 @@ reach_red_cup,         --        the gripper ends within the scenario's toleranc
 distractors                      (3 cm) of the pre-grasp pose above the red cup's
                                  true start, and the red cup is untouched: moved
                                  less than 1 cm, still upright
+pour_into_bowl         no        the cup, still held, meets the scenario's rule
+                                 (tilt, its direction, the mouth over the bowl) on
+                                 the settled state, the bowl undisturbed (moved
+                                 less than 1 cm)
+tilted_insertion       no        the peg, still held, meets the scenario's rule
+                                 against the settled holder; the hole is not
+                                 modelled (the holder is solid), so the peg's
+                                 contact pushes the holder: a lower bound
 =====================  ========  ==================================================
 
 :data:`JUDGES` maps each scenario class to its :class:`Judge`; a subclass without
@@ -33,7 +41,7 @@ an entry of its own inherits its parent's (looked up along the class's MRO).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -42,6 +50,7 @@ from ..sim.reach import ReachRedCup
 from ..sim.scenario import GRIPPER
 from ..sim.table_setting import SetTable
 from ..sim.tabletop import COASTER, CUP, horizontal_distance, tilt_deg
+from ..sim.tilt import PourIntoBowl, TiltedInsertion
 from ._execute import Outcome
 
 MAX_TILT = 20.0  # degrees
@@ -124,7 +133,24 @@ def gripper_at_target(scenario, truth, outcome: Outcome) -> bool:
     )
 
 
+def cup_pours_into_bowl(scenario, truth, outcome: Outcome) -> bool:
+    """The held cup meets the pouring rule over the undisturbed bowl."""
+    bowl = outcome.settled["bowl"]
+    if np.linalg.norm(bowl[:3] - outcome.start["bowl"][:3]) >= UNTOUCHED:
+        return False
+    settled = replace(truth, poses={**truth.poses, "bowl": bowl})
+    return scenario.judge(settled, {truth.held: outcome.settled[truth.held]})
+
+
+def peg_in_hole(scenario, truth, outcome: Outcome) -> bool:
+    """The held peg meets the insertion rule against the settled holder."""
+    settled = replace(truth, poses={**truth.poses, "holder": outcome.settled["holder"]})
+    return scenario.judge(settled, {truth.held: outcome.settled[truth.held]})
+
+
 JUDGES: dict[type, Judge] = {
+    PourIntoBowl: Judge(cup_pours_into_bowl, release=False),
+    TiltedInsertion: Judge(peg_in_hole, release=False),
     PlaceOnCoaster: Judge(cup_on_coaster),
     SetTable: Judge(cup_beside_plate),
     AlignWithBox: Judge(cup_by_box),

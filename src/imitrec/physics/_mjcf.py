@@ -35,6 +35,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..sim.tabletop import BLOCK, BOX, COASTER, CUP, FORK, PLATE, TABLE_X, TABLE_Y, Shape
+from ..sim.tilt import BOWL, HOLDER, PEG
 
 SHAPES: dict[str, Shape] = {
     "coaster": COASTER,
@@ -43,6 +44,9 @@ SHAPES: dict[str, Shape] = {
     "fork": FORK,
     "box": BOX,
     "block": BLOCK,
+    "bowl": BOWL,  # a solid cylinder: the bowl's hollow is not modelled
+    "peg": PEG,
+    "holder": HOLDER,  # a solid box: the slanted hole is not modelled
 }
 """Shape of an object by its ``category`` property (sizes of :mod:`imitrec.sim.tabletop`)."""
 
@@ -53,6 +57,9 @@ MASSES: dict[str, float] = {
     "fork": 0.04,  # steel
     "box": 0.30,  # a filled cardboard box
     "block": 0.045,  # a 4 cm wooden cube
+    "bowl": 0.40,  # a ceramic bowl
+    "peg": 0.03,  # a wooden dowel
+    "holder": 0.50,  # a wooden block
 }
 """Mass (kg) of an object by its ``category`` property."""
 
