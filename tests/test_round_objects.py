@@ -20,7 +20,7 @@ from imitrec.method.templates import default_templates, instantiate, with_tilt
 from imitrec.method.what_to_imitate import WhatToImitate
 from imitrec.poses import matrix_from_pose
 from imitrec.scene import Demonstration, DemonstrationSet, Entity, Scene
-from imitrec.sim import get_scenario
+from imitrec.sim import SCENARIOS, get_scenario
 
 
 def pool(name: str, seed: int = 0) -> DemonstrationSet:
@@ -64,7 +64,8 @@ def test_the_bowl_is_found_round_and_the_box_and_holder_are_not():
     demos = pool("pour_into_bowl")
     axes, _ = detect_round(demos, held_of(demos))
     assert axes == {"bowl": ROBOT_AXES}
-    for name in ("align_with_box", "tilted_insertion", "set_table", "place_in_robot_frame"):
+    others = [n for n in SCENARIOS if n != "pour_into_bowl"]
+    for name in others:
         demos = pool(name)
         axes, _ = detect_round(demos, held_of(demos))
         assert axes == {}, name
