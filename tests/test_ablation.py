@@ -30,6 +30,8 @@ def test_variants_switch_each_robust_option_back_to_the_paper_alone():
         "denoise=False",
         "grasp_prior=False",
         "regression=False",
+        "round_objects=False",
+        "tilt=False",
     }
     paper = make_method("paper")
     for params in variants.values():
