@@ -67,6 +67,8 @@ OPTIONS = {
     "drop_unobserved_yaw": (False, False),  # measured no gain: robust leaves it off
     "grasp_prior": (False, True),
     "regression": (False, True),
+    "round_objects": (False, True),
+    "tilt": (False, True),
 }
 
 
