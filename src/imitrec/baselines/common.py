@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..estimator import Estimator
 from ..method.decision import Decision, LazyTrajectory
 from ..method.held import HeldDetection
 from ..method.reproduction import grasp_in_scene, warp
@@ -12,7 +13,7 @@ from ..poses import compose, pose_is_missing
 from ..scene import DemonstrationSet, Scene, scene_poses
 
 
-class Baseline:
+class Baseline(Estimator):
     """Base of the baselines: validation, the held object, and decisions.
 
     Subclasses implement :meth:`goal` and set :attr:`name`.

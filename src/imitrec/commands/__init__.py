@@ -10,6 +10,7 @@ import typer
 METHOD = typer.Option(
     "robust",
     "--method",
+    metavar="NAME",
     help="robust (the default: the paper's method improved) | paper (faithful) | "
     "all-features | nearest | tpgmm.",
 )
@@ -30,8 +31,13 @@ EXPERTS = typer.Option(
 )
 
 
-def build_method(method: str, alpha, bin_length, bin_angle, experts: Path | None):
-    """The estimator the shared options describe; bad values raise InputError."""
+def build_method(
+    method: str, alpha, bin_length, bin_angle, experts: Path | None, quiet: bool = False
+):
+    """The estimator the shared options describe; bad values raise InputError.
+
+    Warns (unless ``quiet``) of every option given that the method does not use.
+    """
     from ..errors import InputError
     from ..method.library import Library
     from ..methods import make_method, method_names
@@ -48,9 +54,13 @@ def build_method(method: str, alpha, bin_length, bin_angle, experts: Path | None
     if alpha is not None and not (alpha == alpha and abs(alpha) != float("inf")):
         raise InputError("--alpha", "", f"must be a finite number, got {alpha}")
     library = Library.default().extended(experts) if experts is not None else None
-    return make_method(
+    estimator = make_method(
         method, alpha=alpha, bin_length=bin_length, bin_angle=bin_angle, library=library
     )
+    given = {"alpha": alpha, "bin_length": bin_length, "bin_angle": bin_angle, "library": library}
+    for line in [] if quiet else unused_options(method, estimator, given):
+        warn(line)
+    return estimator
 
 
 STEP = typer.Option(
@@ -62,10 +72,12 @@ STEP = typer.Option(
 )
 
 
-def fit_estimator(demonstrations, method: str, alpha, bin_length, bin_angle, experts):
+def fit_estimator(
+    demonstrations, method: str, alpha, bin_length, bin_angle, experts, quiet: bool = False
+):
     """The fitted estimator for ``demonstrations``: the method itself, or for
     demonstrations with openings a :class:`~imitrec.task.Task` of it (one per step)."""
-    estimator = build_method(method, alpha, bin_length, bin_angle, experts)
+    estimator = build_method(method, alpha, bin_length, bin_angle, experts, quiet)
     if demonstrations.has_openings:
         from ..task import Task
 
@@ -96,3 +108,46 @@ def decide(estimator, scene, step: int = 1):
     if isinstance(estimator, Task):
         return estimator.reproduce(scene, step=step)
     return estimator.reproduce(scene)
+
+
+#: The shared options, by the hyper-parameter each one sets.
+FLAGS = {"alpha": "--alpha", "bin_length": "--bin-length", "bin_angle": "--bin-angle"}
+FLAGS["library"] = "--experts"
+
+
+def unused_options(method: str, estimator, given: dict) -> list[str]:
+    """Why each shared option the user gave does nothing for ``estimator`` (one line each).
+
+    An option acts when the method has the hyper-parameter it sets (``get_params``),
+    except ``--bin-length`` when the method scales its length bins to the data
+    (``bin_scale``, as ``robust`` does).  Options given as None were not given.
+    """
+    params = estimator.get_params()
+    lines, absent = [], []
+    for name, value in given.items():
+        if value is None:
+            continue
+        flag = FLAGS.get(name, "--" + name.replace("_", "-"))
+        if name not in params:
+            absent.append(flag)
+        elif name == "bin_length" and params.get("bin_scale"):
+            lines.append(
+                f"{flag}: not used by --method {method}, which scales its length bins to the "
+                f"data ({params['bin_scale']:g} of the length features' median spread; the "
+                "fixed width only where nothing varies); --method paper uses fixed widths"
+            )
+    if absent:
+        has = "no such parameter" if len(absent) == 1 else "no such parameters"
+        lines.insert(
+            0,
+            f"{', '.join(absent)}: not used by --method {method}, which has {has} "
+            f"(its parameters: {', '.join(params) or 'none'})",
+        )
+    return lines
+
+
+def warn(message: str) -> None:
+    """One warning line on stderr: ``imitrec: warning: MESSAGE``."""
+    import sys
+
+    print(f"imitrec: warning: {message}", file=sys.stderr)

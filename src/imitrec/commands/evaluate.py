@@ -9,7 +9,7 @@ from pathlib import Path
 import typer
 
 from ..cli import app
-from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS
+from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS, unused_options, warn
 
 JOBS = typer.Option(
     None,
@@ -40,13 +40,20 @@ def parse_counts(text: str | None) -> list[int] | None:
     return counts
 
 
-def shared_params(alpha, bin_length, bin_angle, experts) -> dict:
+def shared_params(alpha, bin_length, bin_angle, experts, methods=()) -> dict:
+    """The shared options as hyper-parameters; warns of those ``methods`` do not use."""
     from ..method.library import Library
+    from ..methods import make_method, method_names
 
     params = {"alpha": alpha, "bin_length": bin_length, "bin_angle": bin_angle}
     params = {k: v for k, v in params.items() if v is not None}
     if experts is not None:
         params["library"] = Library.default().extended(experts)
+    for method in methods:
+        name = "paper" if method == "oracle" else method  # the oracle is the paper's method
+        if name in method_names():
+            for line in unused_options(method, make_method(name), params):
+                warn(line)
     return params
 
 
@@ -62,7 +69,11 @@ def evaluate_command(
     ),
     trials: int = typer.Option(500, "--trials", help="Test start states per demo count."),
     method: str = typer.Option(
-        "paper", "--method", help="paper | robust | all-features | nearest | tpgmm | oracle."
+        "robust",
+        "--method",
+        metavar="NAME",
+        help="robust (the default) | paper | all-features | nearest | tpgmm | oracle (the "
+        "scenario's true candidate forced: the paper's method with the right relation).",
     ),
     seed: int = typer.Option(0, "--seed", help="Seed of the pool, the subsets and the test cases."),
     subsets: int = typer.Option(10, "--subsets", help="Random demo subsets per demo count."),
@@ -88,7 +99,16 @@ def evaluate_command(
         known = ", ".join([*method_names(), "oracle"])
         raise InputError("--method", "", f"unknown method {method!r} (known: {known})")
     counts = parse_counts(demos) or list(sc.demo_counts)
-    params = shared_params(alpha, bin_length, bin_angle, experts)
+    low, high = min(sc.demo_counts), max(sc.demo_counts)
+    outside = [n for n in counts if not low <= n <= high and 2 <= n <= sc.pool_size]
+    if outside:
+        span = f"{low}-{high}" if low < high else str(low)
+        warn(
+            f"--demos: {', '.join(map(str, outside))} outside {scenario}'s range ({span}, "
+            f"the counts it is evaluated at); run on subsets of its pool of {sc.pool_size}, "
+            "with no figure of the paper to compare"
+        )
+    params = shared_params(alpha, bin_length, bin_angle, experts, [method])
     if getattr(sc, "whole_task", False):
         if method == "oracle":
             raise InputError("--method", "", f"{scenario} is a whole task: oracle has no plan")

@@ -47,7 +47,7 @@ def leave_one_out_command(
         if name not in method_names():
             known = ", ".join(method_names())
             raise InputError("--methods", "", f"unknown method {name!r} (known: {known})")
-    params = shared_params(alpha, bin_length, bin_angle, experts)
+    params = shared_params(alpha, bin_length, bin_angle, experts, names)
     results = [leave_one_out(data, name, params) for name in names]
     if as_json:
         document = {"demonstrations": str(demos), "results": [r.to_dict() for r in results]}

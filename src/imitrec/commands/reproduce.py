@@ -137,8 +137,8 @@ def _decide_chunk(setup: tuple, source: str, chunk: list[tuple[int, str]]):
     if setup not in _FITTED:
         _FITTED.clear()
         demonstrations = load_demonstrations(demos)
-        _FITTED[setup] = fit_estimator(
-            demonstrations, method, alpha, bin_length, bin_angle, experts
+        _FITTED[setup] = fit_estimator(  # quiet: the parent process warned already
+            demonstrations, method, alpha, bin_length, bin_angle, experts, quiet=True
         )
     estimator = _FITTED[setup]
     out = []

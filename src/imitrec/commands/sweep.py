@@ -85,6 +85,14 @@ def sweep_command(
     )
     grid.check()
     check_output(output)
+    from ..methods import make_method
+    from . import unused_options, warn
+
+    given = {"alpha": alpha, "bin_length": bin_length, "bin_angle": bin_angle}
+    for method in grid.methods:
+        estimator = make_method("paper" if method == "oracle" else method)
+        for line in unused_options(method, estimator, given):
+            warn(line)
     from ..sim import get_scenario
 
     counts = {s: len(grid.demos) or len(get_scenario(s).demo_counts) for s in grid.scenarios}

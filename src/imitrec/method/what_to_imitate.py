@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..estimator import Estimator
 from ..poses import (
     invert_matrix,
     matrix_from_pose,
@@ -57,7 +58,7 @@ from .templates import Candidate, instantiate, with_tilt
 POSE_KINDS = ("x", "y", "z", "yaw")
 
 
-class WhatToImitate:
+class WhatToImitate(Estimator):
     """Infer what to imitate and reproduce it: the method of Abdo et al. (ICRA 2014).
 
     Parameters

@@ -1,0 +1,90 @@
+"""The estimator protocol shared by every registered method, in the scikit-learn manner.
+
+Hyper-parameters are the keyword arguments of ``__init__``, stored under the same
+names; :class:`Estimator` derives ``get_params``, ``set_params`` and a readable
+``repr`` (only the hyper-parameters that differ from their defaults) from that
+signature, so a method gets them by inheriting and declaring nothing.
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any
+
+
+class Estimator:
+    """Base of every method: ``get_params``, ``set_params`` and ``repr`` from ``__init__``.
+
+    A subclass's ``__init__`` takes its hyper-parameters as keyword arguments and
+    stores each one unchanged under its own name (``self.alpha = alpha``); learned
+    attributes end in ``_`` and are set by ``fit``.  An ``__init__`` that forwards
+    ``**params`` to its parent's also exposes the parent's hyper-parameters.
+    """
+
+    @classmethod
+    def _param_defaults(cls) -> dict[str, Any]:
+        """Hyper-parameter name -> default (``inspect.Parameter.empty`` if required)."""
+        defaults: dict[str, Any] = {}
+        for klass in cls.__mro__:
+            init = klass.__dict__.get("__init__")
+            if init is None or klass is object:
+                continue
+            forwards = False
+            for p in inspect.signature(init).parameters.values():
+                if p.name == "self" or p.kind is p.VAR_POSITIONAL:
+                    continue
+                if p.kind is p.VAR_KEYWORD:
+                    forwards = True
+                    continue
+                defaults.setdefault(p.name, p.default)
+            if not forwards:
+                break
+        return defaults
+
+    def get_params(self, deep: bool = False) -> dict[str, Any]:
+        """The hyper-parameters, by name, as ``__init__`` received them.
+
+        Parameters
+        ----------
+        deep : bool
+            Accepted for scikit-learn compatibility; hyper-parameters here are not
+            estimators, so it changes nothing.
+
+        Returns
+        -------
+        dict of str to object
+        """
+        return {name: getattr(self, name) for name in self._param_defaults()}
+
+    def set_params(self, **params: Any):
+        """Set hyper-parameters by name and return the estimator (unfitted state is the caller's).
+
+        Raises
+        ------
+        ValueError
+            For a name that is not a hyper-parameter of this method.
+        """
+        known = self._param_defaults()
+        for name, value in params.items():
+            if name not in known:
+                raise ValueError(
+                    f"{type(self).__name__} has no parameter {name!r} "
+                    f"(its parameters: {', '.join(known) or 'none'})"
+                )
+            setattr(self, name, value)
+        return self
+
+    def __repr__(self) -> str:
+        changed = []
+        for name, default in self._param_defaults().items():
+            value = getattr(self, name)
+            if default is inspect.Parameter.empty or not _same(value, default):
+                changed.append(f"{name}={value!r}")
+        return f"{type(self).__name__}({', '.join(changed)})"
+
+
+def _same(value: Any, default: Any) -> bool:
+    try:
+        return bool(value is default or (type(value) is type(default) and value == default))
+    except (TypeError, ValueError):  # arrays and other values without a plain ==
+        return False
