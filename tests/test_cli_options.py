@@ -37,6 +37,9 @@ OPTIONS = {
 }
 
 
+_BEFORE: dict[str, tuple[dict, str]] = {}  # method -> its decision without options
+
+
 def _decide(capsys, *argv: str) -> tuple[dict, str]:
     assert main(["reproduce", str(DEMOS), str(SCENE), *argv]) == 0
     out, err = capsys.readouterr()
@@ -50,7 +53,9 @@ def test_an_option_changes_the_decision_or_a_warning_names_it(capsys, tmp_path, 
     if flag == "--experts":
         value = str(tmp_path / "experts.yaml")
         Path(value).write_text(EXPERTS)
-    before, err = _decide(capsys, "--method", method)
+    if method not in _BEFORE:
+        _BEFORE[method] = _decide(capsys, "--method", method)
+    before, err = _BEFORE[method]
     assert err == ""
     after, err = _decide(capsys, "--method", method, flag, value)
     warned = [line for line in err.splitlines() if flag in line]

@@ -203,7 +203,7 @@ def test_a_user_experts_file_through_the_command(capsys, tmp_path, monkeypatch):
 
 def test_help(capsys):
     code, stdout, _ = run(capsys, "reproduce", "--help")
-    assert code == 0 and "demos" in stdout and "--experts" in stdout
+    assert code == 0 and "DEMOS" in stdout and "--experts" in stdout
 
 
 # ------------------------------------------------------------------ bad input

@@ -393,3 +393,31 @@ def test_a_scene_may_omit_an_orientation():
     assert scene.unoriented == {name}
     np.testing.assert_array_equal(scene.poses[name][3:], [0.0, 0.0, 0.0, 1.0])
     assert "orientation" not in scene_to_dict(scene)["poses"][name]
+
+
+@pytest.mark.parametrize(
+    ("size", "expected"), [([0.2, 0.15, 0.1], [0.2, 0.15, 0.1]), (0.05, [0.05, 0.05, 0.05])]
+)
+def test_size_is_a_number_or_three_and_written_back(tmp_path, size, expected):
+    doc = tiny_document()
+    doc["entities"]["cup"]["properties"]["size"] = size
+    demos = demonstrations_from_dict(doc, "d.json")
+    assert demos.entities["cup"].size.tolist() == expected
+    again = demonstrations_from_dict(json.loads(json.dumps(demonstrations_to_dict(demos))))
+    assert again.entities["cup"].size.tolist() == expected
+
+
+@pytest.mark.parametrize("size", [[0.1, 0.2], [0.1, -0.2, 0.3], 0, "big", [0.1, "a", 0.3]])
+def test_a_bad_size_names_the_place(size):
+    doc = tiny_document()
+    doc["entities"]["cup"]["properties"]["size"] = size
+    with pytest.raises(InputError) as error:
+        demonstrations_from_dict(doc, "d.json")
+    assert "entities.cup.properties.size" in str(error.value)
+
+
+def test_lists_are_only_for_size():
+    doc = tiny_document()
+    doc["entities"]["cup"]["properties"]["colour"] = [1, 2, 3]
+    with pytest.raises(InputError, match="a list is allowed only for 'size'"):
+        demonstrations_from_dict(doc, "d.json")

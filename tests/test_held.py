@@ -93,3 +93,73 @@ def test_demonstrations_where_the_object_is_unseen_do_not_count(rng):
     demos.demonstrations[0].poses["cup"][:] = np.nan
     assert HeldDetection().detect(demos) == {"gripper": "cup"}
     assert HeldDetection().deviation(np.full((3, 7), np.nan), np.zeros((3, 7))) == (np.inf, np.inf)
+
+
+# ----------------------------------------------------------- a scene whose held object is not held
+
+
+def _put_block_in_box():
+    from pathlib import Path
+
+    from imitrec.files import load_demonstrations, load_scene
+
+    here = Path(__file__).parents[1] / "examples" / "handwritten"
+    return load_demonstrations(here / "put_block_in_box.json"), load_scene(here / "scene.json")
+
+
+def test_a_held_object_far_from_the_gripper_is_refused_by_every_method():
+    import pytest
+
+    from imitrec.errors import InputError
+    from imitrec.methods import make_method, method_names
+
+    demos, scene = _put_block_in_box()
+    scene.poses["block"] = scene.poses["block"].copy()
+    scene.poses["block"][:2] += [0.30, 0.29]  # on the table, 42 cm from the gripper
+    for name in method_names():
+        method = make_method(name).fit(demos)
+        with pytest.raises(InputError, match="'block' is not held: it lies 0.419 from 'gripper'"):
+            method.reproduce(scene)
+
+
+def test_a_grasp_within_the_tolerance_is_accepted():
+    from imitrec.methods import make_method
+
+    demos, scene = _put_block_in_box()
+    scene.poses["block"] = scene.poses["block"].copy()
+    scene.poses["block"][:3] += [0.02, -0.02, 0.01]  # 3 cm off: a sloppy grasp, still held
+    decision = make_method("robust").fit(demos).reproduce(scene)
+    assert decision.binding["held"] == "block"
+
+
+def test_the_check_passes_every_simulated_test_case():
+    from imitrec.method.held import demonstrated_grasps
+    from imitrec.sim import get_scenario
+
+    for name in ("place_on_coaster", "heavy_noise", "set_table"):
+        scenario = get_scenario(name)
+        pool = scenario.demonstration_pool(np.random.default_rng(0))
+        detection = HeldDetection()
+        grasps = demonstrated_grasps(pool, detection.detect(pool), detection)
+        assert grasps, name
+        rng = np.random.default_rng(1)
+        for _ in range(200):
+            case = scenario.test_case(rng)
+            for grasp in grasps:
+                grasp.check(case.scene)  # raises if refused
+
+
+def test_whole_tasks_are_not_checked():
+    from dataclasses import replace
+
+    from imitrec.methods import make_method
+
+    demos, scene = _put_block_in_box()
+    with_openings = replace(
+        demos,
+        demonstrations=[
+            replace(d, openings={"gripper": np.full(len(d.times), 0.04)})
+            for d in demos.demonstrations
+        ],
+    )
+    assert make_method("paper").fit(with_openings).grasps_ == []

@@ -73,7 +73,7 @@ class PoseModel(_Model):
 
 class EntityModel(_Model):
     kind: Literal["end_effector", "object"]
-    properties: dict[str, str | bool | Finite] = Field(default_factory=dict)
+    properties: dict[str, str | bool | Finite | list[Finite]] = Field(default_factory=dict)
 
 
 NonNegative = Annotated[float, Field(allow_inf_nan=False, strict=True, ge=0)]
@@ -191,8 +191,37 @@ def _entities(models: dict[str, EntityModel], frame: str, source: str, prefix: s
     for name, model in models.items():
         if name == frame:
             raise InputError(source, f"{prefix}.{name}", "entity has the name of the frame")
-        entities[name] = Entity(name, model.kind, dict(model.properties))
+        properties = dict(model.properties)
+        for key, value in properties.items():
+            where = f"{prefix}.{name}.properties.{key}"
+            if key == SIZE:
+                properties[key] = _size(value, source, where)
+            elif isinstance(value, list):
+                raise InputError(source, where, "a list is allowed only for 'size'")
+        entities[name] = Entity(name, model.kind, properties)
     return entities
+
+
+#: The property that gives an object's extent (what ``imitrec show`` draws).
+SIZE = "size"
+
+
+def _size(value, source: str, where: str) -> float | tuple[float, float, float]:
+    """``size``: a positive number (the extent along every axis) or ``[x, y, z]`` > 0."""
+    numbers = value if isinstance(value, list) else [value]
+    if (
+        len(numbers) not in (1, 3)
+        or isinstance(value, list)
+        and len(numbers) != 3
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in numbers)
+        or not all(v > 0 for v in numbers)
+    ):
+        raise InputError(
+            source,
+            where,
+            f"must be a positive number or [x, y, z] of positive numbers, got {value!r}",
+        )
+    return tuple(float(v) for v in numbers) if isinstance(value, list) else float(value)
 
 
 def demonstrations_from_dict(data: Any, source: str = "<demonstrations>") -> DemonstrationSet:

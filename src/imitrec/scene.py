@@ -20,12 +20,15 @@ import numpy as np
 from .poses import IDENTITY_POSE
 
 EntityKind = Literal["end_effector", "object", "frame"]
-PropertyValue = str | float | int | bool
+PropertyValue = str | float | int | bool | tuple[float, float, float]
 
 
 @dataclass(frozen=True)
 class Entity:
     """Something whose pose is tracked: an end effector, an object, or the robot frame.
+
+    ``properties`` are strings, numbers or booleans, plus ``size``: a positive number
+    or ``(x, y, z)``, the object's extent in its own frame (the file's length unit).
 
     ``oriented`` is False for an entity whose file gives only positions (a point, or
     an object whose orientation means nothing): its poses then hold the identity
@@ -36,6 +39,18 @@ class Entity:
     kind: EntityKind
     properties: Mapping[str, PropertyValue] = field(default_factory=dict)
     oriented: bool = True
+
+    @property
+    def size(self) -> np.ndarray | None:
+        """The ``size`` property as ``(3,)`` extents along the entity's x, y, z; None if not given.
+
+        A single number is the same extent along every axis (a cube's edge, a cup's
+        diameter and height).
+        """
+        value = self.properties.get("size")
+        if value is None:
+            return None
+        return np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
 
 
 @dataclass
@@ -166,3 +181,43 @@ def scene_poses(demos: DemonstrationSet, scene: Scene) -> np.ndarray:
                 raise InputError(scene.source, where, f"unknown entity {name!r}")
             raise InputError(scene.source, where, f"{name!r} is not an end_effector")
     return scene.stacked(demos.entity_names)
+
+
+def _demonstration_index(demos: DemonstrationSet, name: str) -> int:
+    names = [d.name for d in demos.demonstrations]
+    if name not in names:
+        from .errors import InputError
+
+        raise InputError(
+            "--demo",
+            "",
+            f"no demonstration {name!r} in {demos.source} (it has: {', '.join(names)})",
+        )
+    return names.index(name)
+
+
+def start_scene(demos: DemonstrationSet, name: str) -> Scene:
+    """The start state of demonstration ``name`` as a :class:`Scene` (its first sample).
+
+    Every entity seen there keeps its pose; the end effectors' openings at the start
+    come along where recorded.  :class:`~imitrec.errors.InputError` for an unknown name.
+    """
+    demo = demos.demonstrations[_demonstration_index(demos, name)]
+    poses = {
+        entity: track[0].copy()
+        for entity, track in demo.poses.items()
+        if np.isfinite(track[0]).all()
+    }
+    openings = {e: float(x[0]) for e, x in demo.openings.items() if np.isfinite(x[0])}
+    return Scene(demos.frame, poses, openings=openings, source=f"{demos.source}: {name}")
+
+
+def without_demonstration(demos: DemonstrationSet, name: str) -> DemonstrationSet:
+    """``demos`` less demonstration ``name`` (for leave-one-out); at least two must remain."""
+    k = _demonstration_index(demos, name)
+    rest = demos.demonstrations[:k] + demos.demonstrations[k + 1 :]
+    if len(rest) < 2:
+        from .errors import InputError
+
+        raise InputError("--rest", "", f"only {len(rest)} demonstration would remain (need 2)")
+    return DemonstrationSet(demos.action, demos.frame, demos.entities, rest, demos.source)

@@ -7,7 +7,7 @@ import numpy as np
 from ..errors import InputError
 from ..estimator import Estimator
 from ..method.decision import Decision, LazyTrajectory
-from ..method.held import HeldDetection
+from ..method.held import HeldDetection, demonstrated_grasps
 from ..method.reproduction import grasp_in_scene, warp
 from ..poses import compose, pose_is_missing
 from ..scene import DemonstrationSet, Scene, scene_poses
@@ -28,7 +28,11 @@ class Baseline(Estimator):
         self.demonstrations_ = demos
         self.entity_names_ = demos.entity_names
         self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
-        self.held_ = HeldDetection().detect(demos)
+        detection = HeldDetection()
+        self.held_ = detection.detect(demos)
+        self.grasps_ = (
+            [] if demos.has_openings else demonstrated_grasps(demos, self.held_, detection)
+        )
         self.gripper_ = next(n for n, e in demos.entities.items() if e.kind == "end_effector")
         self.start_poses_ = demos.stacked(0)
         self.end_poses_ = demos.stacked(-1)
@@ -39,7 +43,10 @@ class Baseline(Estimator):
         """Hook for what a subclass learns from the demonstrations."""
 
     def scene_poses(self, scene: Scene) -> np.ndarray:
-        """The scene's poses ``(E, 7)`` in fit order, validated like the paper's method does."""
+        """The scene's poses ``(E, 7)`` in fit order, validated like the paper's method does
+        (a held object out of the gripper included)."""
+        for grasp in self.grasps_:
+            grasp.check(scene)
         return scene_poses(self.demonstrations_, scene)
 
     def nearest_in_robot_frame(self, poses: np.ndarray) -> int:

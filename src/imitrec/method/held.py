@@ -164,3 +164,84 @@ def grasp_prior(demos: DemonstrationSet, gripper: str, held: str) -> GraspPrior 
     between[3] = between[3] / 3.0
     mean = np.concatenate([means[:, :3].mean(axis=0), mean_rotation.as_quat()])
     return GraspPrior(mean, between, noise)
+
+
+@dataclass(frozen=True)
+class DemonstratedGrasp:
+    """Where the demonstrations hold an end effector's held object, for checking a scene.
+
+    Attributes
+    ----------
+    gripper, held : str
+        The end effector and the object it holds throughout the demonstrations.
+    mean : ndarray, shape (3,)
+        Mean position of the object in the gripper frame over every sample of every
+        demonstration that shows both (the file's length unit).
+    radius : float
+        Largest distance of a demonstration's mean grasp position from ``mean``.
+    tolerance : float
+        How far a scene's grasp may stray beyond ``radius`` and still be the same
+        grasp: twice :attr:`HeldDetection.tolerance_length` (6 cm by default), far
+        above marker noise (three times the simulator's heavy noise is 1.6 cm).
+    """
+
+    gripper: str
+    held: str
+    mean: np.ndarray
+    radius: float
+    tolerance: float
+
+    def check(self, scene) -> None:
+        """Raise :class:`~imitrec.errors.InputError` if ``scene`` shows the object out of the grasp.
+
+        The demonstrations of a single motion (no openings) start with the object in
+        the gripper, and reproducing them maps where *they* put it: with the object
+        elsewhere (on the table, 40 cm away) the gripper would be sent to a goal that
+        carries nothing.  A scene that does not show both entities is not checked.
+        """
+        gripper, held = scene.poses.get(self.gripper), scene.poses.get(self.held)
+        if gripper is None or held is None:
+            return
+        position = relative_pose(held, gripper)[:3]
+        off = float(np.linalg.norm(position - self.mean))
+        allowed = self.radius + self.tolerance
+        if off <= allowed:
+            return
+        from ..errors import InputError
+
+        distance = float(np.linalg.norm(held[:3] - gripper[:3]))
+        where = ".".join(p for p in (scene.where, "poses", self.held) if p)
+        raise InputError(
+            scene.source,
+            where,
+            f"{self.held!r} is not held: it lies {distance:.3g} from {self.gripper!r}, "
+            f"{off:.3g} from where every demonstration holds it (allowed {allowed:.2g}); "
+            "the demonstrations start with it grasped, so grasp it first, or record the "
+            "whole task with openings (then the plan grasps it)",
+        )
+
+
+def demonstrated_grasps(
+    demos: DemonstrationSet, held: dict[str, str | None], detection: HeldDetection
+) -> list[DemonstratedGrasp]:
+    """One :class:`DemonstratedGrasp` per end effector that holds an object in ``demos``."""
+    out = []
+    for gripper, obj in held.items():
+        if obj is None:
+            continue
+        means = []
+        for demo in demos.demonstrations:
+            track, hand = demo.poses.get(obj), demo.poses.get(gripper)
+            if track is None or hand is None:
+                continue
+            seen = ~pose_is_missing(track) & ~pose_is_missing(hand)
+            if seen.any():
+                means.append(relative_pose(track[seen], hand[seen])[:, :3].mean(axis=0))
+        if not means:
+            continue
+        means = np.array(means)
+        mean = means.mean(axis=0)
+        radius = float(np.linalg.norm(means - mean, axis=1).max())
+        tolerance = 2 * detection.tolerance_length
+        out.append(DemonstratedGrasp(gripper, obj, mean, radius, tolerance))
+    return out

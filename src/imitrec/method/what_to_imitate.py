@@ -27,7 +27,7 @@ from .decision import CandidateScore, Decision, FeatureScore, LazyCandidates, La
 from .denoising import denoise
 from .experts import ExpertContext, rating_matrix
 from .features import ANGLE, CATEGORY, LENGTH, Feature, FeatureTable
-from .held import HeldDetection
+from .held import HeldDetection, demonstrated_grasps
 from .held import grasp_prior as estimate_grasp_prior
 from .histograms import (
     DEFAULT_BIN_ANGLE,
@@ -198,6 +198,9 @@ class WhatToImitate(Estimator):
         self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
         detection = self.held_detection or HeldDetection()
         self.held_ = detection.detect(demos)
+        self.grasps_ = (
+            [] if demos.has_openings else demonstrated_grasps(demos, self.held_, detection)
+        )
         self.grasp_priors_ = {}
         if self.grasp_prior:
             for gripper, obj in self.held_.items():
@@ -420,7 +423,14 @@ class WhatToImitate(Estimator):
         }
 
     def reproduce(self, scene: Scene) -> Decision:
-        """The decision for a new start state (Eq. 8-12)."""
+        """The decision for a new start state (Eq. 8-12).
+
+        Raises :class:`~imitrec.errors.InputError` for a scene that cannot be right: among
+        others, for demonstrations of a single motion (no openings), a held object that
+        is not in the gripper (:meth:`~imitrec.method.held.DemonstratedGrasp.check`).
+        """
+        for grasp in self.grasps_:
+            grasp.check(scene)
         scored = self.score(scene)
         order = scored["ranking"]
         if len(order) == 0:
