@@ -6,17 +6,17 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: demo example test lint docs bench clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml Makefile
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[dev,bags,hdf5,sim,dask]'
 	touch $(STAMP)
 
-# pbdlib's real drawings ship beside the repository in shared/ (not in the package)
-PBDLIB := $(wildcard ../shared/data/pbdlib/reach_target.npy)
+# pbdlib's real drawings ship with the repository (examples/pbdlib, MIT licence)
+PBDLIB := examples/pbdlib/reach_target.npy
 
 demo: $(STAMP)  ## the main job: the paper's evaluation (section V) -> report/report.md
-	$(BIN)/imitrec paper -o report --physics --ablation $(if $(PBDLIB),--pbdlib $(PBDLIB))
+	$(BIN)/imitrec paper -o report --physics --ablation --pbdlib $(PBDLIB)
 
 example: $(STAMP)  ## the shipped example, explained
 	$(BIN)/imitrec reproduce examples/place_cup_on_coaster.json examples/scene.json --explain
@@ -24,13 +24,7 @@ example: $(STAMP)  ## the shipped example, explained
 test: $(STAMP)
 	$(BIN)/pytest
 
-DOCS_STAMP := $(VENV)/.installed-docs
-
-$(DOCS_STAMP): $(STAMP)
-	$(BIN)/pip install --quiet -e '.[docs]'
-	touch $(DOCS_STAMP)
-
-docs: $(DOCS_STAMP)  ## the documentation site, built strictly (broken links and references fail) -> site/
+docs: $(STAMP)  ## the documentation site, built strictly (broken links and references fail) -> site/
 	$(BIN)/mkdocs build --strict --clean
 
 lint: $(STAMP)

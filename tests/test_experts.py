@@ -300,3 +300,21 @@ def test_bad_expert_files_name_the_file_and_the_place(tmp_path, text, where):
 def test_a_missing_expert_file(tmp_path):
     with pytest.raises(InputError, match=r"nowhere\.yaml: no such file"):
         Library.default().extended(tmp_path / "nowhere.yaml")
+
+
+def test_the_shipped_experts_example_imports_its_function_beside_the_file():
+    from pathlib import Path
+
+    from imitrec.files import load_demonstrations, load_scene
+    from imitrec.method.library import Library
+    from imitrec.method.what_to_imitate import WhatToImitate
+
+    examples = Path(__file__).parents[1] / "examples"
+    library = Library.default().extended(examples / "experts" / "near_the_robot.yaml")
+    assert "my-lab" in [e.name for e in library.experts]
+    demos = load_demonstrations(examples / "place_cup_on_coaster.json")
+    method = WhatToImitate(library=library).fit(demos)
+    lab = method.expert_names_.index("my-lab")
+    assert method.rating_matrix_[:, lab].any()  # the function ran and recommended something
+    decision = method.reproduce(load_scene(examples / "scene.json"))
+    assert "my-lab" in decision.candidates[0].experts

@@ -22,8 +22,9 @@ from imitrec.evaluation.leave_one_out import leave_one_out, start_scene
 from imitrec.evaluation.trials import subset
 
 HERE = Path(__file__).resolve()
-#: shared/ beside the repository's parent (the workspace), or beside the clone (CI).
+#: the copy shipped in examples/pbdlib; else shared/ beside the workspace or the clone.
 CANDIDATES = [
+    HERE.parents[1] / "examples/pbdlib/reach_target.npy",
     HERE.parents[2] / "shared/data/pbdlib/reach_target.npy",
     HERE.parents[1].parent / "shared/data/pbdlib/reach_target.npy",
 ]

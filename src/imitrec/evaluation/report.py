@@ -537,7 +537,7 @@ def write_report(
             if physics
             else []
         )
-        + ([f"--pbdlib {Path(pbdlib).name}"] if pbdlib is not None else [])
+        + ([f"--pbdlib {_as_given(pbdlib)}"] if pbdlib is not None else [])
         + (["--ablation"] if ablation else [])
         + ([f"--task-trials {task_trials}"] if task_names and task_trials != 100 else [])
         + (
@@ -680,6 +680,15 @@ def write_report(
 
 PBDLIB_METHODS = ("paper", "robust", "tpgmm", "nearest")
 PBDLIB_TOLERANCE = 4.0  # the drawing's units; its positions span about +-50
+
+
+def _as_given(path: str | Path) -> str:
+    """``path`` as a command can be copied and run: relative to the working directory if inside."""
+    path = Path(path)
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 def pbdlib_section(path: str | Path, demos) -> tuple[list[str], dict]:

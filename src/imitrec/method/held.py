@@ -181,8 +181,8 @@ class DemonstratedGrasp:
         Largest distance of a demonstration's mean grasp position from ``mean``.
     tolerance : float
         How far a scene's grasp may stray beyond ``radius`` and still be the same
-        grasp: twice :attr:`HeldDetection.tolerance_length` (6 cm by default), far
-        above marker noise (three times the simulator's heavy noise is 1.6 cm).
+        grasp: twice :attr:`HeldDetection.tolerance_length` (6 cm by default), above
+        marker noise (the simulator's grasps stray up to 4.2 cm with three times its noise).
     """
 
     gripper: str

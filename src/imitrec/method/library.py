@@ -8,6 +8,7 @@ a default replaces it.  ``replace_defaults: true`` drops the defaults altogether
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -37,9 +38,17 @@ class Library:
         raise KeyError(name)
 
     def extended(self, path: str | Path) -> Library:
-        """This library with the templates and experts of the file at ``path``."""
+        """This library with the templates and experts of the file at ``path``.
+
+        A condition ``module:function`` is imported from the Python path, to which the
+        file's own directory is added first (so a module beside the file is found, in
+        worker processes too).
+        """
         source = str(path)
         data = read_document(path)
+        beside = str(Path(path).resolve().parent)
+        if beside not in sys.path:
+            sys.path.insert(0, beside)
         if not isinstance(data, dict):
             raise InputError(source, "", "expected a mapping with 'templates' and/or 'experts'")
         unknown = set(data) - {"templates", "experts", "replace_defaults"}
