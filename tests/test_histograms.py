@@ -12,6 +12,9 @@ from imitrec.method.histograms import (
     conditional_entropy,
     log_likelihood,
     same_bin_matrix,
+    smoothed_weights,
+    unseen_as_outcomes,
+    weighted_entropy,
 )
 
 Q = Quantisation(bin_length=0.02, bin_angle=10.0)
@@ -152,3 +155,25 @@ def test_log_likelihood_is_minus_the_sum_of_entropies():
     assert log_likelihood(h) == pytest.approx(-(0.5 + np.log(2)))
     assert np.exp(log_likelihood(h)) == pytest.approx(np.prod(np.exp(-h)))
     np.testing.assert_allclose(log_likelihood(np.array([[1.0, 2.0], [0.0, 0.5]])), [-3.0, -0.5])
+
+
+def test_unseen_as_outcomes_puts_every_feature_on_every_demonstration():
+    """Feature 0 is seen in 2 of 6 demonstrations, which disagree; feature 1 in all 6,
+    ending in 3 bins of 2.  Over the seen ones alone the sparse feature looks more
+    certain (ln 2 < ln 3); with the unseen ends counted as ends of their own it is the
+    less certain one, and feature 1 keeps its entropy."""
+    nan = np.nan
+    end_bins = np.array([[0, 0], [1, 0], [nan, 1], [nan, 1], [nan, 2], [nan, 2]], dtype=float)
+    valid = ~np.isnan(end_bins)
+    same = same_bin_matrix(end_bins)
+    members = valid.copy()  # the fallback: the whole end distribution
+    plain = weighted_entropy(smoothed_weights(members, valid, 0.0), same)
+    np.testing.assert_allclose(plain, [np.log(2), np.log(3)])
+    support, fair_same = unseen_as_outcomes(valid, same)
+    assert support.all()
+    fair = weighted_entropy(smoothed_weights(support, support, 0.0), fair_same)
+    np.testing.assert_allclose(fair, [np.log(6), np.log(3)])
+    assert fair[0] > fair[1] and plain[0] < plain[1]
+    # unseen ends are unlike each other and unlike every seen end
+    assert not fair_same[2, 3, 0] and fair_same[2, 2, 0] and not fair_same[0, 2, 0]
+    np.testing.assert_array_equal(fair_same[:, :, 1], same[:, :, 1])

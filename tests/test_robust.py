@@ -14,6 +14,7 @@ and shown *not* doing it when switched off -- so that every test can fail:
 * ``regression`` -- an end that depends on the start is followed, not averaged;
 * ``trajectory_smoothing`` -- the teacher's jitter gone from the trajectory, the goal,
   the start and every choice unchanged;
+* ``fair_support`` -- a plate seen in two of five demonstrations no longer wins by that;
 
 then the two presets (``robust`` all on, ``paper`` all off) and robust against paper
 on the paper's four scenarios.
@@ -39,7 +40,7 @@ from factories import (
 )
 from scipy.spatial.transform import Rotation
 
-from imitrec.evaluation.trials import evaluate
+from imitrec.evaluation.trials import evaluate, subset
 from imitrec.method.denoising import denoise
 from imitrec.method.held import GraspPrior, HeldDetection, grasp_prior
 from imitrec.method.histograms import (
@@ -69,6 +70,7 @@ OPTIONS = {
     "regression": (False, True),
     "round_objects": (False, True),
     "tilt": (False, True),
+    "fair_support": (False, True),
 }
 
 
@@ -528,6 +530,39 @@ def test_grasp_prior_statistics_of_constructed_grasps():
     # no scatter within a demonstration: one observation is exact and wins
     observed = compose(GRASP, pose_from_xyz_yaw([0.0, 0.0, 0.002]))
     np.testing.assert_allclose(prior.fuse(observed)[:3], observed[:3], atol=1e-9)
+
+
+# ---------------------------------------------------------------- fair support
+
+
+def test_fair_support_takes_the_saucer_not_the_plate_seen_in_two_demonstrations():
+    """The bias of issue 12, built: five demonstrations of the mug on the saucer, a plate
+    lying at random in two of them.  Relations to the plate rest on two demonstrations,
+    so their entropies are at most ln 2: without the fix robust takes the plate as the
+    reference in every scene that has one; with it, the saucer in every one."""
+    scenario = get_scenario("mug_on_saucer")
+    pool = scenario.demonstration_pool(np.random.default_rng(0))
+    seen = [i for i, d in enumerate(pool.demonstrations) if np.isfinite(d.poses["plate"]).any()]
+    unseen = [i for i in range(len(pool.demonstrations)) if i not in seen]
+    demos = subset(pool, seen[:2] + unseen[:3])
+    cases = [scenario.test_case(np.random.default_rng([5, t])) for t in range(40)]
+    cases = [case for case in cases if "plate" in case.scene.poses][:12]
+    assert len(cases) == 12
+    for fair, plate_picks, successes in ((False, 12, 0), (True, 0, 12)):
+        method = RobustWhatToImitate(fair_support=fair).fit(demos)
+        decisions = [method.reproduce(case.scene) for case in cases]
+        assert sum(d.binding.get("X") == "plate" for d in decisions) == plate_picks, fair
+        assert sum(scenario.success(c, d.goal) for c, d in zip(cases, decisions)) == successes
+
+
+def test_fair_support_changes_nothing_where_every_demonstration_sees_every_feature():
+    scenario = get_scenario("place_on_coaster")
+    pool = scenario.demonstration_pool(np.random.default_rng(0))
+    a = RobustWhatToImitate(fair_support=False).fit(pool)
+    b = RobustWhatToImitate(fair_support=True).fit(pool)
+    for t in range(5):
+        scene = scenario.test_case(np.random.default_rng([3, t])).scene
+        np.testing.assert_array_equal(a.score(scene)["entropy"], b.score(scene)["entropy"])
 
 
 # -------------------------------------------------------------------- presets

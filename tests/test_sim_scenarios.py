@@ -21,6 +21,8 @@ EXTRA = [
     "pour_into_bowl",
     "tilted_insertion",
 ]
+#: Scenarios whose objects vary between demonstrations (tests in test_sim_varying.py).
+VARYING = ["mug_on_saucer"]
 TEMPLATES = {
     "gripper_relative_to_X",
     "gripper_and_held_relative_to_X",
@@ -185,7 +187,7 @@ GOALS = {
 
 
 def test_registry_holds_every_scenario_in_order():
-    assert list(SCENARIOS) == PAPER + EXTRA
+    assert list(SCENARIOS) == PAPER + EXTRA + VARYING
     for name, scenario in SCENARIOS.items():
         assert get_scenario(name) is scenario and scenario.name == name
 

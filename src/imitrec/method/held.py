@@ -93,6 +93,34 @@ class HeldDetection:
             out[gripper] = best
         return out
 
+    def held_in_each(self, demos: DemonstrationSet, gripper: str) -> list[str | None]:
+        """Per demonstration, the object ``gripper`` holds in it (``None``: nothing).
+
+        The test of :meth:`detect` applied to each demonstration alone: the object
+        stays within the tolerances in the gripper frame and travels at least
+        :attr:`min_travel` in that demonstration; among several, the smallest mean
+        position deviation.  Tells a different object held from one demonstration to
+        the next (:mod:`imitrec.method.property_roles`).
+        """
+        objects = [n for n, e in demos.entities.items() if e.kind == "object"]
+        out: list[str | None] = []
+        for demo in demos.demonstrations:
+            hand = demo.poses.get(gripper)
+            best, best_deviation = None, np.inf
+            for obj in objects:
+                track = demo.poses.get(obj)
+                if track is None or hand is None:
+                    continue
+                length, angle = self.deviation(track, hand)
+                if not (length <= self.tolerance_length and angle <= self.tolerance_angle):
+                    continue
+                seen = track[~pose_is_missing(track)]
+                travel = float(np.linalg.norm(seen[-1, :3] - seen[0, :3]))
+                if travel >= self.min_travel and length < best_deviation:
+                    best, best_deviation = obj, length
+            out.append(best)
+        return out
+
 
 @dataclass(frozen=True)
 class GraspPrior:

@@ -228,6 +228,41 @@ def smoothed_weights(members: np.ndarray, valid: np.ndarray, smoothing: float) -
     return (members + smoothing * prior) / np.where(denominator > 0, denominator, 1.0)
 
 
+def unseen_as_outcomes(valid: np.ndarray, same: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every demonstration as evidence: one not seen counts as an outcome of its own.
+
+    The entropy of Eq. (7) estimated from ``n`` demonstrations is at most ``ln n``, so
+    a feature of an entity that is missing from some demonstrations (a plate in two
+    of five) looks more certain than one seen in all of them, by its support alone.
+    This estimator puts every feature on the same ``D`` demonstrations: one in which
+    the feature has no value (at its start or end) is taken to end in a bin of its
+    own, unlike every other -- the least committal guess about where it would have
+    ended, and the limit of a Dirichlet-process prior with a vague base measure, under
+    which an unseen outcome almost surely falls in a new bin.  So a missing
+    demonstration weighs exactly like one that disagrees with all the others; a
+    feature seen in every demonstration is unchanged.
+
+    Parameters
+    ----------
+    valid : ndarray of bool, shape (D, F)
+        Demonstrations with both a start and an end value.
+    same : ndarray of bool, shape (D, D, F)
+        From :func:`same_bin_matrix`.
+
+    Returns
+    -------
+    support : ndarray of bool, shape (D, F)
+        Every demonstration (the ``valid`` argument of :func:`smoothed_weights`
+        and the members of the fallback of :func:`conditional_column`).
+    same : ndarray of bool, shape (D, D, F)
+        ``same`` with each unseen end in a bin of its own (its own diagonal entry).
+    """
+    valid = np.asarray(valid, dtype=bool)
+    d = valid.shape[0]
+    own = np.eye(d, dtype=bool)[:, :, None] & ~valid[:, None, :]
+    return np.ones_like(valid), same | own
+
+
 def log_likelihood(entropies: np.ndarray, axis: int = -1) -> np.ndarray:
     """``ln p = ln prod_i exp(-H_i) = -sum_i H_i``, Eq. (8)."""
     return -np.sum(entropies, axis=axis)

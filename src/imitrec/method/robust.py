@@ -29,6 +29,11 @@ defaults.  What each one fixes (measured in the README and the report):
   the robot's axes (or the gripper's heading) (:mod:`imitrec.method.round_objects`).
 * ``tilt=True`` -- the features see roll and pitch as well as yaw, so that pouring
   and an upright carry differ.
+* ``fair_support=True`` -- an entropy from 2 demonstrations is at most ln 2, one from 5
+  reaches ln 5: a relation to an object missing from some demonstrations (a plate in a
+  third of them) looked more certain by its support alone; a demonstration that did
+  not see a feature now counts as an end of its own
+  (:func:`~imitrec.method.histograms.unseen_as_outcomes`).
 * ``grasp_prior=True`` -- the grasp seen in the new scene is a single noisy marker
   observation; it is fused with the demonstrations' grasps by precision.
 * ``trajectory_smoothing=0.15`` -- the reproduced trajectory replayed the
@@ -66,6 +71,7 @@ class RobustWhatToImitate(WhatToImitate):
         trajectory_smoothing: float = 0.15,
         round_objects: bool = True,
         tilt: bool = True,
+        fair_support: bool = True,
     ):
         super().__init__(
             alpha=alpha,
@@ -84,4 +90,5 @@ class RobustWhatToImitate(WhatToImitate):
             trajectory_smoothing=trajectory_smoothing,
             round_objects=round_objects,
             tilt=tilt,
+            fair_support=fair_support,
         )

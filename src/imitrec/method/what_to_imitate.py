@@ -37,6 +37,7 @@ from .histograms import (
     conditional_entropy,
     same_bin_matrix,
     smoothed_weights,
+    unseen_as_outcomes,
     weighted_entropy,
 )
 from .library import Library
@@ -127,6 +128,12 @@ class WhatToImitate(Estimator):
         demonstration's jitter; it is filtered with a Gaussian of this many seconds,
         its start and its goal kept exactly (:func:`~imitrec.method.reproduction.smooth_track`).
         The goal, and so every success rate, does not depend on it.
+    fair_support : bool
+        Improvement, off in the paper: every feature's entropy rests on all ``D``
+        demonstrations -- one where the feature was not seen counts as an end of its
+        own (:func:`~imitrec.method.histograms.unseen_as_outcomes`) -- so that a
+        relation to an object missing from some demonstrations cannot look certain by
+        its small support alone (an entropy from 2 demonstrations is at most ln 2).
 
     Attributes
     ----------
@@ -164,6 +171,7 @@ class WhatToImitate(Estimator):
         trajectory_smoothing: float = 0.0,
         round_objects: bool = False,
         tilt: bool = False,
+        fair_support: bool = False,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
@@ -181,6 +189,7 @@ class WhatToImitate(Estimator):
         self.trajectory_smoothing = trajectory_smoothing
         self.round_objects = round_objects
         self.tilt = tilt
+        self.fair_support = fair_support
 
     # ------------------------------------------------------------------ fit
 
@@ -273,6 +282,9 @@ class WhatToImitate(Estimator):
         self.start_bins_ = self.quantisation_.bins(self.start_values_, self.kinds_)
         self.end_bins_ = self.quantisation_.bins(self.end_values_, self.kinds_)
         self.same_end_ = same_bin_matrix(self.end_bins_)
+        self.support_, self.same_support_ = self.valid_, self.same_end_
+        if self.fair_support:
+            self.support_, self.same_support_ = unseen_as_outcomes(self.valid_, self.same_end_)
         self.spread_ = start_spread(
             self.start_values_, self.kinds_, self.quantisation_.widths(self.kinds_)
         )
@@ -371,10 +383,12 @@ class WhatToImitate(Estimator):
         """
         query_bins = self.quantisation_.bins(query_values, self.kinds_)
         members, fallback = conditional_column(self.start_bins_, self.end_bins_, query_bins)
-        if self.smoothing > 0:
-            weights = smoothed_weights(members, self.valid_, self.smoothing)
+        if self.fair_support:  # the fallback is the end distribution over every demonstration
+            members = np.where(fallback[..., None, :], self.support_, members)
+        if self.smoothing > 0 or self.fair_support:
+            weights = smoothed_weights(members, self.support_, self.smoothing)
             entropy = np.where(
-                self.valid_.any(axis=0), weighted_entropy(weights, self.same_end_), np.nan
+                self.valid_.any(axis=0), weighted_entropy(weights, self.same_support_), np.nan
             )
             return entropy, fallback
         return conditional_entropy(members, self.same_end_), fallback

@@ -214,12 +214,24 @@ class Scenario(ABC):
     def _kinds(self) -> dict[str, str]:
         return {name: entity.kind for name, entity in self.entities.items()}
 
+    @property
+    def scene_entities(self) -> dict[str, Entity]:
+        """Objects a new scene may hold that no demonstration declares.
+
+        A scene that holds one declares it in its own ``entities`` (a new instance,
+        such as a red cup never seen before).  None by default.
+        """
+        return {}
+
     def perceive(self, state: WorldState, rng: np.random.Generator) -> Scene:
         """The scene the robot observes in ``state`` (every pose with noise)."""
-        names = [name for name in self.entities if name in state.poses]
+        extra = {n: e for n, e in self.scene_entities.items() if n in state.poses}
+        names = [name for name in self.entities if name in state.poses] + list(extra)
         tracks = {name: state.poses[name][None, :] for name in names}
-        observed = observe(tracks, self._kinds(), self.noise, rng)
-        return Scene(self.frame, {name: track[0] for name, track in observed.items()})
+        kinds = self._kinds() | {n: e.kind for n, e in extra.items()}
+        observed = observe(tracks, kinds, self.noise, rng)
+        poses = {name: track[0] for name, track in observed.items()}
+        return Scene(self.frame, poses, entities=extra)
 
     def demonstrate(
         self, rng: np.random.Generator, index: int
