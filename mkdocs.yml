@@ -51,6 +51,7 @@ nav:
   - Results: results.md
   - "Beyond the paper: robust": robust.md
   - Whole tasks: whole-tasks.md
+  - Objects as they are: objects.md
   - Baselines: baselines.md
   - From your robot: recordings.md
   - From datasets: datasets.md
