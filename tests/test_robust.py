@@ -71,6 +71,7 @@ OPTIONS = {
     "round_objects": (False, True),
     "tilt": (False, True),
     "fair_support": (False, True),
+    "property_roles": (False, True),
 }
 
 
@@ -552,7 +553,10 @@ def test_fair_support_takes_the_saucer_not_the_plate_seen_in_two_demonstrations(
         method = RobustWhatToImitate(fair_support=fair).fit(demos)
         decisions = [method.reproduce(case.scene) for case in cases]
         assert sum(d.binding.get("X") == "plate" for d in decisions) == plate_picks, fair
-        assert sum(scenario.success(c, d.goal) for c, d in zip(cases, decisions)) == successes
+        assert (
+            sum(scenario.success(c, d.goal) for c, d in zip(cases, decisions, strict=True))
+            == successes
+        )
 
 
 def test_fair_support_changes_nothing_where_every_demonstration_sees_every_feature():

@@ -22,7 +22,7 @@ EXTRA = [
     "tilted_insertion",
 ]
 #: Scenarios whose objects vary between demonstrations (tests in test_sim_varying.py).
-VARYING = ["mug_on_saucer"]
+VARYING = ["mug_on_saucer", "new_red_cup", "sort_red_block"]
 TEMPLATES = {
     "gripper_relative_to_X",
     "gripper_and_held_relative_to_X",

@@ -8,10 +8,10 @@ import pytest
 from imitrec.poses import compose
 from imitrec.sim import get_scenario
 from imitrec.sim.scenario import gripper_holding_at
-from imitrec.sim.varying import SAUCER
 from imitrec.sim.tabletop import CUP
+from imitrec.sim.varying import SAUCER
 
-VARYING = ["mug_on_saucer"]
+VARYING = ["mug_on_saucer", "new_red_cup", "sort_red_block"]
 
 
 @pytest.mark.parametrize("name", VARYING)
@@ -46,7 +46,7 @@ def test_mug_on_saucer_success_rule():
         saucer, grasp = case.truth.poses["saucer"], case.truth.grasp
         top = SAUCER.top_z(saucer) + CUP.height / 2
 
-        def mug_at(dx, dz=0.0, plate=False):
+        def mug_at(dx, dz=0.0, plate=False, case=case, saucer=saucer, top=top, grasp=grasp):
             target = [saucer[0] + dx, saucer[1], top + dz]
             if plate:
                 plate_pose = case.truth.poses["plate"]

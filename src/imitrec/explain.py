@@ -14,6 +14,31 @@ def _pose_text(pose: np.ndarray) -> str:
     return f"({x:+.3f}, {y:+.3f}, {z:+.3f}) m, yaw {np.degrees(yaw_of(pose[3:])):+.1f}°"
 
 
+def role_sentences(estimator, decision) -> list[str]:
+    """One sentence per role of the decision: which object it took, and why (name or rule)."""
+    rules = getattr(estimator, "rules_", {}) or {}
+    demos = getattr(estimator, "demonstrations_", None)
+    count = len(demos.demonstrations) if demos is not None else 0
+    out = []
+    for role, name in decision.binding.items():
+        if role == "gripper":
+            continue
+        rule = decision.rules.get(role)
+        if rule is not None:
+            words = rules[rule].sentence() if rule in rules else rule
+            out.append(
+                f"Role {role} took {name} by rule ({rule}): {words}, the rule that picks "
+                f"exactly one object in each of the {count} demonstrations."
+            )
+        elif role == "held":
+            out.append(
+                f"Role held took {name} by name: the object held throughout the demonstrations."
+            )
+        else:
+            out.append(f"Role {role} took {name} by name: the object the demonstrations used.")
+    return out
+
+
 def explain_decision(estimator, decision, scene, console: Console | None = None) -> None:
     """Print the rating matrix, the ranked candidates and the decision.
 
@@ -78,6 +103,8 @@ def explain_decision(estimator, decision, scene, console: Console | None = None)
             f"  goal: {how} the goals of {len(sources)} agreeing demonstrations "
             f"({', '.join(sources)})"
         )
+    for sentence in role_sentences(estimator, decision):
+        console.print(f"  {sentence}")
     for name, pose in decision.goal.items():
         console.print(f"  goal of {name}: {_pose_text(pose)}")
     console.print(f"  trajectory: {len(decision.times)} samples over {decision.times[-1]:.2f} s")

@@ -32,10 +32,15 @@ class CandidateScore:
     dimensions: int
     features: list[FeatureScore]
     experts: list[str] = field(default_factory=list)
+    #: Roles bound by a rule over properties -> the rule (``color=red``); the binding
+    #: names the object the rule took in the scene.
+    rules: dict[str, str] = field(default_factory=dict)
 
     def label(self) -> str:
         free = ", ".join(
-            f"{k}={v}" for k, v in self.binding.items() if k not in ("gripper", "held")
+            f"{k}={v}" + (f" [{self.rules[k]}]" if k in self.rules else "")
+            for k, v in self.binding.items()
+            if k not in ("gripper", "held")
         )
         return f"{self.template}({free})" if free else self.template
 
@@ -51,7 +56,7 @@ class CandidateScore:
                 for f in self.features
             ],
             "experts": list(self.experts),
-        }
+        } | ({"rules": dict(self.rules)} if self.rules else {})
 
 
 class LazyCandidates(Sequence):
@@ -143,6 +148,10 @@ class Decision:
     goal_sources : list of str
         The demonstrations whose mapped goals make the goal (``[demonstration]``
         in the paper; every agreeing one in ``robust``).  Not in the decision file.
+    rules : dict of str to str
+        Roles bound by a rule over properties (``robust``) -> the rule
+        (``color=red``); ``binding`` names the object it took in the scene.
+        In the decision file as ``"rules"`` when not empty.
     goal_penalty : float or None
         ``robust``'s goal regression: the ridge penalty chosen (``lambda / N``),
         ``inf`` when the goals were simply averaged, None when not regressed.
@@ -159,6 +168,7 @@ class Decision:
     candidates: Sequence[CandidateScore]
     goal_sources: list[str] = field(default_factory=list)
     goal_penalty: float | None = None
+    rules: dict[str, str] = field(default_factory=dict)
 
     @property
     def chosen(self) -> CandidateScore:
@@ -185,6 +195,7 @@ class Decision:
             "method": self.method,
             "template": self.template,
             "binding": dict(self.binding),
+            **({"rules": dict(self.rules)} if self.rules else {}),
             "score": float(self.score),
             "demonstration": self.demonstration,
             "goal": {name: pose_to_dict(pose) for name, pose in self.goal.items()},

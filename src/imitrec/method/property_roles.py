@@ -106,9 +106,7 @@ def learn_rules(
         first (in property then value order), then the conjunctions needed.
     """
     excluded, reserved = set(excluded), set(reserved) | set(demos.entities)
-    objects = {
-        n: e for n, e in demos.entities.items() if e.kind == "object" and n not in excluded
-    }
+    objects = {n: e for n, e in demos.entities.items() if e.kind == "object" and n not in excluded}
     properties = {n: e.properties for n, e in objects.items()}
     present = [[n for n in objects if _present(d, n)] for d in demos.demonstrations]
     conditions = _conditions(objects)

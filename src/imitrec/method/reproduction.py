@@ -23,6 +23,8 @@ converts its poses once rather than at every step.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..poses import (
@@ -55,8 +57,12 @@ def start_spread(start: np.ndarray, kinds: np.ndarray, floor: np.ndarray) -> np.
     -------
     ndarray, shape (L,)
     """
-    start = np.asarray(start, dtype=float)
-    kinds = np.asarray(kinds)
+    with warnings.catch_warnings():  # a feature no demonstration saw: NaN, floored below
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return _start_spread(np.asarray(start, dtype=float), np.asarray(kinds), floor)
+
+
+def _start_spread(start: np.ndarray, kinds: np.ndarray, floor: np.ndarray) -> np.ndarray:
     centred = start - np.nanmean(start, axis=0)
     angle = kinds == ANGLE
     if angle.any():

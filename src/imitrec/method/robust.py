@@ -34,6 +34,10 @@ defaults.  What each one fixes (measured in the README and the report):
   third of them) looked more certain by its support alone; a demonstration that did
   not see a feature now counts as an end of its own
   (:func:`~imitrec.method.histograms.unseen_as_outcomes`).
+* ``property_roles=True`` -- a different red block in each demonstration, or a red cup
+  never demonstrated in the new scene: no binding by name explains them; roles may
+  also be bound by a rule over the declared properties ("the object whose color is
+  red"), learnt from the demonstrations (:mod:`imitrec.method.property_roles`).
 * ``grasp_prior=True`` -- the grasp seen in the new scene is a single noisy marker
   observation; it is fused with the demonstrations' grasps by precision.
 * ``trajectory_smoothing=0.15`` -- the reproduced trajectory replayed the
@@ -72,6 +76,7 @@ class RobustWhatToImitate(WhatToImitate):
         round_objects: bool = True,
         tilt: bool = True,
         fair_support: bool = True,
+        property_roles: bool = True,
     ):
         super().__init__(
             alpha=alpha,
@@ -91,4 +96,5 @@ class RobustWhatToImitate(WhatToImitate):
             round_objects=round_objects,
             tilt=tilt,
             fair_support=fair_support,
+            property_roles=property_roles,
         )

@@ -10,6 +10,8 @@ and the reproduction from the nearest demonstration (Eq. 12).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..errors import InputError
@@ -41,6 +43,7 @@ from .histograms import (
     weighted_entropy,
 )
 from .library import Library
+from .property_roles import held_rule, learn_rules, resolve, with_rule_entities
 from .regression import regress_goal
 from .reproduction import (
     demonstration_distances,
@@ -134,6 +137,15 @@ class WhatToImitate(Estimator):
         own (:func:`~imitrec.method.histograms.unseen_as_outcomes`) -- so that a
         relation to an object missing from some demonstrations cannot look certain by
         its small support alone (an entropy from 2 demonstrations is at most ln 2).
+    property_roles : bool
+        Improvement, off in the paper: roles may also be bound by a rule over the
+        declared properties ("the object whose color is red") learnt from the
+        demonstrations -- one that picks exactly one present object in each of them
+        (:mod:`imitrec.method.property_roles`) -- competing with the bindings by
+        name in model selection; the held role too when the gripper holds a
+        different object from one demonstration to the next.  In a new scene a rule
+        takes the one object it picks, declared by the demonstrations or by the
+        scene itself.
 
     Attributes
     ----------
@@ -172,6 +184,7 @@ class WhatToImitate(Estimator):
         round_objects: bool = False,
         tilt: bool = False,
         fair_support: bool = False,
+        property_roles: bool = False,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
@@ -190,6 +203,7 @@ class WhatToImitate(Estimator):
         self.round_objects = round_objects
         self.tilt = tilt
         self.fair_support = fair_support
+        self.property_roles = property_roles
 
     # ------------------------------------------------------------------ fit
 
@@ -207,6 +221,13 @@ class WhatToImitate(Estimator):
         self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
         detection = self.held_detection or HeldDetection()
         self.held_ = detection.detect(demos)
+        self.declared_entities_ = dict(demos.entities)
+        self.rules_, self.rule_objects_, self.held_objects_ = {}, {}, set()
+        if self.property_roles:
+            demos = self._bind_by_properties(demos, detection)
+            self.demonstrations_ = demos
+            self.entity_names_ = demos.entity_names
+            self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
         self.grasps_ = (
             [] if demos.has_openings else demonstrated_grasps(demos, self.held_, detection)
         )
@@ -226,6 +247,8 @@ class WhatToImitate(Estimator):
         candidates: list[Candidate] = []
         for template in library.templates:
             candidates += instantiate(template, end_effectors, objects, self.held_, demos.frame)
+        if self.rules_:
+            candidates = [c for c in candidates if self._distinct_objects(c)]
         if self.drop_unobserved_yaw:
             candidates = without_unobserved_yaw(candidates, demos)
         if self.tilt:
@@ -248,6 +271,58 @@ class WhatToImitate(Estimator):
         self._fit_features()
         return self
 
+    def _bind_by_properties(self, demos: DemonstrationSet, detection) -> DemonstrationSet:
+        """``demos`` with a rule entity for every rule learnt (``property_roles``)."""
+        rules = []
+        for gripper, entity in demos.entities.items():
+            if entity.kind != "end_effector":
+                continue
+            each = detection.held_in_each(demos, gripper)
+            others = {h for g, h in self.held_.items() if g != gripper and h is not None}
+            rule = held_rule(demos, each, others)
+            if rule is not None and all(rule.name != r.name for r, _ in rules):
+                rules.append((rule, each))
+                self.held_[gripper] = rule.name
+                self.held_objects_ |= set(each)
+            elif self.held_[gripper] is not None:
+                self.held_objects_.add(self.held_[gripper])
+        rules += learn_rules(demos, self.held_objects_, {r.name for r, _ in rules})
+        self.rules_ = {rule.name: rule for rule, _ in rules}
+        self.rule_objects_ = {rule.name: chosen for rule, chosen in rules}
+        return with_rule_entities(demos, rules)
+
+    def _distinct_objects(self, candidate: Candidate) -> bool:
+        """A candidate's roles take distinct objects in every demonstration, and a free
+        role never an object held in some demonstration."""
+        n = len(self.demonstrations_.demonstrations)
+        taken = []
+        for role, name in candidate.binding.items():
+            if role in ("gripper", "robot"):
+                continue
+            if role != "held" and name in self.held_objects_:
+                return False
+            taken.append(self.rule_objects_.get(name, [name] * n))
+        return all(len({t[d] for t in taken}) == len(taken) for d in range(n))
+
+    def resolve_rules(self, scene: Scene) -> dict[str, str | None]:
+        """Rule entity -> the object of ``scene`` it takes (None: it picks none or several).
+
+        Held rules first; the free roles' rules never take a held object.
+        """
+        if not self.rules_:
+            return {}
+        entities = self.declared_entities_ | dict(scene.entities)
+        held_rules = {h for h in self.held_.values() if h in self.rules_}
+        out: dict[str, str | None] = {}
+        for name in held_rules:
+            out[name] = resolve(self.rules_[name], scene.poses, entities)
+        taken = {h for h in self.held_.values() if h is not None and h not in self.rules_}
+        taken |= {v for v in out.values() if v is not None}
+        for name, rule in self.rules_.items():
+            if name not in out:
+                out[name] = resolve(rule, scene.poses, entities, taken)
+        return out
+
     def _fit_features(self) -> None:
         demos = self.demonstrations_
         features = sorted({f for c in self.candidates_ for f in c.features})
@@ -269,7 +344,13 @@ class WhatToImitate(Estimator):
         self.bin_length_ = self.bin_length
         if self.bin_scale:  # None or 0: the fixed bins of the paper
             length = self.kinds_ == LENGTH
-            with np.errstate(invalid="ignore"):
+            # a rule entity repeats the objects it picks: their spread is counted once
+            length &= np.array(
+                [f.entity not in self.rules_ and f.reference not in self.rules_ for f in features],
+                dtype=bool,
+            )
+            with warnings.catch_warnings():  # a feature no demonstration saw has no spread
+                warnings.simplefilter("ignore", RuntimeWarning)
                 pooled = np.concatenate([self.start_values_, self.end_values_])[:, length]
                 spread = np.nanstd(pooled, axis=0)
             # features that never vary (a table height) say nothing about the scale
@@ -304,6 +385,11 @@ class WhatToImitate(Estimator):
             for name in candidate.entities:
                 self.entity_mask_[c, self.entity_index_[name]] = True
         self.order_ = np.arange(len(self.candidates_))
+        self.rule_candidates_ = [  # candidates with a rule entity and another object role
+            (c, [n for r, n in candidate.binding.items() if r not in ("gripper", "robot")])
+            for c, candidate in enumerate(self.candidates_)
+            if any(n in self.rules_ for n in candidate.binding.values())
+        ]
         self.n_demonstrations_ = len(demos.demonstrations)
         self.demo_names_ = [d.name for d in demos.demonstrations]
         if self.context_weight > 0:
@@ -317,7 +403,9 @@ class WhatToImitate(Estimator):
     def _fit_context(self) -> None:
         """Context features: every other object's pose relative to each candidate frame."""
         demos = self.demonstrations_
-        objects = [n for n, e in demos.entities.items() if e.kind == "object"]
+        objects = [
+            n for n, e in demos.entities.items() if e.kind == "object" and n not in self.rules_
+        ]
         object_index = {o: i for i, o in enumerate(objects)}
         frames = sorted({f for c in self.candidates_ for f in c.frames})
         frame_index = {f: i for i, f in enumerate(frames)}
@@ -403,6 +491,9 @@ class WhatToImitate(Estimator):
         instantiate -- and ``ranking`` (C,), best first.
         """
         poses = self.check_scene(scene)
+        resolved = self.resolve_rules(scene)
+        for name, obj in resolved.items():
+            poses[self.entity_index_[name]] = scene.poses[obj] if obj is not None else np.nan
         present = ~pose_is_missing(poses)
         properties = {n: dict(e.properties) for n, e in scene.entities.items()}
         query = self.table_.values(poses, properties=properties or None)
@@ -414,6 +505,10 @@ class WhatToImitate(Estimator):
             & query_ok.all(axis=1)
             & ~np.isnan(per_candidate).any(axis=1)
         )
+        for c, names in self.rule_candidates_:  # two roles may not take one object
+            objects = [resolved.get(n, n) for n in names]
+            if len(set(objects)) < len(objects):
+                valid[c] = False
         log_likelihood = np.where(valid, -per_candidate.sum(axis=1), np.nan)
         beta = model_selection_score(
             log_likelihood, self.dimensions_, self.n_demonstrations_, self.alpha
@@ -434,6 +529,7 @@ class WhatToImitate(Estimator):
             "log_likelihood": log_likelihood,
             "beta": beta,
             "ranking": order,
+            "resolved": resolved,
         }
 
     def reproduce(self, scene: Scene) -> Decision:
@@ -449,7 +545,7 @@ class WhatToImitate(Estimator):
         order = scored["ranking"]
         if len(order) == 0:
             needed = sorted({e for c in self.candidates_ for e in c.entities} - set(scene.poses))
-            needed = [n for n in needed if n != self.demonstrations_.frame]
+            needed = [n for n in needed if n != self.demonstrations_.frame and n not in self.rules_]
             raise InputError(
                 scene.source,
                 ".".join(p for p in (scene.where, "poses") if p),
@@ -474,10 +570,12 @@ class WhatToImitate(Estimator):
         out = []
         for c in scored["ranking"].tolist():
             candidate = self.candidates_[c]
+            binding, rules = self.binding_in_scene(candidate, scored)
             out.append(
                 CandidateScore(
                     template=candidate.template.name,
-                    binding={k: v for k, v in candidate.binding.items() if k != "robot"},
+                    binding=binding,
+                    rules=rules,
                     score=beta[c],
                     log_likelihood=log_likelihood[c],
                     dimensions=dimensions[c],
@@ -486,6 +584,19 @@ class WhatToImitate(Estimator):
                 )
             )
         return out
+
+    def binding_in_scene(self, candidate: Candidate, scored) -> tuple[dict, dict]:
+        """The candidate's roles -> the scene's objects, and the roles bound by rule -> rule."""
+        resolved = scored.get("resolved") or {}
+        binding, rules = {}, {}
+        for role, name in candidate.binding.items():
+            if role == "robot":
+                continue
+            if name in self.rules_:
+                rules[role] = name
+                name = resolved.get(name) or name
+            binding[role] = name
+        return binding, rules
 
     def nearest(self, c: int, scored) -> tuple[int, np.ndarray]:
         """Eq. (12): index of the nearest demonstration for candidate ``c``, and all distances."""
@@ -614,8 +725,9 @@ class WhatToImitate(Estimator):
             if not uses_held and held_goal is not None:
                 held_goal = gripper_goal @ grasp
         goal = {gripper_name: pose_from_matrix(gripper_goal)}
+        held_object = (scored.get("resolved") or {}).get(held_name) or held_name
         if held_goal is not None:
-            goal[held_name] = pose_from_matrix(held_goal)
+            goal[held_object] = pose_from_matrix(held_goal)
         demo_track = self.tracks_[gripper_name][k]
         times = demo.times[seen_samples(demo_track)]
 
@@ -632,14 +744,16 @@ class WhatToImitate(Estimator):
             )
             out = {gripper_name: pose_from_matrix(track)}
             if held_goal is not None:
-                out[held_name] = pose_from_matrix(track @ grasp)
+                out[held_object] = pose_from_matrix(track @ grasp)
             return out
 
         candidates = LazyCandidates(lambda: self.candidate_scores(scored))
+        binding, rules = self.binding_in_scene(candidate, scored)
         return Decision(
             method=self.name,
             template=candidate.template.name,
-            binding={k_: v for k_, v in candidate.binding.items() if k_ != "robot"},
+            binding=binding,
+            rules=rules,
             score=float(scored["beta"][c]),
             demonstration=demo.name,
             goal=goal,

@@ -120,7 +120,7 @@ def scene_bodies(scenario, truth) -> tuple[tuple[BodySpec, ...], str | None]:
     """The free bodies of ``truth`` (objects present, in the scenario's order) and the held one."""
     bodies = tuple(
         body_spec(name, entity.properties)
-        for name, entity in scenario.entities.items()
+        for name, entity in (scenario.entities | scenario.scene_entities).items()
         if entity.kind == "object" and name in truth.poses
     )
     return bodies, truth.held

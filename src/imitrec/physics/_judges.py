@@ -20,9 +20,13 @@ align_with_box         yes       the cup on the table, its centre within 3 cm of
                                  the spot 15 cm along the settled box's x axis
 place_in_robot_frame   no        a hand-over: the cup, still held, within 3 cm of
                                  the drop-off point
+mug_on_saucer          yes       the mug's centre within the saucer's radius (7 cm),
+                                 its bottom within 3 mm of the saucer's top
+sort_red_block         yes       the held block at rest on the bin's floor (its bottom
+                                 within 3 mm), within 4 cm of the bin's centre
 reach_red_cup,         --        the gripper ends within the scenario's tolerances
-distractors                      (3 cm) of the pre-grasp pose above the red cup's
-                                 true start, and the red cup is untouched: moved
+distractors,                     (3 cm) of the pre-grasp pose above the red cup's
+new_red_cup                      true start (the new one), and it is untouched: moved
                                  less than 1 cm, still upright
 pour_into_bowl         no        the cup, still held, meets the scenario's rule
                                  (tilt, its direction, the mouth over the bowl) on
@@ -49,8 +53,9 @@ from ..sim.place import AlignWithBox, PlaceInRobotFrame, PlaceOnCoaster
 from ..sim.reach import ReachRedCup
 from ..sim.scenario import GRIPPER
 from ..sim.table_setting import SetTable
-from ..sim.tabletop import COASTER, CUP, horizontal_distance, tilt_deg
+from ..sim.tabletop import BLOCK, COASTER, CUP, horizontal_distance, tilt_deg
 from ..sim.tilt import PourIntoBowl, TiltedInsertion
+from ..sim.varying import BIN, SAUCER, MugOnSaucer, SortRedBlock
 from ._execute import Outcome
 
 MAX_TILT = 20.0  # degrees
@@ -90,6 +95,30 @@ def cup_on_coaster(scenario, truth, outcome: Outcome) -> bool:
     )
 
 
+def mug_on_saucer(scenario, truth, outcome: Outcome) -> bool:
+    """The held mug rests upright on the saucer (within the saucer's radius)."""
+    mug = _standing_cup(outcome, truth.held)
+    if mug is None:
+        return False
+    saucer = outcome.settled["saucer"]
+    return (
+        horizontal_distance(mug, saucer) <= SAUCER.radius
+        and abs(CUP.bottom_z(mug) - SAUCER.top_z(saucer)) <= ON_SUPPORT
+    )
+
+
+def block_in_bin(scenario, truth, outcome: Outcome) -> bool:
+    """The held block rests on the bin's floor, within the tolerance of its centre."""
+    block = outcome.settled[truth.held]
+    if not outcome.at_rest(truth.held):
+        return False
+    floor = outcome.settled["bin"]
+    return (
+        horizontal_distance(block, floor) <= scenario.horizontal_tolerance
+        and abs(BLOCK.bottom_z(block) - BIN.top_z(floor)) <= ON_SUPPORT
+    )
+
+
 def _on_table(cup: np.ndarray, outcome: Outcome) -> bool:
     return abs(CUP.bottom_z(cup) - outcome.table_z) <= ON_TABLE
 
@@ -121,7 +150,7 @@ def cup_handed_over(scenario, truth, outcome: Outcome) -> bool:
 
 def gripper_at_target(scenario, truth, outcome: Outcome) -> bool:
     """The gripper at the pre-grasp pose above the target, the target undisturbed."""
-    target = scenario.target
+    target = scenario.target_in(truth)
     start, end = outcome.start[target], outcome.settled[target]
     moved = np.linalg.norm(end[:3] - start[:3])
     if moved >= UNTOUCHED or not upright(end) or not outcome.at_rest(target):
@@ -152,6 +181,8 @@ JUDGES: dict[type, Judge] = {
     PourIntoBowl: Judge(cup_pours_into_bowl, release=False),
     TiltedInsertion: Judge(peg_in_hole, release=False),
     PlaceOnCoaster: Judge(cup_on_coaster),
+    MugOnSaucer: Judge(mug_on_saucer),
+    SortRedBlock: Judge(block_in_bin),
     SetTable: Judge(cup_beside_plate),
     AlignWithBox: Judge(cup_by_box),
     PlaceInRobotFrame: Judge(cup_handed_over, release=False),

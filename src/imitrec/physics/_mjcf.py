@@ -36,6 +36,7 @@ import numpy as np
 
 from ..sim.tabletop import BLOCK, BOX, COASTER, CUP, FORK, PLATE, TABLE_X, TABLE_Y, Shape
 from ..sim.tilt import BOWL, HOLDER, PEG
+from ..sim.varying import BIN, SAUCER
 
 SHAPES: dict[str, Shape] = {
     "coaster": COASTER,
@@ -47,6 +48,8 @@ SHAPES: dict[str, Shape] = {
     "bowl": BOWL,  # a solid cylinder: the bowl's hollow is not modelled
     "peg": PEG,
     "holder": HOLDER,  # a solid box: the slanted hole is not modelled
+    "saucer": SAUCER,
+    "bin": BIN,
 }
 """Shape of an object by its ``category`` property (sizes of :mod:`imitrec.sim.tabletop`)."""
 
@@ -60,6 +63,8 @@ MASSES: dict[str, float] = {
     "bowl": 0.40,  # a ceramic bowl
     "peg": 0.03,  # a wooden dowel
     "holder": 0.50,  # a wooden block
+    "saucer": 0.15,  # ceramic, 7 cm radius
+    "bin": 0.40,  # a shallow bin, its floor modelled as a slab
 }
 """Mass (kg) of an object by its ``category`` property."""
 

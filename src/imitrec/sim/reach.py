@@ -125,6 +125,10 @@ class ReachRedCup(Scenario):
     def _clearance(self, a: str, b: str) -> float:
         return self.cup_spacing - 2 * CUP.radius
 
+    def target_in(self, truth: WorldState) -> str:
+        """The object reached for in ``truth`` (:attr:`target`)."""
+        return self.target
+
     def objects_for_demonstration(
         self, rng: np.random.Generator, index: int, table_z: float
     ) -> dict[str, np.ndarray]:

@@ -4,7 +4,7 @@ The four of the paper's section V come first (``place_on_coaster``,
 ``reach_red_cup``, ``set_table``, ``set_table_no_fork``), then the project's own
 (``place_in_robot_frame``, ``align_with_box``, ``distractors``, ``heavy_noise``,
 ``pour_into_bowl``, ``tilted_insertion``), then those whose objects vary
-(``mug_on_saucer``: :mod:`~imitrec.sim.varying`).
+(``mug_on_saucer``, ``new_red_cup``, ``sort_red_block``: :mod:`~imitrec.sim.varying`).
 The whole tasks (:mod:`.tasks`, recordings with grasps and releases) are in
 :data:`TASK_SCENARIOS`; :func:`get_scenario` finds both kinds.
 """
@@ -19,7 +19,7 @@ from .table_setting import SetTable, SetTableNoFork
 from .task_scenario import TaskScenario
 from .tasks import HandOver, PickAndPlace, SetTableTask, StackBlocks
 from .tilt import PourIntoBowl, TiltedInsertion
-from .varying import MugOnSaucer
+from .varying import MugOnSaucer, NewRedCup, SortRedBlock
 
 SCENARIOS: dict[str, Scenario] = {
     scenario.name: scenario
@@ -40,6 +40,8 @@ SCENARIOS: dict[str, Scenario] = {
         PourIntoBowl(),
         TiltedInsertion(),
         MugOnSaucer(),
+        NewRedCup(),
+        SortRedBlock(),
     )
 }
 """Every built-in single-motion scenario by name, in the order above."""

@@ -2,7 +2,7 @@
 
 ``mug_on_saucer`` (objects that come and go)
     Entities ``gripper``, ``mug`` (held; radius 4 cm, height 10 cm, ``color=white``,
-    ``category=mug``), ``saucer`` (radius 7 cm, 1 cm thick, ``category=saucer``) and
+    ``category=cup``), ``saucer`` (radius 7 cm, 1 cm thick, ``category=saucer``) and
     ``plate`` (radius 12 cm, 2 cm, ``category=plate``).  Goal: the mug centred on the
     saucer, its bottom on the saucer's top.  The plate plays no part: it lies on the
     table (anywhere, yaw ±180°, 2 cm from the saucer) in each demonstration with
@@ -21,17 +21,17 @@
     gripper 12 cm above the new red cup's centre (3 cm horizontally and vertically).
     Oracle ``gripper_relative_to_X`` with ``X`` the rule ``color=red``.
 ``sort_red_block`` (sorting by colour)
-    Entities ``gripper``, a ``bin`` (18 x 12 cm, 8 cm high, ``category=bin``) and
+    Entities ``gripper``, a shallow ``bin`` (18 x 12 cm, its floor 2 cm high, ``category=bin``) and
     twelve 4 cm blocks, ``red_block_1`` ... ``red_block_6`` (``color=red``) and two
     each of green, blue and yellow (``green_block_1`` ...), all ``category=block``.
     Demonstration ``i`` holds ``red_block_j`` with ``j = i mod 6 + 1`` (a different red
     block from one demonstration to the next) and shows two blocks of each of the other
     colours lying around it, together with the bin (``x in [0.55, 0.75]``,
     ``y in [-0.20, 0.20]``, yaw ±30°); the other red blocks are not in it.  Goal: the
-    held block 2 cm above the bin's floor, at its centre.  Test: the gripper holds one
+    held block 1 cm above the bin's floor, at its centre.  Test: the gripper holds one
     of the six red blocks drawn at random, the others of other colours and the bin lie
     anywhere (yaw ±180°).  Success: the block's true final centre within 4 cm
-    horizontally of the bin's centre and within 2 cm vertically of 2 cm above the
+    horizontally of the bin's centre and within 2 cm vertically of 1 cm above the
     floor.  Oracle ``gripper_and_held_relative_to_X`` with ``held`` the rule
     ``color=red`` and ``X = bin``.
 """
@@ -47,7 +47,6 @@ from ..scene import Entity
 from .place import HeldPlacement, _place_one
 from .reach import ReachRedCup, scatter
 from .scenario import GRIPPER, WorldState, entities_from, gripper_holding_at
-from .teacher import carried
 from .tabletop import (
     BLOCK,
     CUP,
@@ -58,13 +57,14 @@ from .tabletop import (
     fits,
     horizontal_distance,
     resting_pose,
-    sample_until,
     sample_table_height,
+    sample_until,
     tilt_deg,
 )
+from .teacher import carried
 
 SAUCER = Shape(height=0.01, radius=0.07)
-BIN = Shape(height=0.08, length=0.18, width=0.12)
+BIN = Shape(height=0.02, length=0.18, width=0.12)  # a shallow bin: its floor, as a slab
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -96,7 +96,7 @@ class MugOnSaucer(HeldPlacement):
         return entities_from(
             [
                 (GRIPPER, "end_effector", {}),
-                ("mug", "object", {"color": "white", "category": "mug"}),
+                ("mug", "object", {"color": "white", "category": "cup"}),
                 ("saucer", "object", {"category": "saucer"}),
                 ("plate", "object", {"category": "plate"}),
             ]
@@ -154,8 +154,11 @@ class NewRedCup(ReachRedCup):
         names = [self.new_target] + [n for n in self.entities if n not in (GRIPPER, self.target)]
         return scatter(rng, table_z, [(n, CUP, self.cups_test) for n in names], self._clearance)
 
+    def target_in(self, truth: WorldState) -> str:
+        return self.new_target if self.new_target in truth.poses else self.target
+
     def judge(self, truth: WorldState, final: dict[str, np.ndarray]) -> bool:
-        target = self.new_target if self.new_target in truth.poses else self.target
+        target = self.target_in(truth)
         gripper, cup = final[GRIPPER], truth.poses[target]
         return (
             horizontal_distance(gripper, cup) <= self.horizontal_tolerance
@@ -186,7 +189,7 @@ class SortRedBlock(HeldPlacement):
     bin_test: Region = Region(yaw=(-180.0, 180.0))
     blocks_region: Region = Region(yaw=(-180.0, 180.0))
     clearance: float = 0.02  # m between footprints
-    drop_height: float = 0.02  # m, the block's bottom above the bin's floor
+    drop_height: float = 0.01  # m, the block's bottom above the bin's floor
     horizontal_tolerance: float = 0.04  # m
 
     held: ClassVar[str | None] = None  # a different block each time: see _holding
@@ -230,7 +233,7 @@ class SortRedBlock(HeldPlacement):
         raise NotImplementedError
 
     def _drop_point(self, bin_pose: np.ndarray) -> np.ndarray:
-        floor = bin_pose[2] - BIN.height / 2
+        floor = BIN.top_z(bin_pose)
         return np.array([bin_pose[0], bin_pose[1], floor + self.drop_height + BLOCK.height / 2])
 
     def intended_goal(self, state: WorldState, rng: np.random.Generator) -> np.ndarray:
