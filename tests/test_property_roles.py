@@ -144,14 +144,20 @@ def test_a_different_red_block_each_time_is_learnt_by_rule_and_found_in_a_new_sc
 
 
 def test_a_binding_by_name_wins_over_the_same_object_by_rule():
-    """Where the rule and the name take one object, scores tie and the name wins: the
-    scenarios whose objects never vary decide exactly as without the option."""
+    """Where a rule takes the same object in every demonstration it only stands in for the
+    name when that object is absent: scenarios whose objects never vary decide exactly as
+    without the option, with the same candidates."""
     scenario = get_scenario("reach_red_cup")
     pool = scenario.demonstration_pool(np.random.default_rng(0))
     demos = subset(pool, range(5))
     a = RobustWhatToImitate(property_roles=False).fit(demos)
     b = RobustWhatToImitate(property_roles=True).fit(demos)
-    assert set(b.rules_) >= {"color=red", "color=green", "color=blue"}
+    # each cup is the same object in every demonstration: its rule is an alias, no entity
+    assert b.rules_ == {} and {o: r.name for o, r in b.aliases_.items()} == {
+        "red_cup": "color=red",
+        "green_cup": "color=green",
+        "blue_cup": "color=blue",
+    }
     for t in range(8):
         scene = scenario.test_case(np.random.default_rng([4, t])).scene
         x, y = a.reproduce(scene), b.reproduce(scene)
@@ -161,7 +167,7 @@ def test_a_binding_by_name_wins_over_the_same_object_by_rule():
             y.score,
             y.demonstration,
         )
-        assert not y.rules
+        assert not y.rules and len(x.candidates) == len(y.candidates)
         np.testing.assert_array_equal(x.goal["gripper"], y.goal["gripper"])
 
 

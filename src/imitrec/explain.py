@@ -16,7 +16,8 @@ def _pose_text(pose: np.ndarray) -> str:
 
 def role_sentences(estimator, decision) -> list[str]:
     """One sentence per role of the decision: which object it took, and why (name or rule)."""
-    rules = getattr(estimator, "rules_", {}) or {}
+    rules = dict(getattr(estimator, "rules_", {}) or {})
+    rules |= {r.name: r for r in (getattr(estimator, "aliases_", {}) or {}).values()}
     demos = getattr(estimator, "demonstrations_", None)
     count = len(demos.demonstrations) if demos is not None else 0
     out = []

@@ -223,6 +223,7 @@ class WhatToImitate(Estimator):
         self.held_ = detection.detect(demos)
         self.declared_entities_ = dict(demos.entities)
         self.rules_, self.rule_objects_, self.held_objects_ = {}, {}, set()
+        self.aliases_ = {}
         if self.property_roles:
             demos = self._bind_by_properties(demos, detection)
             self.demonstrations_ = demos
@@ -286,7 +287,11 @@ class WhatToImitate(Estimator):
                 self.held_objects_ |= set(each)
             elif self.held_[gripper] is not None:
                 self.held_objects_.add(self.held_[gripper])
-        rules += learn_rules(demos, self.held_objects_, {r.name for r, _ in rules})
+        for rule, chosen in learn_rules(demos, self.held_objects_, {r.name for r, _ in rules}):
+            if len(set(chosen)) > 1:
+                rules.append((rule, chosen))
+            else:  # the same object every time: the rule describes it, standing in when absent
+                self.aliases_.setdefault(chosen[0], rule)
         self.rules_ = {rule.name: rule for rule, _ in rules}
         self.rule_objects_ = {rule.name: chosen for rule, chosen in rules}
         return with_rule_entities(demos, rules)
@@ -307,9 +312,11 @@ class WhatToImitate(Estimator):
     def resolve_rules(self, scene: Scene) -> dict[str, str | None]:
         """Rule entity -> the object of ``scene`` it takes (None: it picks none or several).
 
-        Held rules first; the free roles' rules never take a held object.
+        Held rules first; the free roles' rules never take a held object.  An object
+        the demonstrations always used that is absent from ``scene`` is looked for by
+        its alias, the simplest rule that picked it in every demonstration.
         """
-        if not self.rules_:
+        if not self.rules_ and not self.aliases_:
             return {}
         entities = self.declared_entities_ | dict(scene.entities)
         held_rules = {h for h in self.held_.values() if h in self.rules_}
@@ -321,6 +328,11 @@ class WhatToImitate(Estimator):
         for name, rule in self.rules_.items():
             if name not in out:
                 out[name] = resolve(rule, scene.poses, entities, taken)
+        for name, rule in self.aliases_.items():
+            if name not in scene.poses:
+                found = resolve(rule, scene.poses, entities, taken)
+                if found is not None:
+                    out[name] = found
         return out
 
     def _fit_features(self) -> None:
@@ -388,7 +400,7 @@ class WhatToImitate(Estimator):
         self.rule_candidates_ = [  # candidates with a rule entity and another object role
             (c, [n for r, n in candidate.binding.items() if r not in ("gripper", "robot")])
             for c, candidate in enumerate(self.candidates_)
-            if any(n in self.rules_ for n in candidate.binding.values())
+            if any(n in self.rules_ or n in self.aliases_ for n in candidate.binding.values())
         ]
         self.n_demonstrations_ = len(demos.demonstrations)
         self.demo_names_ = [d.name for d in demos.demonstrations]
@@ -595,6 +607,9 @@ class WhatToImitate(Estimator):
             if name in self.rules_:
                 rules[role] = name
                 name = resolved.get(name) or name
+            elif name in self.aliases_ and resolved.get(name) is not None:
+                rules[role] = self.aliases_[name].name
+                name = resolved[name]
             binding[role] = name
         return binding, rules
 
