@@ -389,8 +389,9 @@ def test_bad_input_exits_2_with_one_line_naming_the_file_and_place(
     ("option", "value", "message"),
     [
         ("--alpha", "nan", r"--alpha: must be a finite number"),
-        ("--bin-length", "0", r"--bin-length: must be a positive number"),
-        ("--bin-angle", "400", r"--bin-angle: must be at most 360 degrees"),
+        ("--alpha", "-1", r"--alpha: must be at least 0 and at most 1000, got -1"),
+        ("--bin-length", "0", r"--bin-length: must be at least 1e-06"),
+        ("--bin-angle", "400", r"--bin-angle: must be .*at most 360 degrees"),
         ("--method", "magic", r"--method: unknown method 'magic'"),
     ],
 )

@@ -235,7 +235,7 @@ BAD_FILES = [
     ),
     (
         "experts: [{name: e, rules: [{when: [sometimes]}]}]\n",
-        r"experts\[0\]: unknown condition 'sometimes'",
+        r"experts\[0\]\.rules\[0\]\.when\[0\]: unknown condition 'sometimes'",
     ),
     (
         "experts: [{name: e, rules: [{templates: [nope], when: [held_object]}]}]\n",
@@ -243,35 +243,35 @@ BAD_FILES = [
     ),
     (
         "experts: [{name: e, rules: [held_object]}]\n",
-        r"experts\[0\]: rules\[0\]: expected a mapping",
+        r"experts\[0\]\.rules\[0\]: expected a mapping",
     ),
     (
         "experts: [{name: e, rules: [{when: held_object}]}]\n",
-        r"experts\[0\]: rules\[0\]\.when: expected a list",
+        r"experts\[0\]\.rules\[0\]\.when: expected a list",
     ),
     (
         "experts: [{name: e, rules: [{templates: gripper_relative_to_X}]}]\n",
-        r"experts\[0\]: rules\[0\]\.templates: expected",
+        r"experts\[0\]\.rules\[0\]\.templates: expected",
     ),
     (
         "experts: [{name: e, rules: [{when: ['no_such_module_for_imitrec:f']}]}]\n",
-        r"experts\[0\]: cannot import relevance function",
+        r"experts\[0\]\.rules\[0\]\.when\[0\]: cannot import relevance function",
     ),
     (
         "experts: [{name: e, rules: [{when: [{held_object: {}}]}]}]\n",
-        r"experts\[0\]: condition 'held_object' takes no options",
+        r"experts\[0\]\.rules\[0\]\.when\[0\]: condition 'held_object' takes no options",
     ),
     (
         "experts: [{name: e, rules: [{when: [{features_change: {sigma: 1}}]}]}]\n",
-        r"experts\[0\]: condition 'features_change': .*sigma",
+        r"experts\[0\]\.rules\[0\]\.when\[0\]: condition 'features_change': .*sigma",
     ),
     (
         "experts: [{name: e, rules: [{when: [{features_change: {sigma_length: .nan}}]}]}]\n",
-        r"experts\[0\]: sigma_length must be a finite number",
+        r"experts\[0\]\.rules\[0\]\.when\[0\]: sigma_length must be a finite number",
     ),
     (
         "experts: [{name: e, rules: [{when: [{gripper_moves: {sigma_length: -1}}]}]}]\n",
-        r"experts\[0\]: sigma_length must not be negative",
+        r"experts\[0\]\.rules\[0\]\.when\[0\]: sigma_length must not be negative",
     ),
     (
         "experts: [{name: e, rules: []}]\n",

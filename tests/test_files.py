@@ -79,11 +79,21 @@ def test_tiny_document_values():
     np.testing.assert_array_equal(stacked[:, 0], [[0, 0, 0, 0, 0, 0, 1]] * 2)  # the frame
 
 
-def test_quaternions_are_normalised_on_reading():
+def test_quaternions_unit_to_rounding_are_normalised_on_reading():
     doc = tiny_document()
-    doc["demonstrations"][0]["samples"][0]["poses"]["cup"]["orientation"] = [0.0, 0.0, 0.0, 2.0]
+    # written to three decimals: the norm is 0.99985, within the tolerance
+    doc["demonstrations"][0]["samples"][0]["poses"]["cup"]["orientation"] = [0, 0, 0.707, 0.707]
     demos = demonstrations_from_dict(doc, "tiny.json")
-    np.testing.assert_allclose(demos.demonstrations[0].pose_at("cup", 0)[3:], [0, 0, 0, 1])
+    q = demos.demonstrations[0].pose_at("cup", 0)[3:]
+    np.testing.assert_allclose(q, [0, 0, np.sqrt(0.5), np.sqrt(0.5)])
+
+
+@pytest.mark.parametrize("q", [[0, 0, 0, 2.0], [0, 0, 0.5, 0.5], [0, 0, 0, 0.998], [1e300] * 4])
+def test_quaternions_far_from_unit_are_rejected(q):
+    doc = tiny_document()
+    doc["demonstrations"][0]["samples"][0]["poses"]["cup"]["orientation"] = q
+    with pytest.raises(InputError, match=r"samples\[0\].poses.cup.orientation: not a unit q"):
+        demonstrations_from_dict(doc, "tiny.json")
 
 
 def test_an_entity_missing_from_a_sample_is_nan():

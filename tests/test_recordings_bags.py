@@ -449,7 +449,8 @@ def test_bad_ranges_and_options(tmp_path, capsys, scenario):
     code, _, err = run(capsys, "import-bag", bag, "-m", map_file, "-o", out, "--split", ranges)
     assert code == 2 and err.startswith(f"imitrec: {ranges}: [0]: range 'x'")
     code, _, err = run(capsys, "import-bag", bag, "-m", map_file, "-o", out, "--rate", "0")
-    assert code == 2 and err == "imitrec: --rate: must be positive (got 0)\n"
+    assert code == 2 and err.startswith("imitrec: --rate: must be more than 0 ")
+    assert len(err.splitlines()) == 1
     code, _, err = run(capsys, "import-bag", bag, "-m", map_file, "-o", tmp_path / "no" / "d.json")
     assert code == 2 and "no directory" in err
     # one bag, no split: one demonstration is not a demonstrations file

@@ -13,6 +13,7 @@ import sys
 import typer
 
 from .errors import InputError
+from .options import harden
 
 app = typer.Typer(
     name="imitrec",
@@ -118,19 +119,129 @@ def _prose(text: str | None) -> str | None:
     return _escape("\n\n".join(paragraphs))
 
 
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM (or SIGINT) received: unwinds like Ctrl-C, so that every ``finally`` runs
+    (temporary files removed, worker processes ended) before the exit."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+_RECEIVED: list[int] = []  # the signals received (typer turns the interruption into exit 130)
+
+
+def _interrupt(signum: int, frame) -> None:
+    import signal
+
+    _RECEIVED.append(int(signum))
+    # a second signal while unwinding must not interrupt the clean-up
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    raise Interrupted(signum)
+
+
+def _usage_line(error) -> str:
+    """A click usage error as one line, ending with the command's ``--help``."""
+    from .errors import one_line
+
+    context = getattr(error, "ctx", None)
+    command = context.command_path if context is not None else "imitrec"
+    message = " ".join(error.format_message().split())
+    where = command.partition(" ")[2] or "usage"
+    param = getattr(error, "param", None)
+    if param is not None and type(error).__name__ == "BadParameter":
+        options = [name for name in getattr(param, "opts", ()) if name.startswith("--")]
+        if options:  # the option's own value: ``imitrec: --alpha: must be ...``
+            where, message = options[0], " ".join(str(error.message).split())
+    return one_line(f"imitrec: {where}: {message} (see {command} --help)")
+
+
+def _stdout_failed(error: OSError) -> int:
+    """A write to standard output failed (a full disk, a closed pipe): one line, exit 2."""
+    import os
+
+    try:  # later writes (and the interpreter's last flush) go nowhere
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+    if isinstance(error, BrokenPipeError):  # the reader left (``| head``): not an error
+        return 141
+    print(f"imitrec: <stdout>: cannot write ({error.strerror or error})", file=sys.stderr)
+    return 2
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point; returns the exit status."""
+    """Console entry point; returns the exit status.
+
+    Bad input and usage errors print one line on stderr and return 2; SIGINT and SIGTERM
+    unwind (temporary files removed, worker processes ended) and return 130 and 143.
+    """
+    import signal
+    import threading
+
+    from typer._click import exceptions as click
+
+    _register()
+    handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            handlers[signum] = signal.signal(signum, _interrupt)
     try:
-        command().main(args=argv, prog_name="imitrec", standalone_mode=True)
-    except InputError as error:
-        print(f"imitrec: {error}", file=sys.stderr)
-        return 2
-    except SystemExit as done:  # click's own exits: --help, usage errors (2), typer.Exit
-        code = done.code
-        return code if isinstance(code, int) else (0 if code is None else 1)
-    except KeyboardInterrupt:
-        return 130
-    return 0
+        try:
+            code = harden(command()).main(args=argv, prog_name="imitrec", standalone_mode=False)
+            sys.stdout.flush()
+        except InputError as error:
+            print(f"imitrec: {error}", file=sys.stderr)
+            return 2
+        except click.NoArgsIsHelpError as error:
+            print(error.format_message())
+            return 0
+        except click.ClickException as error:  # usage errors: a bad option, a missing argument
+            print(_usage_line(error), file=sys.stderr)
+            return error.exit_code
+        except KeyboardInterrupt:
+            return 128 + (_RECEIVED[-1] if _RECEIVED else signal.SIGINT)
+        except typer.Abort:
+            return 1
+        except SystemExit as done:
+            code = done.code
+            return code if isinstance(code, int) else (0 if code is None else 1)
+        except OSError as error:
+            if error.filename is None and _stdout_broken():
+                return _stdout_failed(error)
+            raise
+        if _RECEIVED:
+            return 128 + _RECEIVED[-1]
+        return code if isinstance(code, int) else 0
+    except OSError as error:  # the last flush of standard output
+        if error.filename is None:
+            return _stdout_failed(error)
+        raise
+    finally:
+        stop_workers()
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
+
+
+def _stdout_broken() -> bool:
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        return True
+    return False
+
+
+def stop_workers() -> None:
+    """End the worker processes joblib keeps for reuse (loky), if any were started."""
+    executor_module = sys.modules.get("joblib.externals.loky.reusable_executor")
+    executor = getattr(executor_module, "_executor", None)
+    if executor is not None:
+        try:
+            executor.shutdown(wait=True, kill_workers=True)
+        except Exception:  # noqa: BLE001 - already broken: nothing left to end
+            pass
 
 
 if __name__ == "__main__":  # python -m imitrec.cli: run the registered app, not a copy

@@ -18,9 +18,26 @@ class InputError(ValueError):
 
     def __str__(self) -> str:
         parts = [self.source, self.where, self.what]
-        return ": ".join(p for p in parts if p)
+        return one_line(": ".join(p for p in parts if p))
 
     def relocated(self, source: str | None = None, prefix: str = "") -> InputError:
         """The same problem, attributed to ``source`` and nested below ``prefix``."""
         where = ".".join(p for p in (prefix, self.where) if p)
         return InputError(source if source is not None else self.source, where, self.what)
+
+
+def one_line(text: str) -> str:
+    """``text`` with every control character and lone surrogate escaped (``\\n``, ``\\ud800``),
+    so that it prints as one line on any terminal."""
+    if text.isprintable() and not any(0xD800 <= ord(c) < 0xE000 for c in text):
+        return text
+    out = []
+    for char in text:
+        code = ord(char)
+        if char.isprintable() and not 0xD800 <= code < 0xE000:
+            out.append(char)
+        elif char == " ":
+            out.append(char)
+        else:
+            out.append(ascii(char)[1:-1])
+    return "".join(out)

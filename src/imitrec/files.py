@@ -24,7 +24,14 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+)
 
 from .errors import InputError
 from .scene import Demonstration, DemonstrationSet, Entity, Scene
@@ -33,8 +40,23 @@ DEMONSTRATIONS_FORMAT = "imitrec/demonstrations@1"
 SCENE_FORMAT = "imitrec/scene@1"
 DECISION_FORMAT = "imitrec/decision@1"
 
+#: The largest magnitude of a position, an opening or a numeric property (the file's length
+#: unit): far beyond any workspace, small enough that squares, differences and bin indices
+#: of such numbers never overflow.
+MAX_MAGNITUDE = 1e9
+#: The largest magnitude of a time, in seconds (ROS epoch times are about 1.8e9).
+MAX_TIME = 1e12
+#: A quaternion is normalised if its norm is within this of 1 (what writing every component
+#: to three decimals or more gives); any other norm is an error, not a rotation to guess.
+UNIT_TOLERANCE = 1e-3
+
 # strict: a number, never a string or a boolean that looks like one
-Finite = Annotated[float, Field(allow_inf_nan=False, strict=True)]
+Finite = Annotated[
+    float, Field(allow_inf_nan=False, strict=True, ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)
+]
+#: A quaternion component: any finite number (its norm is checked, without overflow).
+Component = Annotated[float, Field(allow_inf_nan=False, strict=True)]
+Time = Annotated[float, Field(allow_inf_nan=False, strict=True, ge=-MAX_TIME, le=MAX_TIME)]
 
 
 class _Model(BaseModel):
@@ -51,17 +73,14 @@ class PoseModel(_Model):
     """
 
     position: Annotated[list[Finite], Field(min_length=3, max_length=3)]
-    orientation: Annotated[list[Finite], Field(min_length=4, max_length=4)] | None = None
+    orientation: Annotated[list[Component], Field(min_length=4, max_length=4)] | None = None
 
     @field_validator("orientation")
     @classmethod
     def _unit_quaternion(cls, q: list[float] | None) -> list[float] | None:
         if q is None:
             raise ValueError("orientation must be 4 numbers (or omit the key)")
-        norm = math.sqrt(sum(c * c for c in q))
-        if norm < 1e-9:
-            raise ValueError("zero quaternion")
-        return [c / norm for c in q]
+        return unit_quaternion(q)
 
     @property
     def oriented(self) -> bool:
@@ -71,22 +90,51 @@ class PoseModel(_Model):
         return np.array([*self.position, *(self.orientation or (0.0, 0.0, 0.0, 1.0))])
 
 
+def unit_quaternion(q: list[float]) -> list[float]:
+    """``q`` divided by its norm; ``ValueError`` unless the norm is 1 within
+    :data:`UNIT_TOLERANCE` (the norm is computed without overflow: ``math.hypot``)."""
+    if not all(isinstance(c, int | float) and not isinstance(c, bool) for c in q):
+        raise ValueError("expected four numbers")
+    if not all(math.isfinite(c) for c in q):
+        raise ValueError("not a finite number (NaN or infinity)")
+    norm = math.hypot(*q)
+    if norm < 1e-9:
+        raise ValueError("zero quaternion")
+    if abs(norm - 1.0) > UNIT_TOLERANCE:
+        raise ValueError(
+            f"not a unit quaternion (norm {norm:.6g}; only norms within {UNIT_TOLERANCE:g} "
+            "of 1 are normalised)"
+        )
+    return [c / norm for c in q]
+
+
+def _check_name(name: str) -> str:
+    problem = string_problem(name)
+    if problem:
+        raise ValueError(f"name {printable(name)} {problem}")
+    return name
+
+
+#: A name (of an entity, a demonstration, a frame, an action): no control characters.
+Name = Annotated[str, AfterValidator(_check_name)]
+
+
 class EntityModel(_Model):
     kind: Literal["end_effector", "object"]
-    properties: dict[str, str | bool | Finite | list[Finite]] = Field(default_factory=dict)
+    properties: dict[str, Name | bool | Finite | list[Finite]] = Field(default_factory=dict)
 
 
-NonNegative = Annotated[float, Field(allow_inf_nan=False, strict=True, ge=0)]
+NonNegative = Annotated[float, Field(allow_inf_nan=False, strict=True, ge=0, le=MAX_MAGNITUDE)]
 
 
 class SampleModel(_Model):
-    time: Finite
+    time: Time
     poses: dict[str, PoseModel] = Field(default_factory=dict)
     opening: dict[str, NonNegative] = Field(default_factory=dict)
 
 
 class DemonstrationModel(_Model):
-    name: str = Field(min_length=1)
+    name: Name = Field(min_length=1)
     static: dict[str, PoseModel] = Field(default_factory=dict)
     samples: list[SampleModel] = Field(min_length=2)
 
@@ -101,15 +149,15 @@ class DemonstrationModel(_Model):
 
 class DemonstrationsModel(_Model):
     format: Literal["imitrec/demonstrations@1"]
-    action: str = ""
-    frame: str = Field(min_length=1)
+    action: Name = ""
+    frame: Name = Field(min_length=1)
     entities: dict[str, EntityModel]
     demonstrations: list[DemonstrationModel] = Field(min_length=1)
 
 
 class SceneModel(_Model):
     format: Literal["imitrec/scene@1"]
-    frame: str = Field(min_length=1)
+    frame: Name = Field(min_length=1)
     entities: dict[str, EntityModel] = Field(default_factory=dict)
     poses: dict[str, PoseModel]
     opening: dict[str, NonNegative] = Field(default_factory=dict)
@@ -144,32 +192,141 @@ def _validate(model: type[_Model], data: Any, source: str, prefix: str = ""):
         raise InputError(source, ".".join(p for p in (prefix, where) if p), what) from None
 
 
-def _parse_text(text: str, source: str, yaml_ok: bool) -> Any:
-    if yaml_ok:
-        import yaml
+#: Documents nest at most this deep (a demonstrations file nests 8 levels).
+MAX_DEPTH = 64
+#: Documents hold at most this many values, counting each YAML alias as often as it is used.
+MAX_VALUES = 20_000_000
 
-        try:
-            return yaml.safe_load(text)
-        except yaml.YAMLError as error:
-            mark = getattr(error, "problem_mark", None)
-            where = f"line {mark.line + 1} column {mark.column + 1}" if mark else ""
-            raise InputError(
-                source, where, f"broken YAML ({getattr(error, 'problem', error)})"
-            ) from None
-    try:
-        return json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as error:
-        raise InputError(
-            source, f"line {error.lineno} column {error.colno}", f"broken JSON ({error.msg})"
-        ) from None
-    except ValueError as error:
-        raise InputError(source, "", str(error)) from None
+
+def printable(text: str, limit: int = 60) -> str:
+    """``text`` quoted on one line: control characters and lone surrogates escaped, cut at
+    ``limit`` characters."""
+    shown = text if len(text) <= limit else text[:limit] + "..."
+    return ascii(shown) if string_problem(shown) else repr(shown)
+
+
+def string_problem(text: str) -> str:
+    """Why ``text`` cannot be a name (a control character, a lone surrogate), or ``""``."""
+    for char in text:
+        code = ord(char)
+        if code < 0x20 or 0x7F <= code < 0xA0 or code in (0x2028, 0x2029):
+            return f"holds a control character ({char!r})"
+        if 0xD800 <= code < 0xE000:
+            return f"holds a lone surrogate (U+{code:04X})"
+    return ""
+
+
+def _surrogate(text: str) -> str:
+    for char in text:
+        if 0xD800 <= ord(char) < 0xE000:
+            return f"holds a lone surrogate (U+{ord(char):04X}), not text"
+    return ""
+
+
+def check_tree(data: Any, source: str, prefix: str = "") -> None:
+    """Reject what no reader can handle in a parsed document, wherever it is.
+
+    Nesting deeper than :data:`MAX_DEPTH`, more than :data:`MAX_VALUES` values (YAML
+    aliases counted at every use: an alias bomb stops here, before anything expands it),
+    a recursive YAML alias, a lone surrogate in any string and a control character in
+    any key (keys name entities).  :class:`InputError` naming the place.
+    """
+    sizes: dict[int, tuple[int, int]] = {}  # id -> (values, height); (-1, 0) while open
+    path: list[Any] = []
+
+    def fail(what: str) -> None:
+        where = _where(printable(p) if isinstance(p, str) else p for p in path)
+        raise InputError(source, ".".join(p for p in (prefix, where) if p), what)
+
+    def visit(node: Any, depth: int) -> tuple[int, int]:
+        if isinstance(node, str):
+            problem = _surrogate(node)
+            if problem:
+                fail(f"a string {problem}")
+            return 1, 0
+        if isinstance(node, dict):
+            items = node.items()
+        elif isinstance(node, list | tuple):
+            items = enumerate(node)
+        else:
+            return 1, 0
+        key = id(node)
+        if key in sizes:
+            values, height = sizes[key]
+            if values < 0:
+                fail("a YAML alias refers to itself")
+            if depth + height > MAX_DEPTH:
+                fail(f"nested deeper than {MAX_DEPTH} levels")
+            return values, height
+        if depth > MAX_DEPTH:
+            fail(f"nested deeper than {MAX_DEPTH} levels")
+        sizes[key] = (-1, 0)
+        values, height = 1, 1
+        for name, child in items:
+            if isinstance(name, str):
+                problem = string_problem(name)
+                if problem:
+                    path.append(name)
+                    fail(f"the key {printable(name)} {problem}")
+            path.append(name)
+            count, below = visit(child, depth + 1)
+            path.pop()
+            values += count
+            height = max(height, below + 1)
+            if values > MAX_VALUES:
+                fail(f"more than {MAX_VALUES:,} values (YAML aliases counted at every use)")
+        sizes[key] = (values, height)
+        return values, height
+
+    visit(data, 1)
 
 
 def _reject_constant(name: str) -> float:
     # NaN and Infinity (not JSON, but Python writes them) are read as floats, so that
     # validation rejects them at their place: ``poses.cup.position[0]: ... finite number``.
     return float(name)
+
+
+def parse_json(text: str, source: str, line: int | None = None) -> Any:
+    """A JSON document (``line``: its line in a JSON Lines file), checked by
+    :func:`check_tree`; :class:`InputError` if broken."""
+    at = "" if line is None else f"line {line}"
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as error:
+        place = (
+            f"line {error.lineno} column {error.colno}"
+            if line is None
+            else (f"{at} column {error.colno}")
+        )
+        raise InputError(source, place, f"broken JSON ({error.msg})") from None
+    except RecursionError:
+        raise InputError(source, at, f"nested deeper than {MAX_DEPTH} levels") from None
+    except ValueError as error:  # e.g. an integer of more than 4,300 digits
+        raise InputError(source, at, " ".join(str(error).split())[:200]) from None
+    check_tree(data, source, at)
+    return data
+
+
+def _parse_text(text: str, source: str, yaml_ok: bool) -> Any:
+    if not yaml_ok:
+        return parse_json(text, source)
+    import yaml
+
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"line {mark.line + 1} column {mark.column + 1}" if mark else ""
+        problem = " ".join(str(getattr(error, "problem", None) or error).split())[:200]
+        raise InputError(source, where, f"broken YAML ({problem})") from None
+    except RecursionError:
+        raise InputError(source, "", f"nested deeper than {MAX_DEPTH} levels") from None
+    except (ValueError, TypeError, OverflowError) as error:  # a bad date, a huge integer
+        problem = " ".join(str(error).split())[:200]
+        raise InputError(source, "", f"broken YAML ({problem})") from None
+    check_tree(data, source)
+    return data
 
 
 def read_document(path: str | Path) -> Any:
@@ -368,15 +525,7 @@ def scene_lines(path: str | Path) -> tuple[str, Iterable[tuple[int, str]]]:
 
 def scene_from_line(line: str, source: str, number: int) -> Scene:
     """The scene on line ``number`` of the JSON Lines file ``source``."""
-    try:
-        data = json.loads(line, parse_constant=_reject_constant)
-    except json.JSONDecodeError as error:
-        raise InputError(
-            source, f"line {number} column {error.colno}", f"broken JSON ({error.msg})"
-        ) from None
-    except ValueError as error:
-        raise InputError(source, f"line {number}", str(error)) from None
-    return scene_from_dict(data, source, prefix=f"line {number}")
+    return scene_from_dict(parse_json(line, source, number), source, prefix=f"line {number}")
 
 
 # --------------------------------------------------------------------------- writing
@@ -478,21 +627,59 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
     return out
 
 
-@contextmanager
-def atomic_output(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
-    """A temporary path beside ``path`` to write to; renamed to ``path`` on success.
+def _target(path: Path) -> Path:
+    """Where writing ``path`` lands: a symlink's final target (the link itself stays)."""
+    return Path(os.path.realpath(path)) if path.is_symlink() else path
 
-    On any failure the temporary file is removed, so ``path`` is either the complete
-    new file or untouched.  The file gets the permissions the umask allows.
-    :class:`InputError` if ``path`` cannot be written (no such directory, no permission,
-    a directory).
+
+def check_output(path: str | Path) -> None:
+    """:class:`InputError` unless ``path`` can be written (by :func:`atomic_output`).
+
+    Called before any work, so that a bad ``-o`` fails at once and no input is read
+    for nothing.  A FIFO, a device or ``/dev/null`` is written through; a regular file
+    (or a new one) needs a writable folder, where a probe file is made and removed.
     """
     path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
+    target = _target(path)
+    if target.is_dir():
         raise InputError(str(path), "", "is a directory, not a file")
+    if target.exists() and not target.is_file():
+        if not os.access(target, os.W_OK):
+            raise InputError(str(path), "", "cannot write (permission denied)")
+        return
+    directory = target.parent if str(target.parent) else Path(".")
+    if not directory.is_dir():
+        raise InputError(str(path), "", f"cannot write: no directory {directory}")
     try:
-        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=directory)
+        fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".probe", dir=directory)
+    except OSError as error:
+        raise InputError(str(path), "", f"cannot write ({error.strerror})") from None
+    os.close(fd)
+    os.unlink(name)
+
+
+@contextmanager
+def atomic_output(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
+    """A path to write ``path``'s content to: a temporary file beside it, renamed to it on
+    success; or, for a FIFO, a device or ``/dev/null``, ``path`` itself (written through).
+
+    On any failure (an error, SIGINT, SIGTERM) the temporary file is removed, so ``path``
+    is either the complete new file or untouched.  A symlink stays a symlink: its target
+    is replaced.  The file gets the permissions the umask allows.  :class:`InputError` if
+    ``path`` cannot be written (no such directory, no permission, a directory, a full disk).
+    """
+    path = Path(path)
+    check_output(path)
+    target = _target(path)
+    if target.exists() and not target.is_file():  # FIFO, character or block device, socket
+        try:
+            yield target
+        except OSError as error:
+            raise InputError(str(path), "", f"cannot write ({error.strerror or error})") from None
+        return
+    directory = target.parent if str(target.parent) else Path(".")
+    try:
+        fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=directory)
     except OSError as error:
         raise InputError(str(path), "", f"cannot write ({error.strerror})") from None
     os.close(fd)
@@ -502,10 +689,77 @@ def atomic_output(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        os.replace(tmp, target)
+    except OSError as error:
+        raise InputError(str(path), "", f"cannot write ({error.strerror or error})") from None
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM wait until the block is done (main thread only)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+@contextmanager
+def atomic_directory(path: str | Path, marker: str) -> Iterator[Path]:
+    """A new folder beside ``path`` to fill; on success it is renamed to ``path``.
+
+    An older folder at ``path`` is replaced only if it is empty or holds ``marker`` (a
+    file an earlier run wrote, e.g. ``report.md``): a folder of other files is never
+    deleted.  The swap runs with SIGINT and SIGTERM held, and the new folder is removed
+    on any failure, so ``path`` is always either the old folder or the complete new
+    one, with no temporary folder left beside it.  :class:`InputError` if ``path`` is a
+    file, a foreign folder, or its parent cannot be written.
+    """
+    import shutil
+
+    path = Path(path)
+    target = _target(path)
+    if target.exists() and not target.is_dir():
+        raise InputError(str(path), "", "exists and is not a folder")
+    if target.is_dir() and any(target.iterdir()) and not (target / marker).is_file():
+        raise InputError(
+            str(path), "", f"is a folder without {marker}, not an earlier output: give a new folder"
+        )
+    parent = target.parent if str(target.parent) else Path(".")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))
+    except OSError as error:
+        raise InputError(str(path), "", f"cannot write ({error.strerror or error})") from None
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
+        yield tmp
+        with _signals_held():
+            old = None
+            if target.exists():
+                old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=parent))
+                os.rename(target, old / target.name)
+            os.rename(tmp, target)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+    except OSError as error:
+        raise InputError(str(path), "", f"cannot write ({error.strerror or error})") from None
+    finally:
+        if tmp.exists():
+            with _signals_held():
+                shutil.rmtree(tmp, ignore_errors=True)
 
 
 def write_atomic(path: str | Path, text: str) -> None:

@@ -28,11 +28,9 @@ def _warn(quiet: bool):
 
 
 def _check_output(output: Path) -> None:
-    parent = output.parent if str(output.parent) else Path(".")
-    if output.is_dir():
-        raise InputError(str(output), "", "is a directory; give a file name with -o")
-    if not parent.is_dir():
-        raise InputError(str(output), "", f"cannot write: no directory {parent}")
+    from ..files import check_output
+
+    check_output(output)
 
 
 def _positive(name: str, value: float, zero_ok: bool = False) -> None:

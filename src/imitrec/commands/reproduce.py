@@ -59,12 +59,20 @@ def reproduce(
     import json
 
     from ..explain import explain_result
-    from ..files import is_scene_stream, iter_scenes, load_demonstrations, write_atomic
+    from ..files import (
+        check_output,
+        is_scene_stream,
+        iter_scenes,
+        load_demonstrations,
+        write_atomic,
+    )
 
     if jobs < 1:
         raise InputError("--jobs", "", f"must be at least 1, got {jobs}")
     if step < 1:
         raise InputError("--step", "", f"must be at least 1, got {step}")
+    if output is not None:
+        check_output(output)  # before any input is read
     demonstrations = load_demonstrations(demos)
     estimator = fit_estimator(demonstrations, method, alpha, bin_length, bin_angle, experts)
     check_step(estimator, step)

@@ -535,7 +535,7 @@ def show(
 
     For demonstrations with openings (a whole task), one panel per step of the plan."""
     from ..errors import InputError
-    from ..files import iter_scenes, load_demonstrations
+    from ..files import check_output, iter_scenes, load_demonstrations
 
     if scene_index < 0:
         raise InputError("--scene-index", "", f"must be at least 0, got {scene_index}")

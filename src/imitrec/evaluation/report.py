@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import save_figure, write_atomic
+from ..files import atomic_directory, save_figure, write_atomic
 from .trials import Evaluation, Spec, evaluate_many
 
 PAPER_SCENARIOS = ("place_on_coaster", "reach_red_cup", "set_table", "set_table_no_fork")
@@ -452,7 +452,22 @@ def how_to_read(chosen: list, by_scenario: dict[str, list[Evaluation]], physics:
     return lines
 
 
-def write_report(
+def write_report(output: str | Path, *args, **kwargs) -> Path:
+    """Run the evaluation and write ``output/report.md`` and the rest (see
+    :func:`_write_report_in`, whose parameters it takes).
+
+    The folder is built beside ``output`` and renamed into place
+    (:func:`~imitrec.files.atomic_directory`): an error, SIGINT or SIGTERM leaves the old
+    folder (or none) and no temporary files; the folder is checked before any input
+    (``pbdlib``) is read.
+    """
+    final = Path(output)
+    with atomic_directory(final, marker="report.md") as folder:
+        _write_report_in(folder, *args, **kwargs)
+    return final / "report.md"
+
+
+def _write_report_in(
     output: str | Path,
     trials: int = 500,
     seed: int = 0,
@@ -511,7 +526,6 @@ def write_report(
             specs.append(spec)
     total = sum(trials * len(s.demo_counts) for s in chosen) * len(methods)
     output = Path(output)
-    output.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     announce(
         f"imitrec paper: {len(chosen)} scenario(s) x {len(methods)} method(s), "

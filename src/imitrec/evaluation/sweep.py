@@ -18,7 +18,6 @@ from __future__ import annotations
 import csv
 import io
 import itertools
-import math
 import os
 import tempfile
 from collections.abc import Callable
@@ -62,14 +61,15 @@ class Grid:
                 raise InputError(
                     "--methods", "", f"unknown method {method!r} (known: {', '.join(known)})"
                 )
-        for option, values, ok, expected in (
-            ("--alpha", self.alphas, math.isfinite, "a finite number"),
-            ("--bin-length", self.bin_lengths, lambda v: math.isfinite(v) and v > 0, "> 0"),
-            ("--bin-angle", self.bin_angles, lambda v: 0 < v <= 360, "in (0, 360] degrees"),
+        from ..options import check_value
+
+        for option, values in (
+            ("--alpha", self.alphas),
+            ("--bin-length", self.bin_lengths),
+            ("--bin-angle", self.bin_angles),
         ):
             for value in values:
-                if not ok(value):
-                    raise InputError(option, "", f"must be {expected}, got {value}")
+                check_value(option, value)  # the ranges of the single-valued options
         for name in self.scenarios:
             scenario = get_scenario(name)
             for n in self.demos:
@@ -302,8 +302,10 @@ def check_output(table: str | Path) -> None:
         raise InputError(str(table), "", "is a directory, not a file")
     if not directory.is_dir():
         raise InputError(str(table), "", "cannot write (no such directory)")
-    if not os.access(directory, os.W_OK):
-        raise InputError(str(table), "", "cannot write (permission denied)")
+    from ..files import check_output as writable
+
+    writable(table)
+    writable(table.with_suffix(".png"))
     if table.suffix.lower() == ".parquet":
         try:
             import pyarrow  # noqa: F401

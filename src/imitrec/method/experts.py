@@ -29,9 +29,11 @@ a Python callable ``f(candidate, context) -> bool`` (see :class:`ExpertContext`)
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
@@ -150,10 +152,13 @@ PLAIN_CONDITIONS: dict[str, Condition] = {
 }
 
 
-def condition_from_spec(spec) -> Condition:
+def condition_from_spec(spec, base: Path | None = None, resolve: bool = True) -> Condition | None:
     """A condition from its declarative form.
 
-    A name, ``{name: {options}}`` or ``"module:function"``.
+    A name, ``{name: {options}}``, ``"module:function"`` (an installed module; never one
+    found in the current folder by accident) or ``"path/file.py:function"`` (a file,
+    relative to ``base``, the folder of the experts file).  With ``resolve`` false the
+    spec is only checked and nothing is imported (returns None for Python code).
     """
     if isinstance(spec, str):
         if spec in PLAIN_CONDITIONS:
@@ -161,25 +166,90 @@ def condition_from_spec(spec) -> Condition:
         if spec in CONDITIONS:
             return CONDITIONS[spec]()
         if ":" in spec:
-            module, _, name = spec.partition(":")
-            try:
-                function = getattr(importlib.import_module(module), name)
-            except (ImportError, AttributeError) as error:
-                raise ValueError(f"cannot import relevance function {spec!r} ({error})") from None
-            if not callable(function):
-                raise ValueError(f"{spec!r} is not callable")
-            return function
+            module, _, name = spec.rpartition(":")
+            if not name.isidentifier() or not module:
+                raise ValueError(f"cannot read relevance function {spec!r} (module:function)")
+            if not module.endswith(".py") and not all(
+                part.isidentifier() for part in module.split(".")
+            ):
+                raise ValueError(f"cannot read relevance function {spec!r} (module:function)")
+            if not resolve:
+                return None
+            return _relevance_function(spec, module, name, base)
         known = ", ".join([*PLAIN_CONDITIONS, *CONDITIONS])
         raise ValueError(f"unknown condition {spec!r} (known: {known}, or module:function)")
     if isinstance(spec, dict) and len(spec) == 1:
         ((name, options),) = spec.items()
-        if name not in CONDITIONS:
-            raise ValueError(f"condition {name!r} takes no options")
+        if not isinstance(name, str) or name not in CONDITIONS:
+            raise ValueError(f"condition {str(name)[:60]!r} takes no options")
+        if options is not None and not (
+            isinstance(options, dict) and all(isinstance(k, str) for k in options)
+        ):
+            raise ValueError(f"condition {name!r}: options must be a mapping")
         try:
             return CONDITIONS[name](**(options or {}))
         except TypeError as error:
             raise ValueError(f"condition {name!r}: {error}") from None
-    raise ValueError(f"cannot read condition {spec!r}")
+    raise ValueError(f"cannot read condition {_short(spec)}")
+
+
+def _short(value) -> str:
+    """A short description of a value of unknown size (never its whole repr)."""
+    if isinstance(value, str):
+        return repr(value[:60])
+    return f"of type {type(value).__name__}"
+
+
+def _relevance_function(spec: str, module: str, name: str, base: Path | None) -> Condition:
+    """Import the relevance function of ``spec`` (runs the module's code: on request only)."""
+    import inspect
+    import sys
+
+    try:
+        if module.endswith(".py"):
+            path = Path(module) if Path(module).is_absolute() else (base or Path(".")) / module
+            if not path.is_file():
+                raise ValueError(f"relevance function {spec!r}: no such file {path}")
+            loaded = importlib.util.spec_from_file_location(f"imitrec_rules_{path.stem}", path)
+            code = importlib.util.module_from_spec(loaded)
+            loaded.loader.exec_module(code)
+        else:
+            here = {"", "."}  # the current folder of `python -m`; the experts file's stays
+            saved = list(sys.path)
+            sys.path[:] = [p for p in sys.path if p not in here]  # never the current folder
+            try:
+                code = importlib.import_module(module)
+            finally:
+                sys.path[:] = saved
+        function = getattr(code, name)
+    except ValueError:
+        raise
+    except Exception as error:  # noqa: BLE001 - importing runs the module: any error
+        reason = " ".join(str(error).split())[:160]
+        raise ValueError(
+            f"cannot import relevance function {spec!r} ({type(error).__name__}: {reason})"
+        ) from None
+    if not callable(function):
+        raise ValueError(f"{spec!r} is not callable")
+    try:
+        inspect.signature(function).bind(None, None)
+    except TypeError:
+        raise ValueError(f"{spec!r} must take two arguments (candidate, context)") from None
+    except ValueError:  # a builtin without a signature: checked when called
+        pass
+
+    def condition(candidate: Candidate, context: ExpertContext) -> bool:
+        try:
+            answer = function(candidate, context)
+        except Exception as error:  # noqa: BLE001 - user code
+            reason = " ".join(str(error).split())[:160]
+            raise ValueError(f"{spec} raised {type(error).__name__}: {reason}") from None
+        if not isinstance(answer, bool | np.bool_):
+            raise ValueError(f"{spec} returned {type(answer).__name__}, not True or False")
+        return bool(answer)
+
+    condition.__name__ = spec
+    return condition
 
 
 @dataclass(frozen=True)
@@ -211,7 +281,16 @@ class Expert:
         return any(rule(candidate, context) for rule in self.rules)
 
 
-def expert_from_dict(data: dict) -> Expert:
+def expert_from_dict(data: dict, base: Path | None = None, resolve: bool = True) -> Expert:
+    """An expert from its declarative form; ``ValueError`` if malformed.
+
+    ``base``: the folder ``path/file.py:function`` conditions are relative to.  With
+    ``resolve`` false nothing is imported (the file is only checked; Python conditions
+    are left out of the result).
+    """
+    from .templates import _check_names
+
+    _check_names(data, "name", "description")
     rules = []
     listed = data.get("rules") or []
     if not isinstance(listed, list):
@@ -219,6 +298,9 @@ def expert_from_dict(data: dict) -> Expert:
     for r, rule in enumerate(listed):
         if not isinstance(rule, dict):
             raise ValueError(f"rules[{r}]: expected a mapping with 'templates' and 'when'")
+        unknown = set(rule) - {"templates", "when"}
+        if unknown:
+            raise ValueError(f"rules[{r}]: unknown field {_short(sorted(map(str, unknown))[0])}")
         templates = rule.get("templates", "*")
         if templates != "*" and not (
             isinstance(templates, list) and all(isinstance(t, str) for t in templates)
@@ -228,8 +310,15 @@ def expert_from_dict(data: dict) -> Expert:
         when = rule.get("when") or []
         if not isinstance(when, list):
             raise ValueError(f"rules[{r}].when: expected a list of conditions")
-        conditions = tuple(condition_from_spec(s) for s in when)
-        rules.append(Rule(templates, conditions))
+        conditions = []
+        for c, spec in enumerate(when):
+            try:
+                condition = condition_from_spec(spec, base, resolve)
+            except ValueError as error:
+                raise ValueError(f"rules[{r}].when[{c}]: {error}") from None
+            if condition is not None:
+                conditions.append(condition)
+        rules.append(Rule(templates, tuple(conditions)))
     if not rules:
         raise ValueError(f"expert {data.get('name')!r} has no rules")
     return Expert(data["name"], tuple(rules), data.get("description", ""))

@@ -128,15 +128,30 @@ class Candidate:
         return f"{self.template.name}({free})" if free else self.template.name
 
 
-def expand_braces(text: str) -> list[str]:
-    """``"rel_{x,y}(a|b)"`` -> ``["rel_x(a|b)", "rel_y(a|b)"]``."""
-    match = _BRACES.search(text)
-    if match is None:
-        return [text]
-    out = []
-    for option in match.group(1).split(","):
-        out.extend(expand_braces(text[: match.start()] + option.strip() + text[match.end() :]))
-    return out
+#: At most this many features come out of one written feature (``{a,b}`` groups multiply).
+MAX_EXPANSION = 1000
+
+
+def expand_braces(text: str, limit: int = MAX_EXPANSION) -> list[str]:
+    """``"rel_{x,y}(a|b)"`` -> ``["rel_x(a|b)", "rel_y(a|b)"]``.
+
+    ``ValueError`` if more than ``limit`` features would come out (checked as the
+    expansion grows, so a pattern of many groups costs no more than ``limit`` strings).
+    """
+    done: list[str] = []
+    pending = [text]
+    while pending:
+        item = pending.pop()
+        match = _BRACES.search(item)
+        if match is None:
+            done.append(item)
+            continue
+        options = match.group(1).split(",")
+        if len(done) + len(pending) + len(options) > limit:
+            raise ValueError(f"feature {text[:60]!r} expands into more than {limit} features")
+        head, tail = item[: match.start()], item[match.end() :]
+        pending.extend(head + option.strip() + tail for option in reversed(options))
+    return done
 
 
 def parse_feature(text: str) -> FeatureSpec:
@@ -169,7 +184,18 @@ def parse_feature(text: str) -> FeatureSpec:
 
 
 def template_from_dict(data: dict) -> Template:
-    """A template from its declarative form (see the module docstring)."""
+    """A template from its declarative form (see the module docstring).
+
+    ``ValueError`` (or ``KeyError`` for a missing field) if malformed.
+    """
+    _check_names(data, "name", "description")
+    if not isinstance(data["features"], list) or not all(
+        isinstance(f, str) for f in data["features"]
+    ):
+        raise ValueError("features: expected a list of written features")
+    frames = data.get("frames") or []
+    if not isinstance(frames, list) or not all(isinstance(f, str) and f for f in frames):
+        raise ValueError("frames: expected a list of role names")
     specs = []
     for text in data["features"]:
         for expanded in expand_braces(text):
@@ -180,6 +206,20 @@ def template_from_dict(data: dict) -> Template:
     if not frames:
         raise ValueError("a template needs at least one frame to reproduce in")
     return Template(data["name"], tuple(specs), frames, data.get("description", ""))
+
+
+def _check_names(data: dict, name: str, description: str) -> None:
+    """``data[name]`` is a non-empty name; ``data[description]``, if given, a string."""
+    from ..files import printable, string_problem
+
+    value = data.get(name)
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"{name}: expected a non-empty string, got {type(value).__name__}")
+    problem = string_problem(value)
+    if problem:
+        raise ValueError(f"{name}: {printable(value)} {problem}")
+    if not isinstance(data.get(description, ""), str):
+        raise ValueError(f"{description}: expected a string")
 
 
 def default_templates() -> list[Template]:

@@ -186,12 +186,22 @@ def _pose_of(position, orientation) -> tuple[float, ...]:
 def _valid_poses(poses) -> tuple[np.ndarray, np.ndarray]:
     """``(mask (K,), poses (K, 7))``: which raw poses are usable, quaternions normalised.
 
-    A pose is unusable if a number is not finite or its quaternion is (nearly) zero.
+    A pose is unusable if a number is not finite, a coordinate exceeds
+    :data:`~imitrec.files.MAX_MAGNITUDE` or its quaternion's norm is not within
+    :data:`~imitrec.files.UNIT_TOLERANCE` of 1 (norms computed without overflow).
     """
+    from ..files import MAX_MAGNITUDE, UNIT_TOLERANCE
+
     poses = np.asarray(poses, dtype=float).reshape(-1, 7)
-    with np.errstate(invalid="ignore"):
-        norm = np.linalg.norm(poses[:, 3:], axis=1)
-        valid = np.isfinite(poses).all(axis=1) & (norm > 1e-6)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        quat = poses[:, 3:]
+        scale = np.max(np.abs(quat), axis=1)
+        norm = scale * np.linalg.norm(quat / np.where(scale > 0, scale, 1.0)[:, None], axis=1)
+        valid = (
+            np.isfinite(poses).all(axis=1)
+            & (np.abs(poses[:, :3]) <= MAX_MAGNITUDE).all(axis=1)
+            & (np.abs(norm - 1.0) <= UNIT_TOLERANCE)
+        )
     out = poses[valid]
     out[:, 3:] /= norm[valid, None]
     return valid, out

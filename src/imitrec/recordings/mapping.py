@@ -36,10 +36,11 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from ..errors import InputError
-from ..files import PoseModel, _validate, read_document
+from ..files import MAX_MAGNITUDE, MAX_TIME, Name, PoseModel, _validate, read_document
 from ..scene import Entity
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)]
+Seconds = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_TIME, le=MAX_TIME)]
 
 
 def frame_name(name: str) -> str:
@@ -68,7 +69,7 @@ class EntitySource(_Model):
     """One entity of the map: its kind, properties and the source of its pose."""
 
     kind: Literal["end_effector", "object"]
-    properties: dict[str, str | bool | Finite] = Field(default_factory=dict)
+    properties: dict[str, Name | bool | Finite] = Field(default_factory=dict)
     tf: str | None = Field(default=None, min_length=1)
     marker: Annotated[int, Field(ge=0, lt=2**32)] | None = None
     topic: str | None = Field(default=None, min_length=1)
@@ -104,8 +105,8 @@ class EntitySource(_Model):
 class RecordingMap(_Model):
     """A validated map file (see the module docstring)."""
 
-    frame: str = Field(min_length=1)
-    action: str = ""
+    frame: Name = Field(min_length=1)
+    action: Name = ""
     entities: dict[str, EntitySource] = Field(min_length=1)
 
     @field_validator("frame")
@@ -163,9 +164,9 @@ class TimeRange(_Model):
     if given, restricts the range to the bag of that name (file name or stem).
     """
 
-    name: str = Field(min_length=1)
-    start: Finite = Field(ge=0)
-    end: Finite
+    name: Name = Field(min_length=1)
+    start: Seconds = Field(ge=0)
+    end: Seconds
     bag: str | None = Field(default=None, min_length=1)
 
     @model_validator(mode="after")

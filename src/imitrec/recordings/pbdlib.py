@@ -27,16 +27,21 @@ How it maps onto imitrec's data model:
   multiplied by ``scale`` if given -- they are *not* metres, so choose the bin
   width of ``imitrec reproduce`` (``--bin-length``) accordingly, or scale.
 
-The file is a pickle: load only files you trust.
+The file is a pickle, but it is read by a restricted unpickler
+(:func:`load_pbdlib`) that builds only arrays, numbers, strings, lists and dicts: a
+file naming any other class or function (the way a pickle runs code) is refused with
+one line, and nothing in it runs.
 """
 
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..files import MAX_MAGNITUDE
 from ..scene import Demonstration, DemonstrationSet, Entity
 
 CANVAS = "canvas"
@@ -46,16 +51,68 @@ POINT = "point"
 DEFAULT_RATE = 20.0
 
 
+#: The only globals a pbdlib file may name: numpy's array and dtype reconstructors.
+_ALLOWED_GLOBALS = {
+    ("numpy.core.multiarray", "_reconstruct"),
+    ("numpy._core.multiarray", "_reconstruct"),
+    ("numpy.core.multiarray", "scalar"),
+    ("numpy._core.multiarray", "scalar"),
+    ("numpy", "ndarray"),
+    ("numpy", "dtype"),
+}
+
+
+class _ArraysOnly(pickle.Unpickler):
+    """An unpickler that builds arrays, numbers, strings, lists and dicts, nothing else."""
+
+    def find_class(self, module: str, name: str):
+        if (module, name) in _ALLOWED_GLOBALS:
+            return super().find_class(module, name)
+        raise pickle.UnpicklingError(
+            f"refused: the pickle names {module}.{name} (only arrays, numbers, strings, lists "
+            "and dicts are read)"
+        )
+
+    def persistent_load(self, pid):
+        raise pickle.UnpicklingError("refused: the pickle uses persistent ids")
+
+
+def _read_npy(stream, source: str):
+    """The content of an ``.npy`` stream; object arrays through :class:`_ArraysOnly`."""
+    from numpy.lib import format as npy
+
+    version = npy.read_magic(stream)
+    if version == (1, 0):
+        shape, fortran, dtype = npy.read_array_header_1_0(stream)
+    else:
+        shape, fortran, dtype = npy.read_array_header_2_0(stream)
+    if not dtype.hasobject:
+        stream.seek(0)
+        return npy.read_array(stream, allow_pickle=False)
+    return _ArraysOnly(stream, encoding="latin1").load()
+
+
 def load_pbdlib(path: str | Path) -> dict:
-    """The dict of a pbdlib-python demonstration file; :class:`InputError` if unreadable."""
+    """The dict of a pbdlib-python demonstration file; :class:`InputError` if unreadable.
+
+    The pickle inside is read by a restricted unpickler (:class:`_ArraysOnly`): nothing
+    but numpy arrays and plain data is built, no code runs.
+    """
     source = str(path)
     try:
-        loaded = np.load(path, allow_pickle=True, encoding="latin1")
+        with open(path, "rb") as stream:
+            loaded = _read_npy(stream, source)
     except FileNotFoundError:
         raise InputError(source, "", "no such file") from None
     except IsADirectoryError:
         raise InputError(source, "", "is a directory, not a file") from None
-    except Exception as error:  # noqa: BLE001 - pickle and numpy raise many kinds
+    except pickle.UnpicklingError as error:
+        if str(error).startswith("refused"):
+            raise InputError(source, "", str(error)) from None
+        raise InputError(source, "", f"not a readable .npy file ({str(error)[:160]})") from None
+    except RecursionError:
+        raise InputError(source, "", "not a readable .npy file (nested too deeply)") from None
+    except Exception as error:  # noqa: BLE001 - numpy and pickle raise many kinds
         reason = " ".join(str(error).split()) or type(error).__name__
         raise InputError(source, "", f"not a readable .npy file ({reason[:160]})") from None
     if isinstance(loaded, np.ndarray) and loaded.dtype == object and loaded.shape == ():
@@ -89,7 +146,7 @@ def _demo_arrays(data: dict, source: str) -> list[tuple[np.ndarray, np.ndarray, 
             x = np.asarray(data["x"][d], dtype=float)
             a = np.asarray(data["A"][d], dtype=float)
             b = np.asarray(data["b"][d], dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise InputError(source, f"demonstration {d}", "not numeric arrays") from None
         if x.ndim != 2 or x.shape[1] != 2:
             raise InputError(source, f"x[{d}]", f"shape {x.shape}, expected (T, 2)")
@@ -113,6 +170,8 @@ def _demo_arrays(data: dict, source: str) -> list[tuple[np.ndarray, np.ndarray, 
         for key, array in (("x", x), ("A", a), ("b", b)):
             if not np.isfinite(array).all():
                 raise InputError(source, f"{key}[{d}]", "not finite (NaN or infinity)")
+            if np.abs(array).max(initial=0.0) > MAX_MAGNITUDE:
+                raise InputError(source, f"{key}[{d}]", f"a value beyond +-{MAX_MAGNITUDE:g}")
         det = np.linalg.det(a)
         if (det <= 1e-9).any():
             t, j = np.argwhere(det <= 1e-9)[0]
@@ -164,6 +223,9 @@ def import_pbdlib(
     if not (scale > 0 and np.isfinite(scale)):
         raise InputError(source, "", f"--scale must be positive (got {scale})")
     arrays = _demo_arrays(load_pbdlib(path), source)
+    largest = max(max(np.abs(x).max(), np.abs(b).max(initial=0.0)) for x, _, b in arrays)
+    if largest * scale > MAX_MAGNITUDE:
+        raise InputError(source, "", f"positions beyond +-{MAX_MAGNITUDE:g} once scaled")
     if len(arrays) < 2:
         raise InputError(source, "", f"{len(arrays)} demonstration(s); need at least 2")
     stem = Path(path).stem
