@@ -184,6 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     from typer._click import exceptions as click
 
     _register()
+    _RECEIVED.clear()
     handlers = {}
     if threading.current_thread() is threading.main_thread():
         for signum in (signal.SIGINT, signal.SIGTERM):
@@ -220,7 +221,8 @@ def main(argv: list[str] | None = None) -> int:
             return _stdout_failed(error)
         raise
     finally:
-        stop_workers()
+        if _RECEIVED:  # interrupted: end the workers joblib keeps for reuse, now
+            stop_workers()
         for signum, handler in handlers.items():
             signal.signal(signum, handler)
 

@@ -535,13 +535,15 @@ def show(
 
     For demonstrations with openings (a whole task), one panel per step of the plan."""
     from ..errors import InputError
-    from ..files import check_output, iter_scenes, load_demonstrations
+    from ..files import check_output as check_writable
+    from ..files import iter_scenes, load_demonstrations
 
     if scene_index < 0:
         raise InputError("--scene-index", "", f"must be at least 0, got {scene_index}")
     if step < 1:
         raise InputError("--step", "", f"must be at least 1, got {step}")
     check_output(output)
+    check_writable(output)  # before any input is read
     demonstrations = load_demonstrations(demos)
     estimator = fit_estimator(demonstrations, method, alpha, bin_length, bin_angle, experts)
     check_step(estimator, step)
