@@ -58,6 +58,7 @@ nav:
   - The simulator: simulator.md
   - Physics and pictures: physics.md
   - Performance: performance.md
+  - Bad input and code: hostile-input.md
   - Development: development.md
   - API reference:
       - Overview: api/index.md
