@@ -24,6 +24,9 @@ example: $(STAMP)  ## the shipped example, explained
 test: $(STAMP)
 	$(BIN)/pytest
 
+test-all: $(STAMP)  ## the whole suite, the slow interruption tests too (CI)
+	$(BIN)/pytest -m ''
+
 docs: $(STAMP)  ## the documentation site, built strictly (broken links and references fail) -> site/
 	$(BIN)/mkdocs build --strict --clean
 
