@@ -638,3 +638,37 @@ def test_trajectory_smoothing_changes_the_path_only():
             last = np.diff(track[times >= times[-1] - 0.5, :3], axis=0)
             reversals[key] += int((np.diff(np.sign(last), axis=0) != 0).sum())
     assert reversals["smooth"] < 0.3 * reversals["rough"]
+
+
+def test_goals_a_symmetry_apart_are_not_averaged_into_neither():
+    """A fork taken along its handle from either end: reach goals half a turn apart."""
+    from factories import GREEN, REACH, random_gripper_start, random_table_pose, straight_track
+    from imitrec.poses import compose, pose_from_xyz_yaw, relative_pose, wrap_angle, yaw_of
+    from imitrec.scene import Demonstration, Entity
+
+    rng = np.random.default_rng(7)
+    entities = {
+        "gripper": Entity("gripper", "end_effector"),
+        "fork": Entity("fork", "object", {"category": "fork"}),
+        "green": Entity("green", "object", {"category": "cup"}),
+    }
+    demos = []
+    for d in range(8):
+        fork = random_table_pose(rng)
+        turn = compose(REACH, pose_from_xyz_yaw([0.0, 0.0, 0.0], np.pi * (d % 2)))
+        gripper = straight_track(random_gripper_start(rng), compose(fork, turn), 8)
+        still = np.ones((8, 1))
+        poses = {"gripper": gripper, "fork": still * fork, "green": still * GREEN}
+        demos.append(Demonstration(f"d{d}", np.linspace(0.0, 2.0, 8), poses))
+    demos = DemonstrationSet("reach_fork", "torso", entities, demos)
+    method = RobustWhatToImitate().fit(demos)
+    for _ in range(10):
+        scene = Scene(
+            "torso",
+            {"gripper": random_gripper_start(rng), "fork": random_table_pose(rng), "green": GREEN},
+        )
+        decision = method.reproduce(scene)
+        assert decision.binding.get("X") == "fork"
+        relative = relative_pose(decision.goal["gripper"], scene.poses["fork"])
+        turned = abs(wrap_angle(yaw_of(relative[3:]) - yaw_of(REACH[3:])))
+        assert min(turned, np.pi - turned) < np.deg2rad(5), np.rad2deg(turned)

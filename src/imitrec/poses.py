@@ -88,6 +88,16 @@ def rotvec_from_matrix(matrix: np.ndarray) -> np.ndarray:
     return _from_matrix(matrix, Rotation.as_rotvec, 3)
 
 
+def rotation_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The angle (radians, in ``[0, pi]``) of the rotation from ``a`` to ``b``.
+
+    ``a`` and ``b`` are rotation (or rigid) matrices ``(..., 3|4, 3|4)`` that broadcast.
+    """
+    a = np.asarray(a, dtype=float)[..., :3, :3]
+    b = np.asarray(b, dtype=float)[..., :3, :3]
+    return np.linalg.norm(rotvec_from_matrix(np.swapaxes(a, -1, -2) @ b), axis=-1)
+
+
 def matrix_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
     """Rotation matrices ``(..., 3, 3)`` of rotation vectors ``(..., 3)``."""
     rotvec = np.asarray(rotvec, dtype=float)

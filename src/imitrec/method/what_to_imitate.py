@@ -21,6 +21,7 @@ from ..poses import (
     matrix_from_pose,
     pose_from_matrix,
     pose_is_missing,
+    rotation_angle,
     weighted_mean_matrix,
     wrap_angle,
 )
@@ -60,6 +61,13 @@ from .selection import DEFAULT_ALPHA, model_selection_score, ranking
 from .templates import Candidate, instantiate, with_tilt
 
 POSE_KINDS = ("x", "y", "z", "yaw")
+
+#: Neighbours' goal rotations are averaged only within this angle (radians) of the
+#: nearest demonstration's: half a quarter turn, the smallest symmetry of the usual
+#: objects (a square block; a fork or a box turn by half a turn).  A symmetric object
+#: grasped in two of its equivalent ways gives goals a symmetry apart, whose mean
+#: rotation lies between them and matches neither (a fork taken across its handle).
+ROTATION_AGREEMENT = np.pi / 4
 
 
 class WhatToImitate(Estimator):
@@ -660,7 +668,9 @@ class WhatToImitate(Estimator):
 
         Demonstrations are taken in order of ``distances`` (ties by name); one counts
         only if its goal lands within two length bins of the nearest one's, so that
-        the two sides of a two-sided goal are never averaged.  With ``grasp`` (the
+        the two sides of a two-sided goal are never averaged.  Their rotations are
+        averaged only over those within :data:`ROTATION_AGREEMENT` of the nearest
+        one's, so that two grasps a symmetry apart are never averaged either.  With ``grasp`` (the
         template moves the held object) the held object's goals are combined and the
         gripper follows; otherwise the gripper's.  They are averaged, or with
         ``regression`` their positions are regressed on candidate ``c``'s start
@@ -679,6 +689,11 @@ class WhatToImitate(Estimator):
         agree = np.linalg.norm(goals[:, :3, 3] - anchor, axis=1) <= 2 * self.bin_length_
         members, agreeing = ranked[agree][: self.neighbours], goals[agree][: self.neighbours]
         mean = weighted_mean_matrix(agreeing, np.ones(len(agreeing)))
+        anchor_rotation = (held_goal if grasp is not None else gripper_goal)[:3, :3]
+        same_turn = rotation_angle(anchor_rotation, agreeing) <= ROTATION_AGREEMENT
+        if not same_turn.all():  # the rotation from the goals in the nearest one's turn only
+            turned = agreeing[same_turn] if same_turn.any() else anchor_rotation[None]
+            mean[:3, :3] = weighted_mean_matrix(turned, np.ones(len(turned)))[:3, :3]
         penalty = None
         if self.regression and len(members) >= 3:
             cols = self.candidate_columns_[c]
