@@ -221,3 +221,15 @@ def test_the_goal_keeps_the_demonstrated_tilt():
     axis = Rotation.from_quat(goal[3:]).apply([0, 0, 1])
     assert np.rad2deg(np.arccos(axis[2])) == pytest.approx(110, abs=15)
     assert axis[1] < -0.8  # towards the robot's right
+
+
+def test_an_object_taken_in_two_equivalent_ways_is_not_round():
+    """A fork grasped from either end: relations a half turn apart in its own axes."""
+    from imitrec.method.round_objects import folded_spread
+
+    rng = np.random.default_rng(3)
+    yaw = np.pi * rng.integers(0, 2, 12) + rng.normal(0.0, 0.03, 12)
+    own = Rotation.from_euler("z", yaw[:, None]).as_matrix()
+    assert folded_spread(own) < 0.05
+    uniform = Rotation.from_euler("z", rng.uniform(-np.pi, np.pi, (200, 1))).as_matrix()
+    assert folded_spread(uniform) > 0.3

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..poses import IDENTITY_POSE, matrix_from_pose, matrix_from_rotvec, yaw_of
+from ..poses import IDENTITY_POSE, matrix_from_pose, matrix_from_rotvec, yaw_of, yaw_of_matrix
 from ..scene import Demonstration, DemonstrationSet, Scene
 from .templates import Candidate
 
@@ -154,6 +154,34 @@ def rotation_spread(matrices: np.ndarray) -> float:
     return float(np.sqrt(np.mean((mean.inv() * rotations).magnitude() ** 2)))
 
 
+#: Turns about an object's own z axis under which common objects look the same: none,
+#: a half turn (a fork, a box, a plate's rim of cutlery) and a quarter turn (a square block).
+SYMMETRIES = (1, 2, 4)
+
+
+def folded_spread(rotations: np.ndarray, folds: tuple[int, ...] = SYMMETRIES) -> float:
+    """The smallest :func:`rotation_spread` of rotations ``(N, 3, 3)`` (relations in an
+    object's own axes) once each is turned back by whole ``2 pi / k`` turns about z.
+
+    An object grasped in two of its equivalent ways (a fork from either end) gives
+    relations a half turn apart in its own axes: they spread widely, yet its axes
+    explain them up to its symmetry.  Turning each back to the nearest of the
+    ``k``-fold turns of their circular mean heading folds that symmetry away.
+    """
+    rotations = np.asarray(rotations, dtype=float)
+    yaw = yaw_of_matrix(rotations)
+    best = rotation_spread(rotations)
+    for k in folds:
+        if k == 1:
+            continue
+        step = 2 * np.pi / k
+        centre = np.arctan2(np.sin(k * yaw).mean(), np.cos(k * yaw).mean()) / k
+        turns = np.round((yaw - centre) / step) * step
+        back = Rotation.from_euler("z", -turns[:, None]).as_matrix()
+        best = min(best, rotation_spread(back @ rotations))
+    return best
+
+
 def position_spread(points: np.ndarray) -> float:
     """RMS distance of points ``(N, 3)`` from their mean."""
     return float(np.sqrt(np.mean(np.sum((points - points.mean(axis=0)) ** 2, axis=1))))
@@ -176,7 +204,9 @@ def detect_round(
     * ``X``'s heading varied over the demonstrations (RMS at least
       ``min_heading_spread`` degrees), so that there is something to tell;
     * the rotation of ``m`` spreads at most ``ratio`` times as much in the other
-      axes as in ``X``'s own -- the relation's yaw follows ``X``'s yaw one for one;
+      axes as in ``X``'s own, up to a half or a quarter turn of ``X``
+      (:func:`folded_spread`) -- the relation's yaw follows ``X``'s yaw one for one,
+      and not because ``X`` was taken in two of its equivalent ways;
     * its position spreads at most ``ratio`` times as much as ``m``'s own end
       positions in the robot frame (``X`` is where ``m`` goes), and not more than
       in ``X``'s own axes plus a tenth of that (the own axes explain no offset).
@@ -222,7 +252,7 @@ def detect_round(
                         np.einsum("nji,nj->ni", heading, offset),
                     ),
                 }
-                own_rotation = rotation_spread(own[:, :3, :3])
+                own_rotation = folded_spread(own[:, :3, :3])
                 own_position = position_spread(own[:, :3, 3])
                 robot_position = position_spread(pose[:, :3, 3])
                 spreads = {k: rotation_spread(r) for k, (r, _) in choices.items()}
