@@ -643,6 +643,7 @@ def test_trajectory_smoothing_changes_the_path_only():
 def test_goals_a_symmetry_apart_are_not_averaged_into_neither():
     """A fork taken along its handle from either end: reach goals half a turn apart."""
     from factories import GREEN, REACH, random_gripper_start, random_table_pose, straight_track
+
     from imitrec.poses import compose, pose_from_xyz_yaw, relative_pose, wrap_angle, yaw_of
     from imitrec.scene import Demonstration, Entity
 
