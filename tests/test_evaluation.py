@@ -157,7 +157,7 @@ def test_evaluate_prints_one_json_object(method):
         (["place_on_coaster", "--demos", "1"], "1 demonstrations: place_on_coaster has 2 to 10"),
         (["place_on_coaster", "--demos", "5,11"], "11 demonstrations"),
         (["place_on_coaster", "--demos", "5,x"], "cannot read '5,x'"),
-        (["place_on_coaster", "--trials", "0"], "must be at least 1, got 0"),
+        (["place_on_coaster", "--trials", "0"], "must be at least 1 and at most 1e+07, got 0"),
     ],
     ids=["scenario", "method", "one-demo", "beyond-pool", "unreadable", "no-trials"],
 )
