@@ -471,9 +471,10 @@ def test_command_line_usage_errors(recorded, tmp_path, capsys):
     code, _, err = run(capsys, "import-hdf5", file)
     assert code == 2 and "give --map MAP and -o DEMOS (or --list-keys" in err
     map_file = write_map(tmp_path, OBS_MAP)
-    for option in ("--rate", "--dt"):
+    for option, expected in (("--rate", "must be more than 0 "), ("--dt", "must be positive")):
         code, _, err = run(capsys, "import-hdf5", file, "-m", map_file, "-o", "x.json", option, "0")
-        assert code == 2 and err == f"imitrec: {option}: must be positive (got 0)\n"
+        assert code == 2 and err.startswith(f"imitrec: {option}: {expected}")
+        assert len(err.splitlines()) == 1
     code, _, err = run(
         capsys, "import-hdf5", file, "-m", map_file, "-o", tmp_path / "no" / "x.json"
     )

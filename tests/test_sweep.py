@@ -105,13 +105,13 @@ def test_local_processes_and_a_dask_cluster_give_the_same_table(tmp_path):
     [
         ("--alpha", "0.5,nan", "--alpha: must be a finite number, got nan"),
         ("--alpha", "0.5,big", "--alpha: expected a number, got 'big'"),
-        ("--bin-length", "0.02,-0.01", "--bin-length: must be > 0, got -0.01"),
-        ("--bin-angle", "400", "--bin-angle: must be in (0, 360] degrees, got 400.0"),
+        ("--bin-length", "0.02,-0.01", "--bin-length: must be at least 1e-06 and at most 1e+06 (length unit), got -0.01"),
+        ("--bin-angle", "400", "--bin-angle: must be at least 0.001 and at most 360 degrees, got 400"),
         ("--demos", "1", "--demos: 1 demonstrations: place_on_coaster has 2 to 10"),
         ("--demos", "5,x", "--demos: expected a whole number, got 'x'"),
         ("--methods", "paper,psychic", "--methods: unknown method 'psychic'"),
         ("--scenarios", "moon_landing", "unknown scenario 'moon_landing'"),
-        ("--trials", "0", "--trials: must be at least 1, got 0"),
+        ("--trials", "0", "--trials: must be at least 1 and at most 1e+07, got 0"),
         ("--alpha", ",", "--alpha: no value given"),
     ],
 )
