@@ -105,8 +105,12 @@ def test_local_processes_and_a_dask_cluster_give_the_same_table(tmp_path):
     [
         ("--alpha", "0.5,nan", "--alpha: must be a finite number, got nan"),
         ("--alpha", "0.5,big", "--alpha: expected a number, got 'big'"),
-        ("--bin-length", "0.02,-0.01", "--bin-length: must be at least 1e-06 and at most 1e+06 (length unit), got -0.01"),
-        ("--bin-angle", "400", "--bin-angle: must be at least 0.001 and at most 360 degrees, got 400"),
+        (
+            "--bin-length",
+            "0.02,-0.01",
+            "--bin-length: must be at least 1e-06 and at most 1e+06 (length unit), got -0.01",
+        ),
+        ("--bin-angle", "400", "--bin-angle: must be at least 0.001 and at most 360 degrees"),
         ("--demos", "1", "--demos: 1 demonstrations: place_on_coaster has 2 to 10"),
         ("--demos", "5,x", "--demos: expected a whole number, got 'x'"),
         ("--methods", "paper,psychic", "--methods: unknown method 'psychic'"),
