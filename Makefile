@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml Makefile
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev,bags,hdf5,sim,dask]'
+	$(BIN)/pip install --quiet -e '.[dev,docs,bags,hdf5,sim,dask]'
 	touch $(STAMP)
 
 # pbdlib's real drawings ship with the repository (examples/pbdlib, MIT licence)
