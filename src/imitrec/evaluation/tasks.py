@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .trials import DEFAULT_SUBSETS, draw, subset, subset_indices
+from .trials import DEFAULT_SUBSETS, Evaluation, draw, subset, subset_indices
 
 TASK_METHODS = ("paper", "robust", "tpgmm", "nearest")
 """The methods the report compares on whole tasks, each applied step by step."""
@@ -137,24 +137,16 @@ class TaskCountResult:
 
 
 @dataclass
-class TaskEvaluation:
-    """All demo counts of one whole task and method."""
+class TaskEvaluation(Evaluation):
+    """All demo counts of one whole task and method (:class:`~.trials.Evaluation`'s
+    fields, its results per step)."""
 
-    scenario: str
-    method: str
-    seed: int
-    params: dict[str, Any]
     results: list[TaskCountResult] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "scenario": self.scenario,
-            "method": self.method,
-            "seed": self.seed,
-            "params": dict(self.params),
-            "whole_task": True,
-            "results": [r.to_dict() for r in self.results],
-        }
+        out = super().to_dict()
+        results = out.pop("results")
+        return {**out, "whole_task": True, "results": results}
 
 
 def closed_loop(scenario, task, case, observe: Callable[[int], np.random.Generator]):
