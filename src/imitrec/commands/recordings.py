@@ -90,6 +90,31 @@ def _summary(demos, output: Path) -> None:
     )
 
 
+def _standstill_options(speed: float, duration: float, min_motion: float) -> None:
+    """Check the ``--standstill-*`` and ``--min-motion`` options of an importer."""
+    _positive("--standstill-speed", speed)
+    _positive("--standstill-duration", duration, zero_ok=True)
+    _positive("--min-motion", min_motion, zero_ok=True)
+
+
+def _import_and_save(read, output: Path, quiet: bool) -> None:
+    """Run ``read(warn=..., progress=...)``, write its demonstrations, then warn and sum up.
+
+    The warnings are printed only once the import succeeded (an error is one line),
+    and the progress bar is drawn only on a terminal.
+    """
+    from ..files import save_demonstrations
+
+    warnings: list[str] = []
+    with _progress_bar(sys.stderr.isatty()) as progress:
+        demos = read(warn=warnings.append, progress=progress)
+    save_demonstrations(demos, output)
+    for message in warnings:
+        _warn(quiet)(message)
+    if not quiet:
+        _summary(demos, output)
+
+
 @app.command("import-bag")
 def import_bag(
     bags: Annotated[
@@ -154,15 +179,12 @@ def import_bag(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No warnings.")] = False,
 ) -> None:
     """Demonstrations from ROS bags (no ROS needed): tf, AlvarMarkers and PoseStamped."""
-    from ..files import save_demonstrations
     from ..recordings.bags import BagOptions, import_bags
     from ..recordings.mapping import load_map
 
     _positive("--rate", rate)
     _positive("--max-gap", max_gap, zero_ok=True)
-    _positive("--standstill-speed", standstill_speed)
-    _positive("--standstill-duration", standstill_duration, zero_ok=True)
-    _positive("--min-motion", min_motion, zero_ok=True)
+    _standstill_options(standstill_speed, standstill_duration, min_motion)
     _check_output(output)
     mapping = load_map(map_file)
     options = BagOptions(
@@ -176,16 +198,11 @@ def import_bag(
         min_motion_duration=min_motion,
     )
     _apply_split(options, split)
-    warnings: list[str] = []  # printed once the import succeeded: an error is one line
-    with _progress_bar(sys.stderr.isatty()) as progress:
-        demos = import_bags(
-            bags, mapping, options, action=action, warn=warnings.append, progress=progress
-        )
-    save_demonstrations(demos, output)
-    for message in warnings:
-        _warn(quiet)(message)
-    if not quiet:
-        _summary(demos, output)
+    _import_and_save(
+        lambda **report: import_bags(bags, mapping, options, action=action, **report),
+        output,
+        quiet,
+    )
 
 
 _SPLIT_HELP = (
@@ -287,7 +304,6 @@ def import_hdf5_command(
 ) -> None:
     """Demonstrations from robomimic-style HDF5 files and robosuite recordings (no robosuite
     needed): observation keys, or MuJoCo bodies and sites posed from the recorded states."""
-    from ..files import save_demonstrations
     from ..recordings.hdf5 import Hdf5Options, import_hdf5
     from ..recordings.hdf5 import list_keys as describe
     from ..recordings.hdf5_mapping import load_hdf5_map
@@ -296,9 +312,7 @@ def import_hdf5_command(
         _positive("--rate", rate)
     if dt is not None:
         _positive("--dt", dt)
-    _positive("--standstill-speed", standstill_speed)
-    _positive("--standstill-duration", standstill_duration, zero_ok=True)
-    _positive("--min-motion", min_motion, zero_ok=True)
+    _standstill_options(standstill_speed, standstill_duration, min_motion)
     options = Hdf5Options(
         rate=rate,
         dt=dt,
@@ -320,16 +334,11 @@ def import_hdf5_command(
     _check_output(output)
     mapping = load_hdf5_map(map_file)
     _apply_split(options, split)
-    warnings: list[str] = []  # printed once the import succeeded: an error is one line
-    with _progress_bar(sys.stderr.isatty()) as progress:
-        demonstrations = import_hdf5(
-            files, mapping, options, action=action, warn=warnings.append, progress=progress
-        )
-    save_demonstrations(demonstrations, output)
-    for message in warnings:
-        _warn(quiet)(message)
-    if not quiet:
-        _summary(demonstrations, output)
+    _import_and_save(
+        lambda **report: import_hdf5(files, mapping, options, action=action, **report),
+        output,
+        quiet,
+    )
 
 
 @app.command("import-pbdlib")

@@ -73,14 +73,37 @@ def _free(outlines: list[np.ndarray], spot_outline: np.ndarray, clearance: float
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class PickAndPlace(TaskScenario):
+class ScatteredTask(TaskScenario):
+    """A task whose objects are scattered over a region, apart by :attr:`clearance`.
+
+    Subclasses give :meth:`items`, the objects and the region each is drawn from;
+    the demonstrations draw from :attr:`demo_region`, the tests from :attr:`test_region`.
+    """
+
+    demo_region: Region = Region(x=(0.55, 0.75), y=(-0.20, 0.20), yaw=(-20.0, 20.0))
+    test_region: Region = ANYWHERE
+    clearance: float = 0.06
+
+    def items(self, region: Region) -> list[tuple[str, object, Region]]:
+        """``(name, shape, region)`` of every object, for objects drawn in ``region``."""
+        raise NotImplementedError
+
+    def _objects(self, rng, region, table_z):
+        return scatter(rng, table_z, self.items(region), lambda a, b: self.clearance)
+
+    def objects_for_demonstration(self, rng, index, table_z):
+        return self._objects(rng, self.demo_region, table_z)
+
+    def objects_for_test(self, rng, table_z):
+        return self._objects(rng, self.test_region, table_z)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class PickAndPlace(ScatteredTask):
     """Pick the cup up from the table and place it on the coaster; withdraw."""
 
     name: str = "task_pick_place"
     description: str = "pick the cup up from the table, place it on the coaster, withdraw"
-    demo_region: Region = Region(x=(0.55, 0.75), y=(-0.20, 0.20), yaw=(-20.0, 20.0))
-    test_region: Region = ANYWHERE
-    clearance: float = 0.06
 
     @property
     def entities(self) -> dict[str, Entity]:
@@ -100,15 +123,8 @@ class PickAndPlace(TaskScenario):
             StepSpec("withdraw", "cup", None, "withdraw"),
         )
 
-    def _objects(self, rng, region, table_z):
-        items = [("cup", CUP, region), ("coaster", COASTER, region)]
-        return scatter(rng, table_z, items, lambda a, b: self.clearance)
-
-    def objects_for_demonstration(self, rng, index, table_z):
-        return self._objects(rng, self.demo_region, table_z)
-
-    def objects_for_test(self, rng, table_z):
-        return self._objects(rng, self.test_region, table_z)
+    def items(self, region):
+        return [("cup", CUP, region), ("coaster", COASTER, region)]
 
     def spot(self, step: StepSpec, state: TaskState, rng) -> Spot:
         coaster = state.poses["coaster"]
@@ -120,14 +136,12 @@ BLOCK_COLOURS = ("red", "green", "blue")
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class StackBlocks(TaskScenario):
+class StackBlocks(ScatteredTask):
     """Stack three scattered blocks in a colour order: green on blue, red on green."""
 
     name: str = "task_stack_blocks"
     description: str = "stack three scattered blocks: green on blue, then red on green; withdraw"
     demo_region: Region = Region(x=(0.55, 0.75), y=(-0.25, 0.25), yaw=(-45.0, 45.0))
-    test_region: Region = ANYWHERE
-    clearance: float = 0.06
     align: float = 5.0  # degrees, the teacher's alignment with the block below
 
     @property
@@ -147,15 +161,8 @@ class StackBlocks(TaskScenario):
             StepSpec("withdraw", "red_block", None, "withdraw"),
         )
 
-    def _objects(self, rng, region, table_z):
-        items = [(f"{c}_block", BLOCK, region) for c in BLOCK_COLOURS]
-        return scatter(rng, table_z, items, lambda a, b: self.clearance)
-
-    def objects_for_demonstration(self, rng, index, table_z):
-        return self._objects(rng, self.demo_region, table_z)
-
-    def objects_for_test(self, rng, table_z):
-        return self._objects(rng, self.test_region, table_z)
+    def items(self, region):
+        return [(f"{c}_block", BLOCK, region) for c in BLOCK_COLOURS]
 
     def spot(self, step: StepSpec, state: TaskState, rng) -> Spot:
         below = {"green_block": "blue_block", "red_block": "green_block"}[step.obj]
@@ -257,15 +264,12 @@ class SetTableTask(TaskScenario):
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class HandOver(TaskScenario):
+class HandOver(ScatteredTask):
     """Pick the cup up and hand it over, still held, at a point fixed in the robot frame."""
 
     name: str = "task_hand_over"
     description: str = "pick the cup up and hand it over at a fixed point in the robot frame"
-    demo_region: Region = Region(x=(0.55, 0.75), y=(-0.20, 0.20), yaw=(-20.0, 20.0))
-    test_region: Region = ANYWHERE
     dropoff: tuple[float, float, float] = (0.55, -0.45, -0.12)
-    clearance: float = 0.06
 
     @property
     def entities(self) -> dict[str, Entity]:
@@ -284,15 +288,8 @@ class HandOver(TaskScenario):
             StepSpec("carry", "cup", None, "hand the cup over"),
         )
 
-    def _objects(self, rng, region, table_z):
-        items = [("cup", CUP, region), ("box", BOX, ANYWHERE)]
-        return scatter(rng, table_z, items, lambda a, b: self.clearance)
-
-    def objects_for_demonstration(self, rng, index, table_z):
-        return self._objects(rng, self.demo_region, table_z)
-
-    def objects_for_test(self, rng, table_z):
-        return self._objects(rng, self.test_region, table_z)
+    def items(self, region):
+        return [("cup", CUP, region), ("box", BOX, ANYWHERE)]
 
     def spot(self, step: StepSpec, state: TaskState, rng) -> Spot:
         return Spot(np.asarray(self.dropoff, dtype=float), horizontal=0.03, vertical=0.03)
