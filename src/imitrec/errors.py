@@ -8,12 +8,16 @@ class InputError(ValueError):
 
     ``str(error)`` is the single line the command line prints before exiting with
     status 2, ``FILE: where: what`` (``where`` is left out when it is empty).
+
+    ``index`` is set by the batch calls (``reproduce_many``): the 0-based position
+    of the bad scene in the batch; None otherwise.  It is not part of the message.
     """
 
-    def __init__(self, source: str, where: str, what: str):
+    def __init__(self, source: str, where: str, what: str, index: int | None = None):
         self.source = str(source)
         self.where = where
         self.what = what
+        self.index = index
         super().__init__(str(self))
 
     def __str__(self) -> str:

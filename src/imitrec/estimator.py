@@ -9,7 +9,18 @@ signature, so a method gets them by inheriting and declaring nothing.
 from __future__ import annotations
 
 import inspect
-from typing import Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, Literal
+
+from .errors import InputError
+
+if TYPE_CHECKING:
+    from .method.decision import Decision
+    from .scene import Scene
+
+#: What ``reproduce_many`` does with a scene it cannot decide: raise the first
+#: scene's error, or return each error in that scene's place.
+ErrorHandling = Literal["raise", "return"]
 
 
 class Estimator:
@@ -74,6 +85,52 @@ class Estimator:
             setattr(self, name, value)
         return self
 
+    def reproduce_many(
+        self, scenes: Sequence[Scene], *, errors: ErrorHandling = "raise"
+    ) -> list[Decision]:
+        """The decisions for many scenes, in order: ``[reproduce(s) for s in scenes]``.
+
+        Methods with a vectorised path (``paper``, ``robust``) decide the batch at
+        once and give the same decisions as :meth:`reproduce` scene by scene; the
+        others (the baselines) loop over :meth:`reproduce`.
+
+        Parameters
+        ----------
+        scenes : sequence of Scene
+            The new start states, each as :meth:`reproduce` takes it.
+        errors : {"raise", "return"}
+            ``"raise"``: a scene that cannot be decided raises its error (below).
+            ``"return"``: its :class:`~imitrec.errors.InputError` takes its place in
+            the list, and every other scene is decided.
+
+        Returns
+        -------
+        list of Decision
+            One per scene, in the order of ``scenes`` (with ``errors="return"``, an
+            ``InputError`` where a scene could not be decided).
+
+        Raises
+        ------
+        InputError
+            With ``errors="raise"``, for the first scene (the smallest index) that
+            :meth:`reproduce` would refuse: the same message as ``reproduce`` raises
+            for it, and ``error.index`` its 0-based position in ``scenes``.  Every
+            scene before it can be decided; a caller that wants their decisions
+            decides ``scenes[:error.index]`` again.
+        """
+        return batch_results(self._reproduce_each(list(scenes)), errors)
+
+    def _reproduce_each(self, scenes: list[Scene]) -> list[Decision | InputError]:
+        """Every scene's decision or :class:`InputError`; the plain loop over ``reproduce``
+        (methods with a vectorised path override it)."""
+        out: list = []
+        for scene in scenes:
+            try:
+                out.append(self.reproduce(scene))  # type: ignore[attr-defined]
+            except InputError as error:
+                out.append(error)
+        return out
+
     def __repr__(self) -> str:
         changed = []
         for name, default in self._param_defaults().items():
@@ -88,3 +145,23 @@ def _same(value: Any, default: Any) -> bool:
         return bool(value is default or (type(value) is type(default) and value == default))
     except (TypeError, ValueError):  # arrays and other values without a plain ==
         return False
+
+
+def batch_results(results: list, errors: ErrorHandling = "raise") -> list:
+    """``results`` of a batch (each a result or an :class:`InputError`) as
+    ``reproduce_many`` returns them: every error's ``index`` set to its position;
+    with ``errors="raise"`` the first error raised instead.
+
+    Raises
+    ------
+    ValueError
+        For ``errors`` other than ``"raise"`` or ``"return"``.
+    """
+    if errors not in ("raise", "return"):
+        raise ValueError(f"errors must be 'raise' or 'return', got {errors!r}")
+    for i, result in enumerate(results):
+        if isinstance(result, InputError):
+            result.index = i
+            if errors == "raise":
+                raise result
+    return results

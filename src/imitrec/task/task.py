@@ -10,11 +10,13 @@ predicted from the one before (:func:`predict_scene`).
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
+from ..estimator import ErrorHandling, batch_results
 from ..method.decision import Decision
 from ..poses import compose, pose_is_missing, relative_pose
 from ..scene import DemonstrationSet, Scene
@@ -128,9 +130,7 @@ class Task:
         InputError
             If a step cannot be decided (the message names the step).
         """
-        count = len(self.steps_)
-        if not 1 <= step <= count:
-            raise ValueError(f"step must be between 1 and {count}, got {step}")
+        count = self._check_step(step)
         plan = Plan(self.method_name)
         current = scene
         for k in range(step - 1, count):
@@ -138,12 +138,71 @@ class Task:
                 decision = self.steps_[k].reproduce(current)
             except InputError as error:
                 raise _at_step(error, k + 1, count) from None
-            gripper = decision.binding.get("gripper") or next(iter(decision.goal))
-            held = self.held_[k].get(gripper)
-            plan.steps.append(Step(k + 1, decision, held, self.grips_[k], current))
-            if k + 1 < count:
-                current = predict_scene(current, decision, gripper, held, self.openings_[k + 1])
+            current = self._take_step(plan, k, current, decision)
         return plan
+
+    def reproduce_many(
+        self, scenes: Sequence[Scene], step: int = 1, *, errors: ErrorHandling = "raise"
+    ) -> list[Plan]:
+        """The plans for many scenes, in order: ``[reproduce(s, step) for s in scenes]``.
+
+        Each step is decided for every scene still being planned at once, by its
+        estimator's ``reproduce_many`` (vectorised for ``paper`` and ``robust``),
+        then every scene's next one is predicted; the plans are those of
+        :meth:`reproduce`.
+
+        Parameters
+        ----------
+        scenes : sequence of Scene
+        step : int
+            The step (1-based) every scene is observed before, as for :meth:`reproduce`.
+        errors : {"raise", "return"}
+            As for :meth:`~imitrec.estimator.Estimator.reproduce_many`: raise the first
+            scene's error, or return each scene's ``InputError`` in its place.
+
+        Raises
+        ------
+        ValueError
+            If ``step`` is not a step of the task.
+        InputError
+            With ``errors="raise"``, for the first scene (the smallest index) that
+            :meth:`reproduce` would refuse, with the same message (naming the step)
+            and ``error.index`` its 0-based position in ``scenes``.
+        """
+        count = self._check_step(step)
+        results: list = [Plan(self.method_name) for _ in scenes]
+        current = list(scenes)
+        alive = list(range(len(current)))
+        for k in range(step - 1, count):
+            if not alive:
+                break
+            decisions = _decide_each(self.steps_[k], [current[i] for i in alive])
+            still = []
+            for i, decision in zip(alive, decisions, strict=True):
+                if isinstance(decision, InputError):
+                    results[i] = _at_step(decision, k + 1, count)
+                    continue
+                current[i] = self._take_step(results[i], k, current[i], decision)
+                still.append(i)
+            alive = still
+        return batch_results(results, errors)
+
+    def _check_step(self, step: int) -> int:
+        """The number of steps; ``ValueError`` if ``step`` is not one of them."""
+        count = len(self.steps_)
+        if not 1 <= step <= count:
+            raise ValueError(f"step must be between 1 and {count}, got {step}")
+        return count
+
+    def _take_step(self, plan: Plan, k: int, current: Scene, decision: Decision) -> Scene:
+        """Append step ``k`` (0-based), decided from ``current``, to ``plan``; the scene
+        the next step starts from (``current`` after the last step)."""
+        gripper = decision.binding.get("gripper") or next(iter(decision.goal))
+        held = self.held_[k].get(gripper)
+        plan.steps.append(Step(k + 1, decision, held, self.grips_[k], current))
+        if k + 1 < len(self.steps_):
+            return predict_scene(current, decision, gripper, held, self.openings_[k + 1])
+        return current
 
 
 def predict_scene(
@@ -193,6 +252,19 @@ def step_openings(part: DemonstrationSet) -> dict[str, float]:
         ]
         if medians:
             out[name] = float(np.mean(medians))
+    return out
+
+
+def _decide_each(estimator, scenes: list[Scene]) -> list:
+    """Every scene's decision or ``InputError``, in batch where the estimator can."""
+    if hasattr(estimator, "reproduce_many"):
+        return estimator.reproduce_many(scenes, errors="return")
+    out: list = []
+    for scene in scenes:
+        try:
+            out.append(estimator.reproduce(scene))
+        except InputError as error:
+            out.append(error)
     return out
 
 
