@@ -72,6 +72,7 @@ OPTIONS = {
     "tilt": (False, True),
     "fair_support": (False, True),
     "property_roles": (False, True),
+    "grasped_frame": (False, True),
 }
 
 

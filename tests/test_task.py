@@ -171,9 +171,38 @@ def test_every_step_is_learnt_by_the_method_itself(fitted, whole_task):
     assert [h["gripper"] for h in fitted.held_] == [None, "cup", None]
     # the task layer wraps the method: step k decides as the method fitted on step k alone
     scene = pick_and_place_scene(np.random.default_rng(8))
-    alone = make_method("robust").fit(segment(whole_task)[0]).reproduce(scene)
+    alone = make_method("robust").fit(fitted.step_demonstrations_[0]).reproduce(scene)
     first = fitted.reproduce(scene).steps[0].decision
     assert first.to_dict() == alone.to_dict()
+
+
+def test_a_step_ending_with_a_grasp_knows_the_object_it_closes_on(fitted, whole_task):
+    # from the object the next step holds; the other steps end with no grasp
+    assert [s.grasped for s in fitted.step_demonstrations_] == [{"gripper": "cup"}, {}, {}]
+    assert [s.grasped for s in segment(whole_task)] == [{}, {}, {}]
+    # robust reaches in the cup's frame alone; the paper's method knows nothing of it
+    assert {c.frames for c in fitted.steps_[0].candidates_} == {("cup",)}
+    paper = Task("paper").fit(whole_task)
+    alone = make_method("paper").fit(segment(whole_task)[0])
+    assert paper.steps_[0].candidates_ == alone.candidates_
+    assert {c.frames for c in alone.candidates_} > {("cup",)}
+
+
+def test_the_cup_is_reached_in_its_frame_after_the_fork_was_set():
+    """Five demonstrations of task_set_table (pool seed 2): with the grasp unknown,
+    the cup's grasp, which varies, looked less certain than the gripper's relation to
+    the fork or the plate just set, and robust reached for those in most scenes."""
+    from imitrec.evaluation.trials import draw, subset, subset_indices
+    from imitrec.sim import get_scenario
+
+    scenario = get_scenario("task_set_table")
+    pool, cases = draw(scenario, 8, 2)
+    demos = subset(pool, subset_indices(2, scenario.pool_size, 5, 0))
+    informed, blind = Task("robust").fit(demos), Task("robust", grasped_frame=False).fit(demos)
+    frames = [informed.reproduce(c.scene).steps[2].decision.binding["X"] for c in cases]
+    assert frames == ["cup"] * len(cases)
+    frames = [blind.reproduce(c.scene).steps[2].decision.binding.get("X") for c in cases]
+    assert frames.count("cup") < len(cases) / 2
 
 
 def test_the_plan_reaches_grasps_carries_and_withdraws(fitted):

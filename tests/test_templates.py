@@ -9,6 +9,7 @@ from imitrec.method.templates import (
     FeatureSpec,
     default_templates,
     expand_braces,
+    in_grasped_frames,
     instantiate,
     parse_feature,
     template_from_dict,
@@ -141,3 +142,21 @@ def test_robot_role_and_several_end_effectors():
     assert candidates[0].frames == ("base",)
     assert candidates[0].features[0] == Feature("x", "left", "base")
     assert candidates[0].label() == "t"
+
+
+def test_a_grasp_at_the_end_keeps_only_the_grasped_objects_frame():
+    library = {t.name: t for t in default_templates()}
+    nothing = {"left": None, "right": None}
+    candidates = []
+    for name in ("gripper_relative_to_X", "gripper_relative_to_X_and_Y",
+                 "gripper_relative_to_robot", "object_relative_to_robot"):  # fmt: skip
+        candidates += instantiate(library[name], ["left", "right"], OBJECTS, nothing, "torso")
+    kept = in_grasped_frames(candidates, {"left": "fork"})
+    left = [c for c in kept if c.binding["gripper"] == "left"]
+    assert [c.label() for c in left] == ["gripper_relative_to_X(X=fork)"]
+    # the other end effector keeps every candidate
+    right = [c for c in candidates if c.binding["gripper"] == "right"]
+    assert [c for c in kept if c.binding["gripper"] == "right"] == right
+    # an object no candidate is framed in (a rule the action's roles do not know) keeps all
+    assert in_grasped_frames(candidates, {"left": "red-thing"}) == candidates
+    assert in_grasped_frames(candidates, {}) == candidates

@@ -84,13 +84,20 @@ class Demonstration:
 
 @dataclass
 class DemonstrationSet:
-    """The demonstrations ``D`` of one action, all in the reference frame ``frame``."""
+    """The demonstrations ``D`` of one action, all in the reference frame ``frame``.
+
+    ``grasped`` maps an end effector to the object it closes on at the end of every
+    demonstration -- known to the task layer (:mod:`imitrec.task`) for a step that
+    ends with a grasp, from the object the next step holds; empty otherwise (a file
+    never gives it).
+    """
 
     action: str
     frame: str
     entities: dict[str, Entity]
     demonstrations: list[Demonstration]
     source: str = "<demonstrations>"
+    grasped: dict[str, str] = field(default_factory=dict)
 
     @property
     def has_openings(self) -> bool:

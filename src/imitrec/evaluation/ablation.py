@@ -8,7 +8,8 @@ new option joins the ablation by being given a robust default.  Each variant is
 subsets and test cases (:func:`~imitrec.evaluation.trials.evaluate_many`), and the same
 leave-one-out on real demonstrations.  Options that cannot change a goal
 (:data:`GOAL_NEUTRAL`, such as the trajectory's smoothing) are left out: the
-ablation judges goals only.
+ablation judges goals only; so are those that change only whole tasks' steps
+(``grasped_frame``).
 """
 
 from __future__ import annotations
@@ -25,8 +26,9 @@ from ..scene import DemonstrationSet
 from .leave_one_out import LeaveOneOut, leave_one_out
 from .trials import Evaluation, Spec, evaluate_many
 
-#: Options of ``robust`` that never change a goal (so never a success rate).
-GOAL_NEUTRAL = ("trajectory_smoothing",)
+#: Options of ``robust`` that never change a goal (so never a success rate), and those
+#: that change only the steps of whole tasks (the ablation's scenarios are single motions).
+GOAL_NEUTRAL = ("trajectory_smoothing", "grasped_frame")
 
 
 def _defaults(cls) -> dict[str, Any]:

@@ -38,6 +38,12 @@ defaults.  What each one fixes (measured in the README and the report):
   never demonstrated in the new scene: no binding by name explains them; roles may
   also be bound by a rule over the declared properties ("the object whose color is
   red"), learnt from the demonstrations (:mod:`imitrec.method.property_roles`).
+* ``grasped_frame=True`` -- a reaching step of a whole task ends with the fingers
+  closing on an object the task layer knows (the next step holds it); with five
+  demonstrations the grasped object's relation, which varies with the grasp, could
+  look less certain than an unrelated object's: the step is reproduced in the
+  grasped object's frame alone.  Demonstrations without a grasp at their end
+  decide as before.
 * ``grasp_prior=True`` -- the grasp seen in the new scene is a single noisy marker
   observation; it is fused with the demonstrations' grasps by precision.
 * ``trajectory_smoothing=0.15`` -- the reproduced trajectory replayed the
@@ -77,6 +83,7 @@ class RobustWhatToImitate(WhatToImitate):
         tilt: bool = True,
         fair_support: bool = True,
         property_roles: bool = True,
+        grasped_frame: bool = True,
     ):
         super().__init__(
             alpha=alpha,
@@ -97,4 +104,5 @@ class RobustWhatToImitate(WhatToImitate):
             tilt=tilt,
             fair_support=fair_support,
             property_roles=property_roles,
+            grasped_frame=grasped_frame,
         )

@@ -293,3 +293,29 @@ def with_tilt(candidates: list[Candidate]) -> list[Candidate]:
             Candidate(candidate.template, candidate.binding, tuple(features), candidate.frames)
         )
     return out
+
+
+def in_grasped_frames(candidates: list[Candidate], grasped: dict[str, str]) -> list[Candidate]:
+    """The candidates of an action that ends with the gripper closing on an object.
+
+    The fingers close on the object ``grasped[gripper]``: wherever it lies, the
+    gripper's goal is its grasp of that object, and a goal expressed in any other
+    frame (another object's, the robot's) puts the fingers where the object is not as
+    soon as the two have moved apart.  For every end effector in ``grasped``, only its
+    candidates whose every frame is the grasped object are kept -- all of them if it
+    has none such (the object is then not an entity of the candidates, e.g. a rule
+    the action's own roles do not know).  Other end effectors' candidates are kept.
+
+    Parameters
+    ----------
+    candidates : list of Candidate
+    grasped : dict of str to str
+        End effector -> the object it closes on at the demonstrations' end
+        (:attr:`~imitrec.scene.DemonstrationSet.grasped`).
+    """
+
+    def in_frame(candidate: Candidate) -> bool:
+        return set(candidate.frames) == {grasped.get(candidate.binding["gripper"])}
+
+    restricted = {c.binding["gripper"] for c in candidates if in_frame(c)}
+    return [c for c in candidates if c.binding["gripper"] not in restricted or in_frame(c)]

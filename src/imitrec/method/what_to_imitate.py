@@ -58,7 +58,7 @@ from .reproduction import (
 )
 from .round_objects import RoundObjects, round_objects, scene_unoriented_problem, without_headings
 from .selection import DEFAULT_ALPHA, model_selection_score, ranking
-from .templates import Candidate, instantiate, with_tilt
+from .templates import Candidate, in_grasped_frames, instantiate, with_tilt
 
 POSE_KINDS = ("x", "y", "z", "yaw")
 
@@ -154,6 +154,14 @@ class WhatToImitate(Estimator):
         different object from one demonstration to the next.  In a new scene a rule
         takes the one object it picks, declared by the demonstrations or by the
         scene itself.
+    grasped_frame : bool
+        Improvement, off in the paper: an action that ends with the gripper closing on
+        an object (a reaching step of a whole task, whose grasped object the task
+        layer knows from the next step: :attr:`~imitrec.scene.DemonstrationSet.grasped`)
+        is reproduced in that object's frame alone -- ``Theta`` keeps only the
+        gripper's candidates whose every frame is the grasped object
+        (:func:`~imitrec.method.templates.in_grasped_frames`).  Nothing changes for
+        demonstrations without a grasp at their end.
 
     Attributes
     ----------
@@ -193,6 +201,7 @@ class WhatToImitate(Estimator):
         tilt: bool = False,
         fair_support: bool = False,
         property_roles: bool = False,
+        grasped_frame: bool = False,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
@@ -212,6 +221,7 @@ class WhatToImitate(Estimator):
         self.tilt = tilt
         self.fair_support = fair_support
         self.property_roles = property_roles
+        self.grasped_frame = grasped_frame
 
     # ------------------------------------------------------------------ fit
 
@@ -263,6 +273,8 @@ class WhatToImitate(Estimator):
         if self.tilt:
             candidates = with_tilt(candidates)
         candidates = without_headings(candidates, self.round_)
+        if self.grasped_frame and demonstrations.grasped:
+            candidates = in_grasped_frames(candidates, demonstrations.grasped)
         self.all_candidates_ = candidates
         self.expert_names_ = [e.name for e in library.experts]
         context = ExpertContext(demos, self.held_)

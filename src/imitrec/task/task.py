@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -100,17 +101,25 @@ class Task:
         self.demonstration_events_ = events
         self.events_ = [(e.kind, e.end_effector) for e in events[0]]
         self.grips_ = [e.grip for e in events[0]] + [None]
-        self.step_demonstrations_ = parts
-        self.steps_ = []
-        self.held_ = []
-        for k, part in enumerate(parts):
+        # last step first: a step that ends with a grasp learns which object it closes
+        # on from the object the next step holds (DemonstrationSet.grasped)
+        steps: list = [None] * len(parts)
+        held: list[dict] = [{} for _ in parts]
+        for k in reversed(range(len(parts))):
+            part = parts[k]
+            grasped = grasped_objects(self.events_, k, held[k + 1] if k + 1 < len(parts) else {})
+            if grasped:
+                part = parts[k] = replace(part, grasped=grasped)
             estimator = self._new_estimator()
             try:
                 estimator.fit(part)
             except InputError as error:
                 raise _at_step(error, k + 1, len(parts)) from None
-            self.steps_.append(estimator)
-            self.held_.append(dict(getattr(estimator, "held_", {})))
+            steps[k] = estimator
+            held[k] = dict(getattr(estimator, "held_", {}))
+        self.step_demonstrations_ = parts
+        self.steps_ = steps
+        self.held_ = held
         # what a predicted scene says of the fingers: the opening during each step
         self.openings_ = [step_openings(part) for part in parts]
         self.demonstrations_ = demos
@@ -238,6 +247,19 @@ def predict_scene(
         scene.where,
         {**scene.openings, **(openings or {})},
     )
+
+
+def grasped_objects(
+    events: list[tuple[str, str]], k: int, next_held: dict[str, str | None]
+) -> dict[str, str]:
+    """End effector -> the object step ``k`` (0-based) ends closing on: where the
+    step ends with a grasp (``events[k]``), the object the next step holds
+    (``next_held``, its held detection); empty otherwise."""
+    if k >= len(events):
+        return {}
+    kind, end_effector = events[k]
+    obj = next_held.get(end_effector)
+    return {end_effector: obj} if kind == "grasp" and obj is not None else {}
 
 
 def step_openings(part: DemonstrationSet) -> dict[str, float]:
