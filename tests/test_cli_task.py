@@ -9,12 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from factories import write_demonstrations, write_scene
-from taskfactory import expected_goals, pick_and_place, pick_and_place_scene
+from taskfactory import ON_CUP, OPEN, expected_goals, pick_and_place, pick_and_place_scene
 from test_cli_reproduce import COMMAND, DEMOS, SCENE, run
 
+from imitrec.errors import InputError
 from imitrec.files import load_demonstrations, load_scene, scene_to_dict
 from imitrec.methods import make_method
 from imitrec.scene import Scene
+from imitrec.task import Task
 
 
 @pytest.fixture(scope="module")
@@ -72,10 +74,13 @@ def test_a_whole_task_gives_one_plan_with_its_steps(capsys, files):
 
 
 def scene_after(plan: dict, step: int, scene: Path) -> dict:
-    """The scene a robot observes after ``step`` when everything went as planned."""
+    """The scene a robot observes after ``step`` when everything went as planned:
+    every goal reached, the fingers closed on the cup after a grasp, open after a release."""
     document = json.loads(scene.read_text(encoding="utf-8"))
     for done in plan["steps"][:step]:
         document["poses"].update(done["goal"])
+        if done["grip"] is not None:
+            document["opening"] = {"gripper": ON_CUP if done["grip"] == "close" else OPEN}
     return document
 
 
@@ -111,6 +116,54 @@ def test_closing_the_loop_after_a_disturbance_replans(capsys, files, tmp_path):
     expected = expected_goals(load_scene(path))["carry"]
     assert np.linalg.norm(cup[:3] - expected) < 0.005
     assert np.linalg.norm(cup[:3] - pose(full["steps"][1]["goal"]["cup"])[:3]) > 0.05
+
+
+def write_observed(tmp_path: Path, name: str, document: dict) -> Path:
+    path = tmp_path / name
+    path.write_text(json.dumps(document), encoding="utf-8")
+    return path
+
+
+def test_a_scene_that_disagrees_with_the_step_is_refused(capsys, files, tmp_path):
+    full = plan_of(capsys, files["demos"], files["scene"])
+    # the grasp missed: the gripper closed on nothing beside the cup, which stayed put
+    missed = json.loads(files["scene"].read_text(encoding="utf-8"))
+    gripper = pose(full["steps"][0]["goal"]["gripper"])
+    gripper[:2] += [0.12, 0.0]
+    missed["poses"]["gripper"] = {"position": gripper[:3].tolist(),
+                                  "orientation": gripper[3:].tolist()}  # fmt: skip
+    missed["opening"] = {"gripper": 0.0}
+    path = write_observed(tmp_path, "missed.json", missed)
+    line = one_line_error(capsys, "reproduce", files["demos"], path, "--step", "2")
+    assert line.startswith(f"imitrec: {path}: poses.cup (step 2): step 2 carries 'cup', but it ")
+    assert line.endswith("did the grasp fail?")
+    # the fingers open where step 2 holds the cup, closed where step 3 withdraws
+    for step, opening, state in (("2", OPEN, "open"), ("3", ON_CUP, "closed")):
+        observed = scene_after(full, int(step) - 1, files["scene"])
+        observed["opening"] = {"gripper": opening}
+        path = write_observed(tmp_path, f"fingers-{step}.json", observed)
+        line = one_line_error(capsys, "reproduce", files["demos"], path, "--step", step)
+        assert line.startswith(f"imitrec: {path}: opening.gripper (step {step}): step {step} ")
+        assert f"but the scene shows it {state} ({opening:.3g};" in line
+    # a scene without openings is not checked for the fingers
+    observed = scene_after(full, 1, files["scene"])
+    del observed["opening"]
+    plan_of(capsys, files["demos"], write_observed(tmp_path, "no-opening.json", observed),
+            "--step", "2")  # fmt: skip
+
+
+def test_the_check_in_python_and_for_many_scenes(files):
+    task = Task("robust").fit(load_demonstrations(files["demos"]))
+    scene = load_scene(files["scene"])
+    assert len(task.reproduce(scene).steps) == 3  # the fingers open: step 1 reaches
+    closed = Scene(scene.frame, scene.poses, openings={"gripper": ON_CUP})
+    with pytest.raises(
+        InputError, match=r"opening.gripper \(step 1\): step 1 reaches.*is it the task.s start\?"
+    ):
+        task.reproduce(closed)
+    plans = task.reproduce_many([scene, closed], errors="return")
+    assert len(plans[0].steps) == 3
+    assert isinstance(plans[1], InputError) and plans[1].index == 1
 
 
 def test_json_lines_and_worker_processes_give_the_same_plans(capsys, files, tmp_path):

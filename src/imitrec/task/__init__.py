@@ -7,7 +7,8 @@ never copies:
 * :mod:`~imitrec.task.steps` -- the demonstrations cut into steps (:func:`segment`),
   each a point-to-point action of the paper, reaching or carrying;
 * :mod:`~imitrec.task.task` -- :class:`Task`, one fitted method per step;
-* :mod:`~imitrec.task.plan` -- :class:`Plan` and :class:`Step`, what planning returns.
+* :mod:`~imitrec.task.plan` -- :class:`Plan` and :class:`Step`, what planning returns;
+* :mod:`~imitrec.task.observed` -- whether an observed scene agrees with the step it starts.
 
 ::
 

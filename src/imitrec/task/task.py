@@ -22,6 +22,7 @@ from ..method.decision import Decision
 from ..poses import compose, pose_is_missing, relative_pose
 from ..scene import DemonstrationSet, Scene
 from .events import EventDetection
+from .observed import check_start, step_starts
 from .plan import Plan, Step
 from .steps import segment, task_events
 
@@ -122,6 +123,8 @@ class Task:
         self.held_ = held
         # what a predicted scene says of the fingers: the opening during each step
         self.openings_ = [step_openings(part) for part in parts]
+        # what an observed scene must show to start each step (reproduce checks it)
+        self.starts_ = step_starts(self.events_, self.openings_, parts, held)
         self.demonstrations_ = demos
         return self
 
@@ -137,9 +140,13 @@ class Task:
         ValueError
             If ``step`` is not a step of the task.
         InputError
-            If a step cannot be decided (the message names the step).
+            If ``scene`` cannot start step ``step`` (the fingers open where the step
+            holds an object, closed where it reaches; the object it carries away
+            from the gripper: :mod:`imitrec.task.observed`), or a step cannot be
+            decided (the message names the step).
         """
         count = self._check_step(step)
+        self._check_observed(scene, step)
         plan = Plan(self.method_name)
         current = scene
         for k in range(step - 1, count):
@@ -181,7 +188,14 @@ class Task:
         count = self._check_step(step)
         results: list = [Plan(self.method_name) for _ in scenes]
         current = list(scenes)
-        alive = list(range(len(current)))
+        alive = []
+        for i, scene in enumerate(current):
+            try:
+                self._check_observed(scene, step)
+            except InputError as error:
+                results[i] = error
+                continue
+            alive.append(i)
         for k in range(step - 1, count):
             if not alive:
                 break
@@ -195,6 +209,14 @@ class Task:
                 still.append(i)
             alive = still
         return batch_results(results, errors)
+
+    def _check_observed(self, scene: Scene, step: int) -> None:
+        """InputError if the observed ``scene`` disagrees with step ``step``'s start."""
+        count = len(self.steps_)
+        try:
+            check_start(self.starts_[step - 1], scene, step, self.held_[step - 1])
+        except InputError as error:
+            raise _at_step(error, step, count) from None
 
     def _check_step(self, step: int) -> int:
         """The number of steps; ``ValueError`` if ``step`` is not one of them."""
