@@ -4,6 +4,7 @@ import json
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from imitrec.cli import main
 from imitrec.evaluation.tasks import TaskSpec, closed_loop, evaluate_tasks, open_loop
@@ -104,3 +105,23 @@ def test_paper_command_writes_the_whole_task_section(tmp_path):
     document = json.loads((out / "results.json").read_text())
     assert [t["scenario"] for t in document["tasks"]] == ["task_hand_over"]
     assert document["evaluations"] == []  # no single-motion scenario asked for
+
+
+def test_with_physics_the_report_pictures_a_whole_plan_in_mujoco(tmp_path):
+    from imitrec.physics._backend import configure_gl
+
+    configure_gl()  # the offscreen OpenGL backend, if MuJoCo is not imported yet
+    pytest.importorskip("mujoco")
+    out = tmp_path / "report"
+    code = main(
+        ["paper", "-o", str(out), "--scenarios", "task_hand_over", "--methods", "robust",
+         "--task-trials", "1", "--physics", "--task-physics-trials", "1", "-j", "1"]
+    )  # fmt: skip
+    assert code == 0
+    report = (out / "report.md").read_text()
+    assert "![task_hand_over in MuJoCo: every step settled](task_task_hand_over_physics.png)" in (
+        report
+    )
+    assert "steps executed)" in report
+    data = (out / "task_task_hand_over_physics.png").read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000

@@ -5,6 +5,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from imitrec.physics._backend import configure_gl
+
+configure_gl()  # the offscreen OpenGL backend, before MuJoCo's first import
 pytest.importorskip("mujoco")
 
 from imitrec.physics import execute_task  # noqa: E402
@@ -55,3 +58,35 @@ def test_fingers_that_miss_the_cup_do_not_carry_it():
     assert outcome.verdicts == [False, None, None]
     assert outcome.states[-1].held is None
     np.testing.assert_allclose(outcome.states[-1].poses["cup"][:2], start[:2], atol=0.01)
+
+
+def test_every_step_is_seen_settled_and_pictured(tmp_path):
+    from imitrec.physics._task_render import TaskRenderer, save_panels
+
+    scenario = TASK_SCENARIOS["task_pick_place"]
+    case = scenario.test_case(np.random.default_rng(0))
+    seen = []
+
+    def on_step(k, step, model, data, verdict):
+        seen.append((k, verdict, step is None))
+        renderer(k, step, model, data, verdict)
+
+    renderer = TaskRenderer(scenario, case)
+    execute_task(scenario, case, _planner(scenario, case), np.random.default_rng, on_step)
+    assert seen == [(0, None, True), (1, True, False), (2, True, False), (3, True, False)]
+    assert [title for title, _ in renderer.panels] == [
+        "start",
+        "1. grasp the cup, close: success",
+        "2. cup onto the coaster, open: success",
+        "3. withdraw: success",
+    ]
+    assert all(image.shape == (300, 400, 3) and image.std() > 5 for _, image in renderer.panels)
+    path = save_panels(renderer.panels, tmp_path / "plan.png", "task_pick_place in MuJoCo")
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000
+    assert [p.name for p in tmp_path.iterdir()] == ["plan.png"]  # nothing left beside it
+    # a grasp that misses: the start and the failed step, nothing after it
+    renderer = TaskRenderer(scenario, case)
+    plan = _planner(scenario, case, shift=np.array([0.0, 0.0, 0.03]))
+    execute_task(scenario, case, plan, np.random.default_rng, renderer)
+    assert [title for title, _ in renderer.panels] == ["start", "1. grasp the cup, close: failure"]

@@ -6,7 +6,9 @@ by :class:`imitrec.task.Task`, :func:`task_section` runs
 :func:`~imitrec.evaluation.tasks.evaluate_tasks` at 5 and 10 demonstrations and
 writes one table per task (closed loop per step, whole task closed and open loop,
 physics) and one figure (:func:`plot_task_steps`): the first test case planned by
-``robust`` (or the first method) from five demonstrations, seen from above.
+``robust`` (or the first method) from five demonstrations, seen from above; with
+physics, the same case executed in MuJoCo and rendered step by step
+(:func:`physics_pictures`).
 """
 
 from __future__ import annotations
@@ -189,4 +191,36 @@ def task_section(
             f"(steps {words}); objects filled at the start, dashed at the end.",
             "",
         ]
+        if physics_trials:
+            lines += physics_pictures(scenario, cases[0], task, output, seed, shown, n)
     return lines, [e.to_dict() for e in evaluations]
+
+
+def physics_pictures(scenario, case, task, output: Path, seed: int, method: str, n: int):
+    """Markdown lines of the MuJoCo pictures of the first physics trial of ``scenario``
+    (:func:`imitrec.physics.render_task`): the start and every step settled."""
+    from ..physics import render_task
+
+    png = f"task_{scenario.name}_physics.png"
+    title = f"{scenario.name}, trial 1 in MuJoCo ({method}, {n} demonstrations), closed loop"
+    try:
+        _, verdicts = render_task(
+            scenario, case, task, output / png, lambda k: np.random.default_rng([seed, 4, 0, k]),
+            title,
+        )  # fmt: skip
+    except Exception as error:  # noqa: BLE001 - no offscreen OpenGL here (OSMesa or EGL)
+        return [
+            f"(No MuJoCo pictures: it could not render offscreen here -- {error}. Install "
+            "Debian's `libosmesa6`; the physical success rates above do not need it.)",
+            "",
+        ]
+    done = sum(v is not None for v in verdicts)
+    return [
+        f"![{scenario.name} in MuJoCo: every step settled]({png})",
+        "",
+        f"The same case executed in MuJoCo, closed loop (the physics column's trial 1): the "
+        f"start, then the scene after each step settled ({done} of {len(verdicts)} steps "
+        "executed), the step's planned gripper path in yellow and its goal a magenta disc; "
+        "each panel's title gives the step's verdict on the settled state.",
+        "",
+    ]

@@ -8,7 +8,8 @@ settle (:mod:`._execute`), and judges success on what physics leaves, with one
 judge per scenario family (:mod:`._judges`).  Whole tasks (:mod:`._task`) run plan
 step by step with fingers that close, grasps that can fail and releases
 (:func:`run_task`).  :func:`render_trials` draws the start
-and settled states offscreen (:mod:`._render`).
+and settled states offscreen (:mod:`._render`), :func:`render_task` every step of a
+whole plan (:mod:`._task_render`).
 
 >>> import numpy as np
 >>> from imitrec.sim import get_scenario
@@ -43,6 +44,7 @@ __all__ = [
     "execute_task",
     "judge_for",
     "physical_success",
+    "render_task",
     "render_trials",
     "run_task",
     "run_trial",
@@ -80,3 +82,13 @@ def render_trials(scenario_name: str, out_dir, seed: int = 0, n: int = 3, method
     from ._render import render_trials as render
 
     return render(scenario_name, out_dir, seed, n, method)
+
+
+def render_task(scenario, case, task, path, observe, title: str = ""):
+    """Run a whole plan closed loop in MuJoCo and picture the start and every step settled.
+
+    See :func:`imitrec.physics._task_render.render_task`.
+    """
+    from ._task_render import render_task as render
+
+    return render(scenario, case, task, path, observe, title)

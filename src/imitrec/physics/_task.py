@@ -273,7 +273,7 @@ def _graspable(scenario, name: str) -> bool:
     return str(scenario.entities[name].properties.get("category")) in GRASPABLE
 
 
-def run_task(scenario, case, task, observe) -> TaskOutcome:
+def run_task(scenario, case, task, observe, on_step=None) -> TaskOutcome:
     """Run ``task`` closed loop on ``case`` in MuJoCo (see the module docstring).
 
     Parameters
@@ -286,23 +286,32 @@ def run_task(scenario, case, task, observe) -> TaskOutcome:
     observe : callable
         ``observe(k)`` -> the ``numpy.random.Generator`` of the observation made
         before step ``k`` (from 2).
+    on_step : callable, optional
+        As for :func:`execute_task`.
 
     Returns
     -------
     TaskOutcome
     """
     return execute_task(
-        scenario, case, lambda k, scene: task.reproduce(scene, step=k).steps[0], observe
+        scenario, case, lambda k, scene: task.reproduce(scene, step=k).steps[0], observe, on_step
     )
 
 
-def execute_task(scenario, case, plan_step, observe) -> TaskOutcome:
+def execute_task(scenario, case, plan_step, observe, on_step=None) -> TaskOutcome:
     """Execute step after step in MuJoCo; ``plan_step(k, scene)`` gives step ``k``'s
-    :class:`~imitrec.task.Step` (a ``decision`` and a ``grip``) for the observed scene."""
+    :class:`~imitrec.task.Step` (a ``decision`` and a ``grip``) for the observed scene.
+
+    ``on_step(k, step, model, data, verdict)``, if given, is called at the start
+    (``k = 0``, ``step`` and ``verdict`` None) and after each step executed has
+    settled (``k`` from 1, its ``Step`` and its verdict), e.g. to render it.
+    """
     count = len(scenario.steps)
     verdicts: list[bool | None] = [None] * count
     sim = _TaskSim(scenario, case.truth)
     states = [sim.state()]
+    if on_step is not None:
+        on_step(0, None, sim.model, sim.data, None)
     scene = case.scene
     unstable = False
     with _collected_warnings() as warnings:
@@ -346,6 +355,8 @@ def execute_task(scenario, case, plan_step, observe) -> TaskOutcome:
                 after = replace(after, opening=OPEN)  # what the scenario's state says of it
             states.append(after)
             verdicts[k - 1] = bool(scenario.step_success(k - 1, before, after))
+            if on_step is not None:
+                on_step(k, step, sim.model, sim.data, verdicts[k - 1])
             if not verdicts[k - 1]:
                 break
             scene = scenario.perceive(after, observe(k + 1))
