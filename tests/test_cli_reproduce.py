@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import copy
+import gc
 import json
 import os
 import re
 import subprocess
 import sys
 import textwrap
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -529,14 +531,21 @@ def test_worker_processes_stop_at_the_first_bad_line(capsys, tmp_path, monkeypat
     lines[6] = json.dumps({**scene_document(), "frame": "map"})
     path = tmp_path / "scenes.jsonl"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    results = [run(capsys, "reproduce", DEMOS, path, "--jobs", str(j)) for j in (1, 2)]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        results = [run(capsys, "reproduce", DEMOS, path, "--jobs", str(j)) for j in (1, 2)]
+        out = tmp_path / "out.jsonl"
+        assert run(capsys, "reproduce", DEMOS, path, "--jobs", "2", "-o", out)[0] == 2
+        gc.collect()  # an abandoned joblib generator would be aborted (and warn) only now
     assert results[0] == results[1]  # the same six decisions, then the same one line
     code, stdout, stderr = results[1]
     assert code == 2 and len(stdout.splitlines()) == 6
     assert re.search(r"scenes\.jsonl: line 7\.frame: frame 'map' differs", stderr)
-    out = tmp_path / "out.jsonl"
-    assert run(capsys, "reproduce", DEMOS, path, "--jobs", "2", "-o", out)[0] == 2
     assert not out.exists()
+    # the chunks after the bad line were cancelled at once, without a word (joblib warns
+    # when a generator of results is dropped unfinished, and aborts it in whatever thread
+    # the garbage collector runs: under load, while the next command uses the workers)
+    assert [str(w.message) for w in caught] == []
 
 
 def test_a_coaster_given_without_orientation_is_a_point_with_the_robots_axes(capsys, tmp_path):

@@ -222,6 +222,8 @@ def main(argv: list[str] | None = None) -> int:
         raise
     finally:
         if _RECEIVED:  # interrupted: end the workers joblib keeps for reuse, now
+            from .workers import stop_workers
+
             stop_workers()
         for signum, handler in handlers.items():
             signal.signal(signum, handler)
@@ -233,17 +235,6 @@ def _stdout_broken() -> bool:
     except (OSError, ValueError):
         return True
     return False
-
-
-def stop_workers() -> None:
-    """End the worker processes joblib keeps for reuse (loky), if any were started."""
-    executor_module = sys.modules.get("joblib.externals.loky.reusable_executor")
-    executor = getattr(executor_module, "_executor", None)
-    if executor is not None:
-        try:
-            executor.shutdown(wait=True, kill_workers=True)
-        except Exception:  # noqa: BLE001 - already broken: nothing left to end
-            pass
 
 
 if __name__ == "__main__":  # python -m imitrec.cli: run the registered app, not a copy

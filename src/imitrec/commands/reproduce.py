@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from contextlib import closing
 from pathlib import Path
 
 import typer
@@ -78,13 +79,13 @@ def reproduce(
     check_step(estimator, step)
     if jobs > 1 and not explain and scene != "-" and is_scene_stream(scene):
         setup = (demos, method, alpha, bin_length, bin_angle, experts, step)
-        chunks = _decide_in_parallel(setup, scene, jobs)
-        if output is None:
-            for text in chunks:
-                sys.stdout.write(text)
-                sys.stdout.flush()
-        else:
-            write_atomic(output, "".join(chunks) or "\n")  # as below: "\n" for no scene
+        with closing(_decide_in_parallel(setup, scene, jobs)) as chunks:
+            if output is None:
+                for text in chunks:
+                    sys.stdout.write(text)
+                    sys.stdout.flush()
+            else:
+                write_atomic(output, "".join(chunks) or "\n")  # as below: "\n" for no scene
         return
     if output is None:
         for item in iter_scenes(scene):
@@ -117,18 +118,20 @@ def _decide_in_parallel(setup: tuple, path: str, jobs: int):
     """
     from itertools import islice
 
-    from joblib import Parallel, delayed
+    from joblib import delayed
 
     from ..files import scene_lines
+    from ..workers import ordered_results
 
     source, lines = scene_lines(path)
     lines = iter(lines)
     chunks = iter(lambda: list(islice(lines, CHUNK)), [])
-    runner = Parallel(n_jobs=jobs, return_as="generator")
-    for text, error in runner(delayed(_decide_chunk)(setup, source, chunk) for chunk in chunks):
-        yield text
-        if error is not None:
-            raise InputError(*error)
+    tasks = (delayed(_decide_chunk)(setup, source, chunk) for chunk in chunks)
+    with ordered_results(jobs, tasks) as results:  # the first bad line cancels the rest now
+        for text, error in results:
+            yield text
+            if error is not None:
+                raise InputError(*error)
 
 
 _FITTED: dict = {}

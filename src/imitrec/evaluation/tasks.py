@@ -291,9 +291,11 @@ def evaluate_tasks(
             if progress:
                 progress(len(job[2][5]))
     else:
-        from joblib import Parallel, delayed
+        from joblib import delayed
 
-        runner = Parallel(n_jobs=n_jobs, return_as="generator")
+        from ..workers import parallel
+
+        runner = parallel(n_jobs)
         for job, result in zip(
             jobs, runner(delayed(run_task_chunk)(*job[2]) for job in jobs), strict=True
         ):
