@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, place
 from ..estimator import Estimator
 from ..method.decision import Decision, LazyTrajectory
 from ..method.held import HeldDetection, demonstrated_grasps
@@ -49,11 +49,21 @@ class Baseline(Estimator):
             grasp.check(scene)
         return scene_poses(self.demonstrations_, scene)
 
-    def nearest_in_robot_frame(self, poses: np.ndarray) -> int:
-        """The demonstration whose start positions (of every entity the scene shows) are nearest."""
+    def nearest_in_robot_frame(self, poses: np.ndarray, among: np.ndarray | None = None) -> int:
+        """The demonstration whose start positions (of every entity the scene shows) are nearest.
+
+        Parameters
+        ----------
+        poses : ndarray, shape (E, 7)
+            The scene's poses in fit order.
+        among : ndarray of bool, shape (D,), optional
+            Only these demonstrations; all if omitted or if it holds none.
+        """
         present = ~pose_is_missing(poses)
         diff = self.start_poses_[:, present, :3] - poses[None, present, :3]
         distance = np.nansum((diff**2).sum(axis=-1), axis=1)
+        if among is not None and among.any():
+            distance = np.where(among, distance, np.inf)
         names = [d.name for d in self.demonstrations_.demonstrations]
         best = np.round(distance, 12).min()
         return min(
@@ -65,7 +75,7 @@ class Baseline(Estimator):
         g = self.entity_index_[self.gripper_]
         current = poses[g]
         if pose_is_missing(current):
-            where = ".".join(p for p in (scene.where, "poses") if p)
+            where = place(scene.where, "poses")
             raise InputError(scene.source, where, f"no pose for the end effector {self.gripper_!r}")
         demo = self.demonstrations_.demonstrations[k]
         track = demo.poses[self.gripper_]

@@ -16,7 +16,7 @@ For evaluation only -- a real user has no oracle.
 
 from __future__ import annotations
 
-from ..errors import InputError
+from ..errors import InputError, place
 from ..method.decision import Decision
 from ..method.robust import RobustWhatToImitate
 from ..scene import DemonstrationSet, Scene
@@ -73,7 +73,7 @@ class Oracle(RobustWhatToImitate):
         if self.true_candidate_ not in set(int(c) for c in scored["ranking"]):
             raise InputError(
                 scene.source,
-                ".".join(p for p in (scene.where, "poses") if p),
+                place(scene.where, "poses"),
                 f"the oracle's candidate {self.template} cannot explain this scene",
             )
         return self.reproduce_candidate(scene, scored, self.true_candidate_)

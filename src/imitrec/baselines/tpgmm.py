@@ -17,7 +17,7 @@ mean of their product:
 Frames in which the end varied little dominate.  Covariances are regularised by
 adding ``(regularisation)^2`` to their diagonal (metres for positions, radians for
 yaw), as the tutorial recommends.  The trajectory is the nearest demonstration's
-(robot frame), warped to the goal.
+(robot frame) among those that end with the moving entity seen, warped to the goal.
 """
 
 from __future__ import annotations
@@ -51,6 +51,9 @@ class TaskParameterizedGaussian(Baseline):
         self.moving_ = held or self.gripper_
         m = self.entity_index_[self.moving_]
         end = self.end_poses_
+        # the demonstrations that end with the moving entity seen: only these can give its
+        # end's tilt (a held object may be another one in each demonstration, or unseen)
+        self.moving_seen_ = ~pose_is_missing(end[:, m])
         self.frames_ = [
             j
             for j, name in enumerate(self.entity_names_)
@@ -91,7 +94,7 @@ class TaskParameterizedGaussian(Baseline):
             mu[3] = reference + wrap_angle(mu[3] - reference)
             means.append(mu)
             covariances.append(A @ covariance @ A.T)
-        k = self.nearest_in_robot_frame(poses)
+        k = self.nearest_in_robot_frame(poses, among=self.moving_seen_)
         g = self.entity_index_[self.gripper_]
         if not means:
             return self.decide(scene, poses, k, self.end_poses_[k, g])
