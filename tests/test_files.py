@@ -252,7 +252,7 @@ def test_unreadable_files(tmp_path):
 def test_bad_scenes():
     doc = scene_document()
     doc["poses"]["gripper"] = {"position": [0, 0, 0], "orientation": [0, 0, 0, 0]}
-    with pytest.raises(InputError, match=r"s\.json: line 3\.poses\.gripper\.orientation: zero"):
+    with pytest.raises(InputError, match=r"s\.json: line 3: poses\.gripper\.orientation: zero"):
         scene_from_dict(doc, "s.json", prefix="line 3")
     with pytest.raises(InputError, match=r"s\.json: format: not an imitrec file"):
         scene_from_dict(tiny_document(), "s.json")

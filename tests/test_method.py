@@ -142,7 +142,7 @@ def test_bad_scenes_raise_input_errors(place_demos):
     lonely = Scene("torso", {"gripper": scene.poses["gripper"]}, source="s.jsonl", where="line 2")
     with pytest.raises(
         InputError,
-        match=r"s\.jsonl: line 2\.poses: no candidate can explain this scene "
+        match=r"s\.jsonl: line 2: poses: no candidate can explain this scene "
         r"\(missing: coaster, cup\)",
     ):
         model.reproduce(lonely)

@@ -92,7 +92,7 @@ def test_errors_return_puts_each_error_in_its_scene_s_place(name):
     scenes[4] = replace(scenes[4], frame="base")
     out = estimator.reproduce_many(scenes, errors="return")
     assert [i for i, r in enumerate(out) if isinstance(r, InputError)] == [4, 7]
-    assert out[7].index == 7 and "line 3.poses.teapot: unknown entity 'teapot'" in str(out[7])
+    assert out[7].index == 7 and "line 3: poses.teapot: unknown entity 'teapot'" in str(out[7])
     for i in (0, 5, 11):
         same_decision(out[i], estimator.reproduce(scenes[i]))
 

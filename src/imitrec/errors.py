@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import re
+
+#: A line of a file as a place (``line 3``, ``line 3 column 7``): like a file name, it is
+#: followed by ``": "``, not by the ``"."`` that joins the parts of a path in a document.
+_LINE = re.compile(r"line \d+( column \d+)?")
+
 
 class InputError(ValueError):
     """Bad input: names the file, the place in it, and the problem.
@@ -26,8 +32,28 @@ class InputError(ValueError):
 
     def relocated(self, source: str | None = None, prefix: str = "") -> InputError:
         """The same problem, attributed to ``source`` and nested below ``prefix``."""
-        where = ".".join(p for p in (prefix, self.where) if p)
+        where = place(prefix, self.where)
         return InputError(source if source is not None else self.source, where, self.what)
+
+
+def place(*parts: str) -> str:
+    """Where a problem is, from the outside in, as :class:`InputError` prints it.
+
+    The parts of a path inside a document are joined by ``"."``; a line of a file
+    (``line 3``, ``line 3 column 7``) is followed by ``": "``, as the file name is:
+    ``place("line 3", "poses", "cup")`` is ``"line 3: poses.cup"``, printed as
+    ``FILE: line 3: poses.cup: PROBLEM``.  Empty parts are left out.
+    """
+    out, last = "", ""
+    for part in parts:
+        if not part:
+            continue
+        if not out:
+            out = part
+        else:
+            out += (": " if _LINE.fullmatch(last) else ".") + part
+        last = part
+    return out
 
 
 def one_line(text: str) -> str:

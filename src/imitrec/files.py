@@ -33,7 +33,7 @@ from pydantic import (
     field_validator,
 )
 
-from .errors import InputError
+from .errors import InputError, place
 from .scene import Demonstration, DemonstrationSet, Entity, Scene
 
 DEMONSTRATIONS_FORMAT = "imitrec/demonstrations@1"
@@ -189,7 +189,7 @@ def _validate(model: type[_Model], data: Any, source: str, prefix: str = ""):
         elif first["type"] == "literal_error" and first["loc"] and first["loc"][-1] == "format":
             what = f"not an imitrec file of this kind ({what})"
         where = _where(first["loc"])
-        raise InputError(source, ".".join(p for p in (prefix, where) if p), what) from None
+        raise InputError(source, place(prefix, where), what) from None
 
 
 #: Documents nest at most this deep (a demonstrations file nests 8 levels).
@@ -236,7 +236,7 @@ def check_tree(data: Any, source: str, prefix: str = "") -> None:
 
     def fail(what: str) -> None:
         where = _where(printable(p) if isinstance(p, str) else p for p in path)
-        raise InputError(source, ".".join(p for p in (prefix, where) if p), what)
+        raise InputError(source, place(prefix, where), what)
 
     def visit(node: Any, depth: int) -> tuple[int, int]:
         if isinstance(node, str):
@@ -347,10 +347,10 @@ def _entities(models: dict[str, EntityModel], frame: str, source: str, prefix: s
     entities = {}
     for name, model in models.items():
         if name == frame:
-            raise InputError(source, f"{prefix}.{name}", "entity has the name of the frame")
+            raise InputError(source, place(prefix, name), "entity has the name of the frame")
         properties = dict(model.properties)
         for key, value in properties.items():
-            where = f"{prefix}.{name}.properties.{key}"
+            where = place(prefix, name, "properties", key)
             if key == SIZE:
                 properties[key] = _size(value, source, where)
             elif isinstance(value, list):
@@ -466,7 +466,7 @@ def scene_from_dict(data: Any, source: str = "<scene>", prefix: str = "") -> Sce
     demonstrations later (:func:`~imitrec.scene.scene_poses`).
     """
     model = _validate(SceneModel, data, source, prefix)
-    entities = _entities(model.entities, model.frame, source, "entities")
+    entities = _entities(model.entities, model.frame, source, place(prefix, "entities"))
     poses = {name: pose.array() for name, pose in model.poses.items()}
     unoriented = frozenset(name for name, pose in model.poses.items() if not pose.oriented)
     for name in unoriented & set(entities):
@@ -525,7 +525,9 @@ def scene_lines(path: str | Path) -> tuple[str, Iterable[tuple[int, str]]]:
 
 def scene_from_line(line: str, source: str, number: int) -> Scene:
     """The scene on line ``number`` of the JSON Lines file ``source``."""
-    return scene_from_dict(parse_json(line, source, number), source, prefix=f"line {number}")
+    # without its line break (standard input keeps it), a column is one of this line's
+    document = parse_json(line.rstrip("\r\n"), source, number)
+    return scene_from_dict(document, source, prefix=f"line {number}")
 
 
 # --------------------------------------------------------------------------- writing

@@ -168,22 +168,22 @@ def scene_poses(demos: DemonstrationSet, scene: Scene) -> np.ndarray:
     Raises :class:`~imitrec.errors.InputError` for another frame or an entity
     neither the demonstrations nor the scene declare.
     """
-    from .errors import InputError
+    from .errors import InputError, place
 
     if scene.frame != demos.frame:
         raise InputError(
             scene.source,
-            ".".join(p for p in (scene.where, "frame") if p),
+            place(scene.where, "frame"),
             f"frame {scene.frame!r} differs from the demonstrations' {demos.frame!r}",
         )
     for name in scene.poses:
         if name not in demos.entities and name not in scene.entities:
-            where = ".".join(p for p in (scene.where, "poses", name) if p)
+            where = place(scene.where, "poses", name)
             raise InputError(scene.source, where, f"unknown entity {name!r}")
     for name in scene.openings:
         entity = demos.entities.get(name) or scene.entities.get(name)
         if entity is None or entity.kind != "end_effector":
-            where = ".".join(p for p in (scene.where, "opening", name) if p)
+            where = place(scene.where, "opening", name)
             if entity is None:
                 raise InputError(scene.source, where, f"unknown entity {name!r}")
             raise InputError(scene.source, where, f"{name!r} is not an end_effector")

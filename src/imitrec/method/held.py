@@ -235,10 +235,10 @@ class DemonstratedGrasp:
         allowed = self.radius + self.tolerance
         if off <= allowed:
             return
-        from ..errors import InputError
+        from ..errors import InputError, place
 
         distance = float(np.linalg.norm(held[:3] - gripper[:3]))
-        where = ".".join(p for p in (scene.where, "poses", self.held) if p)
+        where = place(scene.where, "poses", self.held)
         raise InputError(
             scene.source,
             where,

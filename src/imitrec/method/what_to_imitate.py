@@ -14,7 +14,7 @@ import warnings
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, place
 from ..estimator import Estimator
 from ..poses import (
     invert_matrix,
@@ -480,7 +480,7 @@ class WhatToImitate(Estimator):
         if scene.unoriented:
             name = scene_unoriented_problem(scene, self.round_, self.demonstrations_)
             if name is not None:
-                where = ".".join(p for p in (scene.where, "poses", name) if p)
+                where = place(scene.where, "poses", name)
                 raise InputError(
                     scene.source,
                     where,
@@ -580,7 +580,7 @@ class WhatToImitate(Estimator):
             needed = [n for n in needed if n != self.demonstrations_.frame and n not in self.rules_]
             raise InputError(
                 scene.source,
-                ".".join(p for p in (scene.where, "poses") if p),
+                place(scene.where, "poses"),
                 "no candidate can explain this scene"
                 + (f" (missing: {', '.join(needed)})" if needed else ""),
             )
@@ -730,7 +730,7 @@ class WhatToImitate(Estimator):
         gripper_name = candidate.binding["gripper"]
         gripper = poses[idx[gripper_name]]
         if pose_is_missing(gripper):
-            where = ".".join(p for p in (scene.where, "poses") if p)
+            where = place(scene.where, "poses")
             raise InputError(scene.source, where, f"no pose for the end effector {gripper_name!r}")
         held_name = self.held_.get(gripper_name)
         grasp = None
