@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import gc
+import io
 import json
 import os
 import re
@@ -351,17 +352,17 @@ BAD_INPUTS = {
     "unknown entity on the third line": (
         jsonl_with_bad_third_line(json.dumps(SCENE_WITH_PLATE)),
         "scene",
-        r"scenes\.jsonl: line 3\.poses\.plate: unknown entity 'plate'",
+        r"scenes\.jsonl: line 3: poses\.plate: unknown entity 'plate'",
     ),
     "other frame on the third line": (
         jsonl_with_bad_third_line(json.dumps({**scene_document(), "frame": "map"})),
         "scene",
-        r"scenes\.jsonl: line 3\.frame: frame 'map' differs",
+        r"scenes\.jsonl: line 3: frame: frame 'map' differs",
     ),
     "no candidate on the third line": (
         jsonl_with_bad_third_line(json.dumps({**SCENE_WITH_PLATE, "poses": {}})),
         "scene",
-        r"scenes\.jsonl: line 3\.poses: no candidate can explain this scene",
+        r"scenes\.jsonl: line 3: poses: no candidate can explain this scene",
     ),
 }
 
@@ -540,7 +541,7 @@ def test_worker_processes_stop_at_the_first_bad_line(capsys, tmp_path, monkeypat
     assert results[0] == results[1]  # the same six decisions, then the same one line
     code, stdout, stderr = results[1]
     assert code == 2 and len(stdout.splitlines()) == 6
-    assert re.search(r"scenes\.jsonl: line 7\.frame: frame 'map' differs", stderr)
+    assert re.search(r"scenes\.jsonl: line 7: frame: frame 'map' differs", stderr)
     assert not out.exists()
     # the chunks after the bad line were cancelled at once, without a word (joblib warns
     # when a generator of results is dropped unfinished, and aborts it in whatever thread
@@ -577,3 +578,99 @@ def test_a_scene_without_an_orientation_that_matters_is_refused(capsys, tmp_path
     )
     assert code == 2 and stdout == ""
     assert stderr.count("\n") == 1 and "s.json: poses.cup: no orientation" in stderr
+
+
+# ------------------------------------------------ JSON Lines in chunks, compact decisions
+
+
+def test_a_scene_the_method_refuses_ends_the_output_where_line_by_line_ends_it(
+    capsys, tmp_path, monkeypatch
+):
+    import imitrec.commands.reproduce as command
+
+    lines = [json.dumps(moved_scene_document(0.01 * k, 0.0)) for k in range(10)]
+    teapot = scene_document()
+    teapot["poses"]["teapot"] = teapot["poses"]["coaster"]
+    lines[4] = json.dumps(teapot)  # readable, but the method refuses it
+    path = tmp_path / "scenes.jsonl"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    monkeypatch.setattr("sys.stdin", io.StringIO(path.read_text()))
+    by_line = run(capsys, "reproduce", DEMOS, "-")
+    for chunk in (3, 250):
+        monkeypatch.setattr(command, "CHUNK", chunk)
+        code, stdout, stderr = run(capsys, "reproduce", DEMOS, path)
+        assert (code, stdout) == by_line[:2]
+        assert stderr == by_line[2].replace("<stdin>", str(path))
+    assert code == 2 and len(stdout.splitlines()) == 4
+    assert stderr == (f"imitrec: {path}: line 5: poses.teapot: unknown entity 'teapot'\n")
+
+
+def test_a_batch_that_fails_otherwise_is_decided_again_scene_by_scene(
+    capsys, tmp_path, monkeypatch
+):
+    import imitrec.commands.reproduce as command
+
+    def broken(self, scenes, **options):
+        raise RuntimeError("a batch that cannot be decided at once")
+
+    monkeypatch.setattr(command, "CHUNK", 4)
+    scenes = [moved_scene_document(0.01 * k, 0.0) for k in range(9)]
+    path = tmp_path / "scenes.jsonl"
+    path.write_text("\n".join(json.dumps(s) for s in scenes) + "\n", encoding="utf-8")
+    expected = run(capsys, "reproduce", DEMOS, path)
+    from imitrec.method.what_to_imitate import WhatToImitate
+
+    monkeypatch.setattr(WhatToImitate, "reproduce_many", broken)
+    assert run(capsys, "reproduce", DEMOS, path) == expected
+    assert expected[0] == 0 and len(expected[1].splitlines()) == 9
+
+
+def test_json_lines_read_back_as_the_decisions_documents(capsys, tmp_path):
+    scenes = [moved_scene_document(0.02 * k, -0.01 * k) for k in range(3)]
+    path = tmp_path / "scenes.jsonl"
+    path.write_text("\n".join(json.dumps(s) for s in scenes) + "\n", encoding="utf-8")
+    code, out, _ = run(capsys, "reproduce", DEMOS, path, "--method", "paper")
+    assert code == 0
+    from imitrec.files import load_demonstrations, scene_from_dict
+    from imitrec.methods import make_method
+
+    estimator = make_method("paper").fit(load_demonstrations(DEMOS))
+    for line, scene in zip(out.splitlines(), scenes, strict=True):
+        decision = estimator.reproduce(scene_from_dict(scene))
+        assert json.loads(line) == json.loads(json.dumps(decision.to_dict(), allow_nan=False))
+
+
+def test_fields_give_a_compact_decision(capsys, tmp_path):
+    code, out, err = run(
+        capsys, "reproduce", DEMOS, SCENE, "--fields", "goal,template,binding,score"
+    )
+    assert (code, err) == (0, "")
+    compact = json.loads(out)
+    full = json.loads(run(capsys, "reproduce", DEMOS, SCENE)[1])
+    assert list(compact) == ["template", "binding", "score", "goal"]
+    assert compact == {k: full[k] for k in compact}
+    assert len(out) < len(json.dumps(full)) / 20
+    path = tmp_path / "scenes.jsonl"
+    path.write_text(json.dumps(scene_document()) + "\n", encoding="utf-8")
+    code, two, _ = run(
+        capsys, "reproduce", DEMOS, path, "--fields", "goal,template,binding,score", "--jobs", "2"
+    )
+    assert (code, two) == (0, out)
+
+
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        ("goal,pose", r"--fields: unknown field 'pose' \(fields: format, method, template,"),
+        (",", "--fields: no field named"),
+    ],
+)
+def test_an_unknown_field_exits_2_with_one_line(capsys, value, message):
+    code, out, err = run(capsys, "reproduce", DEMOS, SCENE, "--fields", value)
+    assert code == 2 and out == "" and len(err.splitlines()) == 1
+    assert re.match("imitrec: " + message, err), err
+
+
+def test_fields_and_explain_do_not_go_together(capsys):
+    code, _, err = run(capsys, "reproduce", DEMOS, SCENE, "--fields", "goal", "--explain")
+    assert code == 2 and err.startswith("imitrec: --fields: ") and len(err.splitlines()) == 1

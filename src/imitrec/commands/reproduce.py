@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterator
 from contextlib import closing
 from pathlib import Path
 
 import typer
 
 from ..cli import app
+from ..encoding import DECISION_FIELDS, dumps_line
 from ..errors import InputError
 from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS, METHOD, STEP, check_step, decide, fit_estimator
 
@@ -46,6 +48,15 @@ def reproduce(
         "on it.",
     ),
     step: int = STEP,
+    fields: str = typer.Option(
+        None,
+        "--fields",
+        metavar="F,F,...",
+        help="A compact decision: only these fields of each decision, e.g. "
+        "goal,template,binding,score (of: " + ", ".join(DECISION_FIELDS) + "); a whole "
+        "task's plan keeps its steps, each with step, held, grip and these fields. "
+        "[default: all]",
+    ),
 ) -> None:
     """The decision for a scene: which relations define the goal, the goal and a trajectory.
 
@@ -56,57 +67,154 @@ def reproduce(
     Demonstrations with openings (whole tasks) are cut into steps at their grasps and
     releases; each scene then gets one plan: the decision document of the whole task
     with "steps", one decision per step with "held" and "grip".
-    """
-    import json
 
+    --fields goal keeps the goal alone (the trajectory and the candidates are then not
+    even computed): the smallest answer for a robot that plans its own motion.
+    """
     from ..explain import explain_result
-    from ..files import (
-        check_output,
-        is_scene_stream,
-        iter_scenes,
-        load_demonstrations,
-        write_atomic,
-    )
+    from ..files import check_output, is_scene_stream, load_demonstrations, write_atomic
 
     if jobs < 1:
         raise InputError("--jobs", "", f"must be at least 1, got {jobs}")
     if step < 1:
         raise InputError("--step", "", f"must be at least 1, got {step}")
+    chosen = parse_fields(fields)
+    if chosen is not None and explain:
+        raise InputError(
+            "--fields", "", "chooses fields of the JSON decisions; --explain prints none"
+        )
     if output is not None:
         check_output(output)  # before any input is read
     demonstrations = load_demonstrations(demos)
     estimator = fit_estimator(demonstrations, method, alpha, bin_length, bin_angle, experts)
     check_step(estimator, step)
-    if jobs > 1 and not explain and scene != "-" and is_scene_stream(scene):
-        setup = (demos, method, alpha, bin_length, bin_angle, experts, step)
-        with closing(_decide_in_parallel(setup, scene, jobs)) as chunks:
-            if output is None:
-                for text in chunks:
-                    sys.stdout.write(text)
-                    sys.stdout.flush()
-            else:
-                write_atomic(output, "".join(chunks) or "\n")  # as below: "\n" for no scene
-        return
-    if output is None:
+    if explain:  # scene by scene, each explained (and written with -o)
+        from ..files import iter_scenes
+
+        lines = []
         for item in iter_scenes(scene):
-            decision = decide(estimator, item, step)
-            if explain:
-                explain_result(estimator, decision, item)
-            else:
-                sys.stdout.write(json.dumps(decision.to_dict(), allow_nan=False) + "\n")
-                sys.stdout.flush()
+            result = decide(estimator, item, step)
+            explain_result(estimator, result, item)
+            lines.append(decision_line(result))
+        if output is not None:
+            write_atomic(output, "".join(lines) or "\n")
         return
-    lines = []
-    for item in iter_scenes(scene):
-        decision = decide(estimator, item, step)
-        if explain:
-            explain_result(estimator, decision, item)
-        lines.append(json.dumps(decision.to_dict(), allow_nan=False))
-    write_atomic(output, "\n".join(lines) + "\n")
+    if jobs > 1 and scene != "-" and is_scene_stream(scene):
+        setup = (demos, method, alpha, bin_length, bin_angle, experts, step, chosen)
+        texts = _decide_in_parallel(setup, scene, jobs)
+    else:
+        texts = decision_texts(estimator, scene, step, chosen)
+    with closing(texts):  # a pool's chunks after the first bad line are cancelled at once
+        if output is None:
+            for text in texts:
+                sys.stdout.write(text)
+                sys.stdout.flush()
+            return
+        write_atomic(output, "".join(texts) or "\n")  # "\n" for no scene: an empty document
 
 
-#: Scenes a worker decides per job: large enough to amortise the hand-over.
+def parse_fields(text: str | None) -> tuple[str, ...] | None:
+    """The fields ``--fields`` names (None: all), checked against :data:`DECISION_FIELDS`."""
+    if text is None:
+        return None
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in DECISION_FIELDS]
+    if unknown or not names:
+        what = f"unknown field {unknown[0]!r}" if unknown else "no field named"
+        raise InputError("--fields", "", f"{what} (fields: {', '.join(DECISION_FIELDS)})")
+    return tuple(dict.fromkeys(names))
+
+
+def decision_line(result, fields: tuple[str, ...] | None = None) -> str:
+    """One decision (or plan) as its line of JSON Lines, line break included."""
+    return dumps_line(result.to_dict(fields)) + "\n"
+
+
+#: Scenes decided at once (``reproduce_many``) and handed to a worker per job: large
+#: enough to amortise the batch's and the hand-over's cost.
 CHUNK = 250
+
+
+def decision_texts(estimator, scene: str, step: int, fields=None) -> Iterator[str]:
+    """The decisions' lines for ``scene`` (a scene file, a JSON Lines file or ``-``), in order.
+
+    Yields text as it is decided: a JSON Lines file in chunks of :data:`CHUNK` lines
+    decided at once by ``reproduce_many``; standard input line by line (a robot waits
+    for each answer).  Raises the :class:`InputError` of the first bad line after
+    the lines before it, exactly where deciding line by line stops.
+    """
+    from itertools import islice
+
+    from ..files import is_scene_stream, load_scene, scene_lines
+
+    if not is_scene_stream(scene):
+        yield decision_line(decide(estimator, load_scene(scene), step), fields)
+        return
+    source, lines = scene_lines(scene)
+    if scene == "-":
+        for text, error in (
+            _decide_lines(estimator, source, [line], step, fields) for line in lines
+        ):
+            yield text
+            if error is not None:
+                raise error
+        return
+    lines = iter(lines)
+    for chunk in iter(lambda: list(islice(lines, CHUNK)), []):
+        text, error = _decide_lines(estimator, source, chunk, step, fields)
+        yield text
+        if error is not None:
+            raise error
+
+
+def _decide_lines(estimator, source: str, chunk: list[tuple[int, str]], step: int, fields):
+    """The lines of the decisions of ``chunk`` (numbered lines of ``source``) as one text,
+    and the error that ends them (None if none): the text holds every decision before it.
+
+    The scenes read before the first unreadable line are decided at once
+    (``reproduce_many``); should that fail otherwise than by bad input, they are decided
+    again one by one, so that the text stops where a scene-by-scene run stops, and the
+    error is that run's.
+    """
+    from ..files import scene_from_line
+
+    scenes, error = [], None
+    for number, line in chunk:
+        try:
+            scenes.append(scene_from_line(line, source, number))
+        except InputError as bad:
+            error = bad
+            break
+    try:
+        results = reproduce_many(estimator, scenes, step)
+    except Exception:  # not bad input: scene by scene, up to where it fails again
+        results = []
+        for item in scenes:
+            try:
+                results.append(decide(estimator, item, step))
+            except Exception as failure:
+                results.append(failure)
+                break
+    out = []
+    for result in results:
+        if isinstance(result, Exception):
+            if isinstance(result, InputError):
+                result.index = None  # a place in the batch, not in the file
+            return "".join(out), result
+        out.append(decision_line(result, fields))
+    return "".join(out), error
+
+
+def reproduce_many(estimator, scenes: list, step: int = 1) -> list:
+    """Every scene's decision (for a :class:`~imitrec.task.Task` its plan from ``step``) or
+    its :class:`InputError`, in order."""
+    from ..task import Task
+
+    if not scenes:
+        return []
+    if isinstance(estimator, Task):
+        return estimator.reproduce_many(scenes, step, errors="return")
+    return estimator.reproduce_many(scenes, errors="return")
 
 
 def _decide_in_parallel(setup: tuple, path: str, jobs: int):
@@ -130,8 +238,10 @@ def _decide_in_parallel(setup: tuple, path: str, jobs: int):
     with ordered_results(jobs, tasks) as results:  # the first bad line cancels the rest now
         for text, error in results:
             yield text
-            if error is not None:
+            if isinstance(error, tuple):
                 raise InputError(*error)
+            if error is not None:
+                raise error
 
 
 _FITTED: dict = {}
@@ -140,23 +250,17 @@ _FITTED: dict = {}
 def _decide_chunk(setup: tuple, source: str, chunk: list[tuple[int, str]]):
     """In a worker: the decisions of ``chunk`` (numbered lines) as text, and the first error
     as ``(source, where, what)`` (the decisions before it are kept)."""
-    import json
+    from ..files import load_demonstrations
 
-    from ..files import load_demonstrations, scene_from_line
-
-    demos, method, alpha, bin_length, bin_angle, experts, step = setup
-    if setup not in _FITTED:
+    demos, method, alpha, bin_length, bin_angle, experts, step, fields = setup
+    key = setup[:-1]
+    if key not in _FITTED:
         _FITTED.clear()
         demonstrations = load_demonstrations(demos)
-        _FITTED[setup] = fit_estimator(  # quiet: the parent process warned already
+        _FITTED[key] = fit_estimator(  # quiet: the parent process warned already
             demonstrations, method, alpha, bin_length, bin_angle, experts, quiet=True
         )
-    estimator = _FITTED[setup]
-    out = []
-    try:
-        for number, line in chunk:
-            decision = decide(estimator, scene_from_line(line, source, number), step)
-            out.append(json.dumps(decision.to_dict(), allow_nan=False) + "\n")
-    except InputError as error:
-        return "".join(out), (error.source, error.where, error.what)
-    return "".join(out), None
+    text, error = _decide_lines(_FITTED[key], source, chunk, step, fields)
+    if isinstance(error, InputError):  # as its parts: its own pickling loses them
+        error = (error.source, error.where, error.what)
+    return text, error

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -174,13 +174,47 @@ class Decision:
     def chosen(self) -> CandidateScore:
         return self.candidates[0]
 
-    def to_dict(self) -> dict[str, Any]:
-        """The ``imitrec/decision@1`` document."""
+    def to_dict(self, fields: Collection[str] | None = None) -> dict[str, Any]:
+        """The ``imitrec/decision@1`` document, or only its ``fields`` (compact).
+
+        Parameters
+        ----------
+        fields : collection of str, optional
+            Names of :data:`~imitrec.encoding.DECISION_FIELDS` to keep, in the document's order
+            whatever their order here; None keeps all.  A field left out is not
+            computed (the trajectory is not mapped, the candidates not listed).
+        """
+        keep = (lambda name: True) if fields is None else set(fields).__contains__
+        out: dict[str, Any] = {}
+        if keep("format"):
+            out["format"] = DECISION_FORMAT
+        if keep("method"):
+            out["method"] = self.method
+        if keep("template"):
+            out["template"] = self.template
+        if keep("binding"):
+            out["binding"] = dict(self.binding)
+        if keep("rules") and self.rules:
+            out["rules"] = dict(self.rules)
+        if keep("score"):
+            out["score"] = float(self.score)
+        if keep("demonstration"):
+            out["demonstration"] = self.demonstration
+        if keep("goal"):
+            out["goal"] = {name: pose_to_dict(pose) for name, pose in self.goal.items()}
+        if keep("trajectory"):
+            out["trajectory"] = self._trajectory_samples()
+        if keep("candidates"):
+            out["candidates"] = [c.to_dict() for c in self.candidates]
+        return out
+
+    def _trajectory_samples(self) -> list[dict[str, Any]]:
+        """The trajectory as the document's samples ``{"time", "poses"}``."""
         # whole arrays to Python floats at once (tolist), then sliced per sample
         tracks = {
             name: np.asarray(track, dtype=float).tolist() for name, track in self.trajectory.items()
         }
-        trajectory = [
+        return [
             {
                 "time": t,
                 "poses": {
@@ -190,15 +224,3 @@ class Decision:
             }
             for s, t in enumerate(np.asarray(self.times, dtype=float).tolist())
         ]
-        return {
-            "format": DECISION_FORMAT,
-            "method": self.method,
-            "template": self.template,
-            "binding": dict(self.binding),
-            **({"rules": dict(self.rules)} if self.rules else {}),
-            "score": float(self.score),
-            "demonstration": self.demonstration,
-            "goal": {name: pose_to_dict(pose) for name, pose in self.goal.items()},
-            "trajectory": trajectory,
-            "candidates": [c.to_dict() for c in self.candidates],
-        }

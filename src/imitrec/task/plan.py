@@ -17,6 +17,7 @@ number, from 1), ``"held"`` and ``"grip"``:
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -54,11 +55,13 @@ class Step:
     grip: Grip | None
     scene: Scene
 
-    def to_dict(self) -> dict[str, Any]:
-        """The step's decision document with ``"step"``, ``"held"`` and ``"grip"``."""
+    def to_dict(self, fields: Collection[str] | None = None) -> dict[str, Any]:
+        """The step's decision document (or its ``fields``, as
+        :meth:`~imitrec.method.decision.Decision.to_dict`) with ``"step"``, ``"held"``
+        and ``"grip"``."""
         return {
             "step": self.number,
-            **self.decision.to_dict(),
+            **self.decision.to_dict(fields),
             "held": self.held,
             "grip": self.grip,
         }
@@ -131,17 +134,35 @@ class Plan:
                 offset = step_times[-1]
         return out
 
-    def to_dict(self) -> dict[str, Any]:
-        """The ``imitrec/decision@1`` document of the whole task, with ``"steps"``."""
-        return {
-            "format": DECISION_FORMAT,
-            "method": self.method,
-            "template": self.template,
-            "binding": self.binding,
-            "score": self.score,
-            "demonstration": self.demonstration,
-            "goal": {name: pose_to_dict(pose) for name, pose in self.goal.items()},
-            "trajectory": self.trajectory(),
-            "candidates": [],
-            "steps": [step.to_dict() for step in self.steps],
-        }
+    def to_dict(self, fields: Collection[str] | None = None) -> dict[str, Any]:
+        """The ``imitrec/decision@1`` document of the whole task, with ``"steps"``.
+
+        Parameters
+        ----------
+        fields : collection of str, optional
+            As for :meth:`~imitrec.method.decision.Decision.to_dict`: only these
+            fields of the whole task's document and of every step's (which keeps
+            ``"step"``, ``"held"`` and ``"grip"``); ``"steps"`` is always there.
+        """
+        keep = (lambda name: True) if fields is None else set(fields).__contains__
+        out: dict[str, Any] = {}
+        if keep("format"):
+            out["format"] = DECISION_FORMAT
+        if keep("method"):
+            out["method"] = self.method
+        if keep("template"):
+            out["template"] = self.template
+        if keep("binding"):
+            out["binding"] = self.binding
+        if keep("score"):
+            out["score"] = self.score
+        if keep("demonstration"):
+            out["demonstration"] = self.demonstration
+        if keep("goal"):
+            out["goal"] = {name: pose_to_dict(pose) for name, pose in self.goal.items()}
+        if keep("trajectory"):
+            out["trajectory"] = self.trajectory()
+        if keep("candidates"):
+            out["candidates"] = []
+        out["steps"] = [step.to_dict(fields) for step in self.steps]
+        return out

@@ -1,0 +1,82 @@
+"""JSON text of the documents the commands write by the thousand: decisions and plans.
+
+``json.dumps`` of a 20 kB decision cost more than deciding it; :func:`dumps_line`
+writes the same document with orjson, about ten times faster (measured in
+docs/performance.md).  Read back, the document is the one the standard library
+wrote: the same keys in the same order, and every number the same ``float``
+(both write the shortest text that reads back to the same double).  The bytes
+differ (no spaces after ``:`` and ``,``, non-ASCII text as UTF-8 instead of
+``\\u`` escapes) and are the same for the same document, always.
+
+As with ``json.dumps(..., allow_nan=False)``, a number that is not finite (NaN,
+infinity) is refused with :class:`ValueError`: JSON has no such numbers, and
+orjson would write ``null`` for them.  Numpy arrays and scalars are written as
+lists and numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import orjson
+
+_OPTIONS = orjson.OPT_SERIALIZE_NUMPY
+
+#: The fields of a decision document (``imitrec/decision@1``), in its order (``rules``
+#: is there only when a role is bound by a rule); a whole task's plan has ``steps`` too.
+DECISION_FIELDS = (
+    "format",
+    "method",
+    "template",
+    "binding",
+    "rules",
+    "score",
+    "demonstration",
+    "goal",
+    "trajectory",
+    "candidates",
+)
+
+
+def dumps_line(document: Any) -> str:
+    """``document`` as compact JSON on one line (no line break at its end).
+
+    Raises
+    ------
+    ValueError
+        If the document holds a number that is not finite, naming where
+        (``goal.cup.position[0]``).
+    TypeError
+        For a value JSON cannot hold (orjson's ``JSONEncodeError``).
+    """
+    text = orjson.dumps(document, option=_OPTIONS)
+    # orjson writes NaN and infinities as null: only a document with a null can hold one
+    if b"null" in text:
+        place = _not_finite(document, "")
+        if place is not None:
+            raise ValueError(f"{place or 'the document'}: a number that is not finite")
+    return text.decode("utf-8")
+
+
+def _not_finite(node: Any, place: str) -> str | None:
+    """The place of the first number in ``node`` that is not finite, or None."""
+    kind = type(node)
+    if kind is float or isinstance(node, np.floating):
+        return None if math.isfinite(node) else place
+    if kind is dict:
+        for key, value in node.items():
+            found = _not_finite(value, f"{place}.{key}" if place else str(key))
+            if found is not None:
+                return found
+    elif kind is list or kind is tuple:
+        for i, value in enumerate(node):
+            found = _not_finite(value, f"{place}[{i}]")
+            if found is not None:
+                return found
+    elif isinstance(node, np.ndarray) and node.dtype.kind in "fc":
+        bad = np.argwhere(~np.isfinite(node))
+        if len(bad):
+            return place + "".join(f"[{i}]" for i in bad[0])
+    return None

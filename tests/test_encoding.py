@@ -1,0 +1,96 @@
+"""The JSON text of decisions and plans (orjson): the same documents as the standard library's."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from taskfactory import pick_and_place, pick_and_place_scene
+from test_cli_reproduce import DEMOS, SCENE
+
+from imitrec.encoding import DECISION_FIELDS, dumps_line
+from imitrec.files import load_demonstrations, load_scene
+from imitrec.methods import make_method
+from imitrec.task import Task
+
+
+def stdlib(document) -> str:
+    """What the commands wrote before (``json.dumps`` refusing NaN)."""
+    return json.dumps(document, allow_nan=False)
+
+
+@pytest.fixture(scope="module")
+def decisions() -> dict:
+    demos, scene = load_demonstrations(DEMOS), load_scene(SCENE)
+    out = {m: make_method(m).fit(demos).reproduce(scene) for m in ("paper", "robust", "tpgmm")}
+    rng = np.random.default_rng(5)
+    task = Task(make_method("robust")).fit(pick_and_place(rng))
+    out["plan"] = task.reproduce(pick_and_place_scene(rng))
+    return out
+
+
+@pytest.mark.parametrize("which", ["paper", "robust", "tpgmm", "plan"])
+def test_read_back_it_is_the_document_the_standard_library_wrote(decisions, which):
+    document = decisions[which].to_dict()
+    text = dumps_line(document)
+    assert "\n" not in text
+    assert json.loads(text) == json.loads(stdlib(document)) == document
+    # the same keys in the same order, all the way down
+    assert stdlib(json.loads(text)) == stdlib(document)
+    assert dumps_line(document) == text  # the same document, the same text
+
+
+def test_every_number_reads_back_to_the_same_double():
+    values = [0.1 + 0.2, 1e-320, 5e-324, 1e22, -0.0, 1 / 3, 2.0**-1074, 1.7976931348623157e308]
+    assert json.loads(dumps_line(values)) == values
+    assert [np.signbit(v) for v in json.loads(dumps_line(values))] == list(np.signbit(values))
+
+
+@pytest.mark.parametrize(
+    "document, place",
+    [
+        ({"score": float("nan")}, "score"),
+        ({"goal": {"cup": {"position": [0.0, float("inf"), 1.0]}}}, r"goal\.cup\.position\[1\]"),
+        ({"a": [None, {"b": -float("inf")}]}, r"a\[1\]\.b"),
+        ({"a": np.float64("nan")}, "a"),
+        ({"a": np.array([[1.0, 2.0], [3.0, np.nan]])}, r"a\[1\]\[1\]"),
+        ([float("nan")], r"\[0\]"),
+    ],
+)
+def test_numbers_that_are_not_finite_are_refused_naming_the_place(document, place):
+    with pytest.raises(ValueError, match=place + ": a number that is not finite"):
+        dumps_line(document)
+    with pytest.raises(ValueError):  # as the standard library refused them
+        stdlib(json.loads(json.dumps(document, default=lambda a: a.tolist())))
+
+
+def test_nulls_numpy_scalars_and_arrays():
+    document = {"held": None, "n": np.int64(3), "x": np.float32(0.5), "a": np.arange(3.0)}
+    assert json.loads(dumps_line(document)) == {"held": None, "n": 3, "x": 0.5, "a": [0, 1, 2]}
+
+
+def test_text_that_is_not_ascii_is_utf8():
+    document = {"binding": {"X": "Untersetzer-ä"}, "what": "\u2028"}
+    assert json.loads(dumps_line(document)) == document
+
+
+@pytest.mark.parametrize("which", ["robust", "plan"])
+def test_fields_keep_the_documents_order_and_nothing_else(decisions, which):
+    full = decisions[which].to_dict()
+    compact = decisions[which].to_dict(["score", "goal", "template"])
+    top = [k for k in full if k in ("template", "score", "goal")]
+    assert [k for k in compact if k != "steps"] == top
+    assert all(compact[k] == full[k] for k in top)
+    if which == "plan":
+        for step, whole in zip(compact["steps"], full["steps"], strict=True):
+            assert list(step) == ["step", "template", "score", "goal", "held", "grip"]
+            assert all(step[k] == whole[k] for k in step)
+
+
+def test_a_compact_decision_does_not_map_the_trajectory(decisions):
+    demos, scene = load_demonstrations(DEMOS), load_scene(SCENE)
+    decision = make_method("robust").fit(demos).reproduce(scene)
+    decision.to_dict(["goal", "binding"])
+    assert decision.trajectory._items is None and decision.candidates._items is None
+    assert decision.to_dict(DECISION_FIELDS) == decision.to_dict()
