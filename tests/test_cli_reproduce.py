@@ -151,9 +151,9 @@ def test_explain_prints_the_rating_matrix_and_the_choice(capsys):
     assert "Decision" in stdout and "gripper_and_held_relative_to_X" in stdout
     assert "coaster" in stdout
     # robust (the default) says which demonstrations its goal combines
-    assert "goal: the mean of the goals of 6 agreeing demonstrations (demo-03, " in stdout
+    assert "The goal combines 6 demonstrations (demo-03, " in stdout
     code, stdout, _ = run(capsys, "reproduce", DEMOS, SCENE, "--explain", "--method", "paper")
-    assert code == 0 and "agreeing demonstrations" not in stdout
+    assert code == 0 and "combines" not in stdout and "The goal is the end of demo-" in stdout
 
 
 def test_explain_with_an_output_file_still_writes_decisions(capsys, tmp_path):
