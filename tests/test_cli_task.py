@@ -326,3 +326,13 @@ def test_the_python_api_matches_the_command(capsys, files):
     )
     assert plan.to_dict() == plan_of(capsys, files["demos"], files["scene"])
     assert isinstance(plan.steps[0].scene, Scene)
+
+
+def test_fields_give_a_compact_plan_step_by_step(capsys, files):
+    full = plan_of(capsys, files["demos"], files["scene"])
+    compact = plan_of(capsys, files["demos"], files["scene"], "--fields", "score,goal")
+    assert list(compact) == ["score", "goal", "steps"]
+    assert compact["goal"] == full["goal"] and compact["score"] == full["score"]
+    for step, whole in zip(compact["steps"], full["steps"], strict=True):
+        assert list(step) == ["step", "score", "goal", "held", "grip"]
+        assert all(step[k] == whole[k] for k in step)
