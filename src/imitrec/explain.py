@@ -124,6 +124,14 @@ def _recommender_sentences(estimator, decision) -> list[str]:
         tight &= bool(np.all(ranges[ks] <= widths[ks] + 1e-12))
         parts.append((entities, where, _names(spreads)))
     total = estimator.n_demonstrations_
+    if not by_reference:  # no pose feature (properties only): the score alone
+        return [
+            f"{chosen.label()} scored best (Eq. 10: entropies summing to "
+            f"{-chosen.log_likelihood:.2f} over {chosen.dimensions} features)"
+            + _versus_runner_up(estimator, decision)
+            + ".",
+            _sources_sentence(estimator, decision),
+        ]
     count = f"the {seen} demonstrations" + (f" (of {total}) that show them" if seen < total else "")
     if seen <= 1:
         shows = _names([f"{entities} relative to {where}" for entities, where, _ in parts])
@@ -152,9 +160,10 @@ def _recommender_sentences(estimator, decision) -> list[str]:
         )
     else:
         first = (
-            f"Across {count}, the ends of {relation} vary by more than a bin width, but given this "
-            f"scene's start they were the most predictable (entropies summing to "
-            f"{-chosen.log_likelihood:.2f}), so the goal is expressed in {frames}"
+            f"Across {count}, the ends of {relation} vary by more than a bin width; given this "
+            f"scene's start their entropies sum to {-chosen.log_likelihood:.2f}, which with "
+            f"their {chosen.dimensions} features scored best (Eq. 10), so the goal is expressed "
+            f"in {frames}"
         )
     first += _versus_runner_up(estimator, decision) + "."
     return [first, _sources_sentence(estimator, decision)]
