@@ -77,6 +77,42 @@ def test_many_specs_at_once_equal_one_at_a_time():
     assert [r.demos for r in together[1].results] == list(get_scenario("set_table").demo_counts)
 
 
+def test_draws_are_kept_and_the_same_in_chunks_and_workers(monkeypatch):
+    """draw_many: test case t from its own generator, so chunks, workers and a longer
+    draw give the same cases; a second call draws nothing new."""
+    from imitrec.evaluation import trials
+
+    scenario = get_scenario("reach_red_cup")
+    monkeypatch.setattr(trials, "_DRAWN", {})
+    monkeypatch.setattr(trials, "DRAW_CHUNK", 2)
+    pool, cases = trials.draw_many([scenario], 5, 3, n_jobs=2)["reach_red_cup"]
+    assert len(cases) == 5
+    for t, case in enumerate(cases):
+        alone = scenario.test_case(np.random.default_rng([3, 1, t]))
+        for name, pose in alone.scene.poses.items():
+            np.testing.assert_array_equal(case.scene.poses[name], pose)
+    fresh = scenario.demonstration_pool(np.random.default_rng([3, 0]))
+    for ours, theirs in zip(pool.demonstrations, fresh.demonstrations, strict=True):
+        for name, track in theirs.poses.items():
+            np.testing.assert_array_equal(ours.poses[name], track)
+    more_pool, more = trials.draw_many([scenario], 7, 3)["reach_red_cup"]
+    assert more_pool is pool and len(more) == 7  # two more drawn, the five kept
+    assert all(a is b for a, b in zip(more[:5], cases, strict=True))
+    _, fewer = trials.draw(scenario, 3, 3)
+    assert len(fewer) == 3 and all(a is b for a, b in zip(fewer, cases[:3], strict=True))
+
+
+def test_finished_is_called_once_per_scenario_in_order():
+    said = []
+    specs = [
+        Spec("reach_red_cup", "nearest", {}, [5]),
+        Spec("place_on_coaster", "nearest", {}, [5]),
+    ]
+    specs.append(Spec("reach_red_cup", "paper", {}, [5]))
+    evaluate_many(specs, trials=3, subsets=2, finished=said.append)
+    assert said == ["reach_red_cup", "place_on_coaster"]
+
+
 def test_another_seed_draws_other_cases():
     a = evaluate("set_table", "paper", [5], trials=20, seed=0)
     b = evaluate("set_table", "paper", [5], trials=20, seed=1)
@@ -196,7 +232,11 @@ def test_paper_writes_the_report_and_its_figures(tmp_path, capsys):
     assert "place_on_coaster with 5: " in report  # the gap from the paper, measured
     # not a terminal: a line per section and progress within the long one
     lines = err.splitlines()
-    assert lines[0].startswith("imitrec paper: 2 scenario(s) x 2 method(s)")
+    assert lines[0].startswith("imitrec paper: section V: 2 scenario(s) x 2 method(s)")
+    assert re.search(
+        r"^imitrec paper: section V: place_on_coaster done \(1/2\) \[\d+ s\]$", err, re.M
+    )
+    assert err.index("place_on_coaster done (1/2)") < err.index("set_table_no_fork done (2/2)")
     assert "imitrec paper: section V, reproductions: 0/" in err
     assert re.search(r"section V, reproductions: (\d+)/\1 done in", err)
     assert "imitrec paper: place_on_coaster: tables and figures" in err
@@ -284,3 +324,20 @@ def test_gaussian_product_of_diagonal_gaussians_is_per_axis():
     mean, covariance = gaussian_product(np.array([[0.3, -0.7]]), one)
     np.testing.assert_allclose(mean, [0.3, -0.7])
     np.testing.assert_allclose(covariance, one[0])
+
+
+def test_tpgmm_decides_when_the_nearest_demonstration_lacks_the_moving_object():
+    """sort_red_block: objects come and go, so the moving object tpgmm learnt may be
+    absent from the nearest demonstration's end (it raised scipy's zero-norm error)."""
+    from imitrec.evaluation.trials import draw, make_estimator, subset, subset_indices
+
+    scenario = get_scenario("sort_red_block")
+    pool, cases = draw(scenario, 7, 0)
+    demos = subset(pool, subset_indices(0, scenario.pool_size, 5, 6))
+    estimator = make_estimator("tpgmm", scenario, {}).fit(demos)
+    m = estimator.entity_index_[estimator.moving_]
+    poses = estimator.scene_poses(cases[6].scene)
+    k = estimator.nearest_in_robot_frame(poses)
+    assert np.isnan(estimator.end_poses_[k, m]).all()  # the case this test is about
+    decision = estimator.reproduce(cases[6].scene)
+    assert np.isfinite(decision.goal["gripper"]).all()

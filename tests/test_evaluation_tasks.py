@@ -7,7 +7,15 @@ import numpy as np
 import pytest
 
 from imitrec.cli import main
-from imitrec.evaluation.tasks import TaskSpec, closed_loop, evaluate_tasks, open_loop
+from imitrec.evaluation.tasks import (
+    TaskSpec,
+    closed_loop,
+    closed_loop_many,
+    evaluate_tasks,
+    make_task,
+    open_loop,
+)
+from imitrec.evaluation.trials import draw, subset, subset_indices
 from imitrec.sim import TASK_SCENARIOS
 from imitrec.sim.scenario import GRIPPER
 
@@ -31,6 +39,9 @@ class RuleTask:
             decision = SimpleNamespace(goal={GRIPPER: pose}, binding={"gripper": GRIPPER})
             steps.append(SimpleNamespace(decision=decision, grip=grip))
         return SimpleNamespace(steps=steps)
+
+    def reproduce_many(self, scenes, step=1, errors="raise"):
+        return [self.reproduce(scene, step) for scene in scenes]
 
 
 def _observer(k):
@@ -58,6 +69,26 @@ def test_closed_loop_stops_at_the_first_failed_step():
     verdicts, first = closed_loop(scenario, task, case, _observer)
     assert verdicts == [True, False, None]
     assert not open_loop(scenario, case, first)
+
+
+def test_closed_loop_many_is_closed_loop_case_by_case():
+    """Planning every case's step k in one reproduce_many changes no verdict nor plan."""
+    scenario = TASK_SCENARIOS["task_pick_place"]
+    pool, cases = draw(scenario, 6, 0)
+    task = make_task("paper", {}).fit(subset(pool, subset_indices(0, scenario.pool_size, 5, 0)))
+
+    def observe(t, k):
+        return np.random.default_rng([0, 3, t, k])
+
+    together = closed_loop_many(scenario, task, cases, observe)
+    for t, case in enumerate(cases):
+        verdicts, plan = closed_loop(scenario, task, case, lambda k, t=t: observe(t, k))
+        assert together[t][0] == verdicts
+        if plan is None:
+            assert together[t][1] is None
+        else:
+            assert together[t][1].to_dict() == plan.to_dict()
+    assert any(v[0] for v, _ in together)  # the task is not failed from the start
 
 
 def test_evaluate_tasks_counts_steps_over_the_trials_that_reached_them():

@@ -1,4 +1,4 @@
-"""Progress on stderr: silent or a line per tenth when stderr is not a terminal."""
+"""Progress: silent, or a line per tenth where a log is (stderr, else stdout)."""
 
 from __future__ import annotations
 
@@ -38,3 +38,23 @@ def test_silent_without_lines_and_announce(capsys):
         advance(10)
     announce("a section")
     assert capsys.readouterr().err == "a section\n"
+
+
+def test_lines_go_to_stdout_when_only_stderr_is_a_terminal(capsys, monkeypatch):
+    """``make demo > log``: the bar on the terminal, the lines in the log."""
+    monkeypatch.setattr(progress.sys.stderr, "isatty", lambda: True, raising=False)
+    assert progress.log_stream() is progress.sys.stdout
+    announce("a section")
+    with progress_bar(10, "work", lines=True) as advance:
+        advance(10)
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "a section"
+    assert out[1] == "work: 0/10" and out[-1].startswith("work: 10/10 done in ")
+
+
+def test_nothing_in_a_terminal_but_the_bar(capsys, monkeypatch):
+    monkeypatch.setattr(progress.sys.stderr, "isatty", lambda: True, raising=False)
+    monkeypatch.setattr(progress.sys.stdout, "isatty", lambda: True, raising=False)
+    assert progress.log_stream() is None
+    announce("a section")
+    assert capsys.readouterr().out == ""

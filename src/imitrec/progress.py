@@ -1,11 +1,15 @@
-"""Progress of long work on stderr: a bar on a terminal, plain lines in a log.
+"""Progress of long work: a bar on a terminal, plain lines in a log.
 
-On a terminal, :func:`progress_bar` draws a rich progress bar that disappears when
-done.  When stderr is not a terminal (a log file, CI, ``make demo > log``), a bar
-would be noise; with ``lines=True`` it writes one line when the work starts, one
-whenever another tenth is done or half a minute has passed, and one at the end,
-each with the elapsed time and an estimate of the time left.  :func:`announce`
-writes a line only when stderr is not a terminal (a terminal has the bar).
+On a terminal, :func:`progress_bar` draws a rich progress bar on stderr that
+disappears when done.  In a log a bar would be noise: with ``lines=True`` it writes
+one line when the work starts, one whenever another tenth is done or half a minute
+has passed, and one at the end, each with the elapsed time and an estimate of the
+time left.  :func:`announce` writes one line (a section begins, a scenario is done).
+
+Where the lines go (:func:`log_stream`): to stderr when stderr is not a terminal
+(CI, ``make demo > log 2>&1``); else to stdout when stdout is not a terminal
+(``make demo > log``, ``make demo | tee log``: the bar stays on the terminal, the
+lines go to the log); else nowhere (both are the terminal, which has the bar).
 """
 
 from __future__ import annotations
@@ -14,15 +18,27 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import TextIO
 
 #: Seconds between two progress lines at most (when stderr is not a terminal).
 LINE_INTERVAL = 30.0
 
 
-def announce(text: str) -> None:
-    """Write ``text`` as one line on stderr when stderr is not a terminal."""
+def log_stream() -> TextIO | None:
+    """The stream progress lines go to: stderr if it is not a terminal, else stdout if
+    it is not one, else None (a terminal shows the bar instead)."""
     if not sys.stderr.isatty():
-        print(text, file=sys.stderr, flush=True)
+        return sys.stderr
+    if not sys.stdout.isatty():
+        return sys.stdout
+    return None
+
+
+def announce(text: str) -> None:
+    """Write ``text`` as one line to :func:`log_stream` (nothing on a terminal)."""
+    stream = log_stream()
+    if stream is not None:
+        print(text, file=stream, flush=True)
 
 
 def _duration(seconds: float) -> str:
@@ -33,10 +49,12 @@ def _duration(seconds: float) -> str:
 
 
 @contextmanager
-def _progress_lines(total: int, description: str) -> Iterator[Callable[[int], None]]:
+def _progress_lines(
+    total: int, description: str, stream: TextIO
+) -> Iterator[Callable[[int], None]]:
     started = time.perf_counter()
     state = {"done": 0, "said": 0, "when": started}
-    print(f"{description}: 0/{total}", file=sys.stderr, flush=True)
+    print(f"{description}: 0/{total}", file=stream, flush=True)
 
     def advance(n: int = 1) -> None:
         state["done"] += n
@@ -52,7 +70,7 @@ def _progress_lines(total: int, description: str) -> Iterator[Callable[[int], No
         print(
             f"{description}: {done}/{total} ({100 * done / max(total, 1):.0f} %), "
             f"{_duration(elapsed)} elapsed, about {_duration(left)} left",
-            file=sys.stderr,
+            file=stream,
             flush=True,
         )
         state["said"], state["when"] = done, now
@@ -61,7 +79,7 @@ def _progress_lines(total: int, description: str) -> Iterator[Callable[[int], No
     elapsed = time.perf_counter() - started
     print(
         f"{description}: {state['done']}/{total} done in {_duration(elapsed)}",
-        file=sys.stderr,
+        file=stream,
         flush=True,
     )
 
@@ -77,16 +95,36 @@ def progress_bar(total: int, description: str, lines: bool = False):
     description : str
         What is being done, the start of every line.
     lines : bool
-        When stderr is not a terminal, write progress lines (see the module);
-        otherwise stay silent there.
+        Also write progress lines to :func:`log_stream` (see the module) when there
+        is one; without, a log gets nothing.
     """
+    stream = log_stream() if lines else None
     if not sys.stderr.isatty():
-        if lines:
-            with _progress_lines(total, description) as advance:
+        if stream is not None:
+            with _progress_lines(total, description, stream) as advance:
                 yield advance
         else:
             yield lambda n=1: None
         return
+    if stream is not None:  # the bar on the terminal (stderr), the lines in the log (stdout)
+        with (
+            _progress_lines(total, description, stream) as log,
+            _rich_bar(total, description) as bar,
+        ):
+
+            def both(n: int = 1) -> None:
+                log(n)
+                bar(n)
+
+            yield both
+        return
+    with _rich_bar(total, description) as bar:
+        yield bar
+
+
+@contextmanager
+def _rich_bar(total: int, description: str) -> Iterator[Callable[[int], None]]:
+    """A rich progress bar on stderr (a terminal), gone when done."""
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 

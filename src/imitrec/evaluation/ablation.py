@@ -61,8 +61,10 @@ def run_ablation(
     seed: int,
     n_jobs: int = 1,
     progress: Callable[[int], None] | None = None,
+    finished: Callable[[str], None] | None = None,
 ) -> list[tuple[str, list[Evaluation]]]:
-    """Every variant on the smallest and the largest demo count of every scenario.
+    """Every variant on the smallest and the largest demo count of every scenario
+    (``progress`` and ``finished`` as for :func:`~imitrec.evaluation.trials.evaluate_many`).
 
     Returns
     -------
@@ -74,7 +76,9 @@ def run_ablation(
         for _, params in variants
         for s in scenarios
     ]
-    evaluations = evaluate_many(specs, trials, seed, n_jobs=n_jobs, progress=progress)
+    evaluations = evaluate_many(
+        specs, trials, seed, n_jobs=n_jobs, progress=progress, finished=finished
+    )
     n = len(scenarios)
     return [(label, evaluations[i * n : (i + 1) * n]) for i, (label, _) in enumerate(variants)]
 

@@ -65,12 +65,12 @@ def leave_one_out(demos: DemonstrationSet, method: str, params: dict | None = No
         rest = [i for i in range(len(demos.demonstrations)) if i != k]
         estimator = make_method(method, **(params or {})).fit(subset(demos, rest))
         truth = demo.poses[gripper][-1]
-        try:
-            decision = estimator.reproduce(start_scene(demos, k))
+        (decision,) = estimator.reproduce_many([start_scene(demos, k)], errors="return")
+        if isinstance(decision, InputError):
+            error, template = float("inf"), "(none)"
+        else:
             error = float(np.linalg.norm(decision.goal[gripper][:3] - truth[:3]))
             template = decision.template
-        except InputError:
-            error, template = float("inf"), "(none)"
         names.append(demo.name)
         errors.append(error)
         templates.append(template)

@@ -527,13 +527,23 @@ def _write_report_in(
     total = sum(trials * len(s.demo_counts) for s in chosen) * len(methods)
     output = Path(output)
     started = time.perf_counter()
-    announce(
-        f"imitrec paper: {len(chosen)} scenario(s) x {len(methods)} method(s), "
+
+    def say(text: str) -> None:  # a line in a log, with the time since the start
+        announce(f"imitrec paper: {text} [{time.perf_counter() - started:.0f} s]")
+
+    say(
+        f"section V: {len(chosen)} scenario(s) x {len(methods)} method(s), "
         f"{trials} trials per demo count"
     )
+    done: list[str] = []
+
+    def finished(name: str) -> None:
+        done.append(name)
+        say(f"section V: {name} done ({len(done)}/{len(chosen)})")
+
     with progress_bar(total, "imitrec paper: section V, reproductions", lines=True) as advance:
         evaluations = evaluate_many(
-            specs, trials, seed, n_jobs=n_jobs, physics=physics, progress=advance
+            specs, trials, seed, n_jobs=n_jobs, physics=physics, progress=advance, finished=finished
         )
     elapsed = time.perf_counter() - started
 
@@ -573,7 +583,7 @@ def _write_report_in(
     ]
     for scenario in chosen:
         group = by_scenario[scenario.name]
-        announce(f"imitrec paper: {scenario.name}: tables and figures")
+        say(f"{scenario.name}: tables and figures")
         lines += [f"## {scenario.name}", "", scenario.description, ""]
         lines += scenario_table(scenario, group)
         lines.append("")
@@ -588,7 +598,7 @@ def _write_report_in(
                 lines += template_table(evaluation)
                 lines += ["", f"![templates: {scenario.name}, {evaluation.method}]({png})", ""]
     if "place_on_coaster" in names:
-        announce("imitrec paper: Fig. 2, two features for one new start")
+        say("Fig. 2, two features for one new start")
         caption = plot_feature_distributions(output / "fig2_feature_distributions.png", seed)
         lines += [
             "## Two features for one new start (after the paper's Fig. 2)",
@@ -622,7 +632,7 @@ def _write_report_in(
         ]
         failed = False
         for scenario in chosen:
-            announce(f"imitrec paper: physics pictures of {scenario.name}")
+            say(f"physics pictures of {scenario.name}")
             lines += [f"### {scenario.name}", ""]
             for method in shown:
                 try:
@@ -647,7 +657,7 @@ def _write_report_in(
     if task_names:
         from .task_report import task_section
 
-        announce(f"imitrec paper: whole tasks ({', '.join(task_names)})")
+        say(f"whole tasks ({', '.join(task_names)})")
         section, task_document = task_section(
             task_names,
             methods,
@@ -664,17 +674,24 @@ def _write_report_in(
     if pbdlib is not None:
         from ..recordings.pbdlib import import_pbdlib
 
-        announce(f"imitrec paper: leave-one-out on {Path(pbdlib).name}")
+        say(f"leave-one-out on {Path(pbdlib).name}")
         drawings = import_pbdlib(pbdlib)  # read once, for both sections
         section, loo_document = pbdlib_section(pbdlib, drawings)
         lines += section
     ablation_document = None
     if ablation:
+        say("ablation: robust with each option off alone")
         section, ablation_document = ablation_section(
-            chosen, trials, seed, n_jobs, pbdlib, drawings
+            chosen,
+            trials,
+            seed,
+            n_jobs,
+            pbdlib,
+            drawings,
+            finished=lambda name: say(f"ablation: {name} done"),
         )
         lines += section
-    announce(f"imitrec paper: writing {output / 'report.md'}")
+    say(f"writing {output / 'report.md'}")
     write_atomic(output / "report.md", "\n".join(lines) + "\n")
     document = {
         "trials": trials,
@@ -742,11 +759,18 @@ def pbdlib_section(path: str | Path, demos) -> tuple[list[str], dict]:
 
 
 def ablation_section(
-    scenarios: list, trials: int, seed: int, n_jobs: int, pbdlib: str | Path | None, drawings
+    scenarios: list,
+    trials: int,
+    seed: int,
+    n_jobs: int,
+    pbdlib: str | Path | None,
+    drawings,
+    finished=None,
 ) -> tuple[list[str], dict]:
     """``robust`` with each option off alone: a Markdown section and its numbers
     (with ``drawings``, pbdlib's demonstrations imported from ``pbdlib``, their
-    leave-one-out too)."""
+    leave-one-out too); ``finished(scenario)`` as for
+    :func:`~imitrec.evaluation.trials.evaluate_many`."""
     from ..progress import progress_bar
     from .ablation import (
         ablation_document,
@@ -758,7 +782,7 @@ def ablation_section(
 
     total = ablation_trials(scenarios, trials)
     with progress_bar(total, "imitrec paper: ablation, reproductions", lines=True) as advance:
-        results = run_ablation(scenarios, trials, seed, n_jobs, progress=advance)
+        results = run_ablation(scenarios, trials, seed, n_jobs, advance, finished)
     loo = None if drawings is None else ablation_leave_one_out(drawings)
     lines = [
         "## Ablation: what each option of `robust` is worth",

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .trials import DEFAULT_SUBSETS, Evaluation, draw, subset, subset_indices
+from .trials import DEFAULT_SUBSETS, Evaluation, draw_many, subset, subset_indices
 
 TASK_METHODS = ("paper", "robust", "tpgmm", "nearest")
 """The methods the report compares on whole tasks, each applied step by step."""
@@ -154,26 +154,47 @@ def closed_loop(scenario, task, case, observe: Callable[[int], np.random.Generat
     the first failure) and the first plan (the open loop's).
 
     ``observe(k)`` is the generator of the observation made before step ``k`` (1-based,
-    from 2).
+    from 2).  One case of :func:`closed_loop_many`.
+    """
+    return closed_loop_many(scenario, task, [case], lambda i, k: observe(k))[0]
+
+
+def closed_loop_many(
+    scenario, task, cases: list, observe: Callable[[int, int], np.random.Generator]
+) -> list[tuple[list[bool | None], Any]]:
+    """:func:`closed_loop` for many cases at once: step ``k`` is planned for every case
+    still going by one ``task.reproduce_many(scenes, step=k)``.
+
+    ``observe(i, k)`` is the generator of case ``i``'s observation before step ``k``.
+    Returns ``(verdicts, first plan)`` per case, as :func:`closed_loop`.
     """
     steps = len(scenario.steps)
-    verdicts: list[bool | None] = [None] * steps
-    state, scene, first = case.truth, case.scene, None
+    verdicts: list[list[bool | None]] = [[None] * steps for _ in cases]
+    first: list = [None] * len(cases)
+    states = [case.truth for case in cases]
+    scenes = [case.scene for case in cases]
+    going = list(range(len(cases)))
     for k in range(1, steps + 1):
-        try:
-            plan = task.reproduce(scene, step=k)
-        except InputError:
-            verdicts[k - 1] = False
+        if not going:
             break
-        first = plan if first is None else first
-        step = plan.steps[0]
-        after = scenario.apply(state, step.decision.goal[_gripper(step)], step.grip)
-        verdicts[k - 1] = bool(scenario.step_success(k - 1, state, after))
-        if not verdicts[k - 1]:
-            break
-        state = after
-        scene = scenario.perceive(state, observe(k + 1))
-    return verdicts, first
+        plans = task.reproduce_many([scenes[i] for i in going], step=k, errors="return")
+        still = []
+        for i, plan in zip(going, plans, strict=True):
+            if isinstance(plan, InputError):
+                verdicts[i][k - 1] = False
+                continue
+            first[i] = plan if first[i] is None else first[i]
+            step = plan.steps[0]
+            after = scenario.apply(states[i], step.decision.goal[_gripper(step)], step.grip)
+            verdicts[i][k - 1] = bool(scenario.step_success(k - 1, states[i], after))
+            if not verdicts[i][k - 1]:
+                continue
+            states[i] = after
+            if k < steps:  # the robot looks again before the next step
+                scenes[i] = scenario.perceive(after, observe(i, k + 1))
+            still.append(i)
+        going = still
+    return list(zip(verdicts, first, strict=True))
 
 
 def open_loop(scenario, case, plan) -> bool:
@@ -208,7 +229,8 @@ def run_task_chunk(
     seed: int,
     physics: list[bool],
 ) -> list[TaskTrial]:
-    """Fit once on ``pool[indices]`` and run every case (trial numbers ``numbers``)."""
+    """Fit once on ``pool[indices]`` and run every case (trial numbers ``numbers``), closed
+    loop all at once (:func:`closed_loop_many`)."""
     from ..sim import get_scenario
 
     scenario = get_scenario(scenario_name)
@@ -217,11 +239,11 @@ def run_task_chunk(
     except InputError as error:
         steps = len(scenario.steps)
         return [TaskTrial([False] + [None] * (steps - 1), False, error=str(error)) for _ in cases]
+    looped = closed_loop_many(
+        scenario, task, cases, lambda i, k: np.random.default_rng([seed, 3, numbers[i], k])
+    )
     out = []
-    for case, t, execute in zip(cases, numbers, physics, strict=True):
-        verdicts, plan = closed_loop(
-            scenario, task, case, lambda k, t=t: np.random.default_rng([seed, 3, t, k])
-        )
+    for case, t, execute, (verdicts, plan) in zip(cases, numbers, physics, looped, strict=True):
         trial = TaskTrial(verdicts, open_loop(scenario, case, plan))
         if execute:
             from ..physics import run_task
@@ -260,7 +282,8 @@ def evaluate_tasks(
     if any(s.physics_trials for s in specs) and importlib.util.find_spec("mujoco") is None:
         raise InputError("--physics", "", "needs MuJoCo: pip install 'imitrec[sim]'")
     n_subsets = min(subsets, trials)
-    drawn: dict[str, tuple] = {}
+    names = list(dict.fromkeys(spec.scenario for spec in specs))
+    drawn = draw_many([get_scenario(name) for name in names], trials, seed, n_jobs)
     jobs = []
     for s, spec in enumerate(specs):
         scenario = get_scenario(spec.scenario)
@@ -272,8 +295,6 @@ def evaluate_tasks(
                     f"{scenario.pool_size}",
                 )  # fmt: skip
         spec.demo_counts = counts
-        if spec.scenario not in drawn:
-            drawn[spec.scenario] = draw(scenario, trials, seed)
         pool, cases = drawn[spec.scenario]
         for n in counts:
             for j in range(n_subsets):

@@ -123,8 +123,8 @@ def run_chunk(
     cases: list,
     physics: bool | list[bool] = False,
 ) -> list[tuple[bool, str, bool | None, str]]:
-    """Fit once on ``pool[indices]`` and decide every case:
-    ``(success, template, physical, binding)``.
+    """Fit once on ``pool[indices]`` and decide every case at once
+    (``reproduce_many``): ``(success, template, physical, binding)`` per case.
 
     ``physics`` (one flag, or one per case) says which cases are also executed in
     MuJoCo; ``physical`` is ``None`` for the others.  ``binding`` names the objects
@@ -135,11 +135,10 @@ def run_chunk(
     scenario = get_scenario(scenario_name)
     estimator = make_estimator(method, scenario, params).fit(subset(pool, indices))
     flags = physics if isinstance(physics, list) else [physics] * len(cases)
+    decisions = estimator.reproduce_many([case.scene for case in cases], errors="return")
     out = []
-    for case, execute in zip(cases, flags, strict=True):
-        try:
-            decision = estimator.reproduce(case.scene)
-        except InputError:
+    for case, decision, execute in zip(cases, decisions, flags, strict=True):
+        if isinstance(decision, InputError):
             out.append((False, NO_DECISION, False if execute else None, ""))
             continue
         ok = bool(scenario.success(case, decision.goal))
@@ -177,11 +176,69 @@ class Spec:
     physics_counts: list[int] | None = None
 
 
+#: Test cases a worker draws per job in :func:`draw_many`.
+DRAW_CHUNK = 25
+
+#: ``(scenario name, seed) -> (scenario, pool, cases)``: what :func:`draw_many` drew in
+#: this process, so that the report's sections (section V, the ablation, the whole
+#: tasks) draw each scenario's pool and test cases once.
+_DRAWN: dict[tuple[str, int], tuple[Any, DemonstrationSet, list]] = {}
+
+
 def draw(scenario, trials: int, seed: int):
-    """The seed's pool of demonstrations and its ``trials`` test cases."""
-    pool = scenario.demonstration_pool(np.random.default_rng([seed, 0]))
-    cases = [scenario.test_case(np.random.default_rng([seed, 1, t])) for t in range(trials)]
-    return pool, cases
+    """The seed's pool of demonstrations and its ``trials`` test cases (see
+    :func:`draw_many`)."""
+    return draw_many([scenario], trials, seed)[scenario.name]
+
+
+def _draw_pool(scenario, seed: int) -> DemonstrationSet:
+    return scenario.demonstration_pool(np.random.default_rng([seed, 0]))
+
+
+def _draw_cases(scenario, seed: int, start: int, stop: int) -> list:
+    return [scenario.test_case(np.random.default_rng([seed, 1, t])) for t in range(start, stop)]
+
+
+def draw_many(scenarios: list, trials: int, seed: int, n_jobs: int = 1) -> dict[str, tuple]:
+    """Every scenario's pool and its first ``trials`` test cases: ``{name: (pool, cases)}``.
+
+    The pool comes from the generator seeded ``(seed, 0)``, test case ``t`` from its own
+    generator ``(seed, 1, t)``; so the cases can be drawn in any order, in chunks of
+    :data:`DRAW_CHUNK` on ``n_jobs`` worker processes, and the first ``trials`` of a
+    longer draw are those of a shorter one.  What was drawn is kept for the process
+    (:data:`_DRAWN`, per scenario object and seed) and only what is missing is drawn.
+    """
+    work: list[tuple[str, Callable, tuple]] = []
+    for scenario in {s.name: s for s in scenarios}.values():
+        cached = _DRAWN.get((scenario.name, seed))
+        if cached is None or cached[0] is not scenario:
+            work.append((scenario.name, _draw_pool, (scenario, seed)))
+            have = 0
+            _DRAWN.pop((scenario.name, seed), None)
+        else:
+            have = len(cached[2])
+        for start in range(have, trials, DRAW_CHUNK):
+            stop = min(start + DRAW_CHUNK, trials)
+            work.append((scenario.name, _draw_cases, (scenario, seed, start, stop)))
+    if n_jobs == 1 or len(work) < 2:
+        results = [function(*args) for _, function, args in work]
+    else:
+        from joblib import delayed
+
+        from ..workers import parallel
+
+        results = list(parallel(n_jobs)(delayed(function)(*args) for _, function, args in work))
+    by_name = {s.name: s for s in scenarios}
+    for (name, function, _), result in zip(work, results, strict=True):
+        if function is _draw_pool:
+            _DRAWN[(name, seed)] = (by_name[name], result, [])
+        else:
+            _DRAWN[(name, seed)][2].extend(result)  # chunks come back in order
+    out = {}
+    for name in by_name:
+        _, pool, cases = _DRAWN[(name, seed)]
+        out[name] = (pool, cases[:trials])
+    return out
 
 
 def evaluate_many(
@@ -192,8 +249,13 @@ def evaluate_many(
     n_jobs: int = 1,
     physics: bool = False,
     progress: Callable[[int], None] | None = None,
+    finished: Callable[[str], None] | None = None,
 ) -> list[Evaluation]:
-    """Run several evaluations in one pool of workers (see :func:`evaluate`)."""
+    """Run several evaluations in one pool of workers (see :func:`evaluate`).
+
+    ``finished(scenario)`` is called once every trial of a scenario is done (all its
+    specs); jobs run scenario after scenario in the order of ``specs``.
+    """
     from ..sim import get_scenario
 
     if trials < 1:
@@ -202,7 +264,8 @@ def evaluate_many(
     if wants_physics and importlib.util.find_spec("mujoco") is None:
         raise InputError("--physics", "", "needs MuJoCo: pip install 'imitrec[sim]'")
     n_subsets = min(subsets, trials)
-    drawn: dict[str, tuple] = {}
+    names = list(dict.fromkeys(spec.scenario for spec in specs))
+    drawn = draw_many([get_scenario(name) for name in names], trials, seed, n_jobs)
     jobs = []
     for s, spec in enumerate(specs):
         scenario = get_scenario(spec.scenario)
@@ -215,8 +278,6 @@ def evaluate_many(
                     f"{n} demonstrations: {spec.scenario} has 2 to {scenario.pool_size}",
                 )
         spec.demo_counts = counts
-        if spec.scenario not in drawn:
-            drawn[spec.scenario] = draw(scenario, trials, seed)
         pool, cases = drawn[spec.scenario]
         limit = (
             spec.physics_trials if spec.physics_trials is not None else (trials if physics else 0)
@@ -232,31 +293,35 @@ def evaluate_many(
                     (s, n, (spec.scenario, spec.method, spec.params, pool, indices, members, flags))
                 )
 
+    jobs.sort(key=lambda job: names.index(specs[job[0]].scenario))  # scenario by scenario
+    left = Counter(specs[job[0]].scenario for job in jobs)
     timed: list = []  # (seconds, rows) per job
     if n_jobs == 1:
-        for job in jobs:
-            timed.append(timed_chunk(*job[2]))
-            if progress:
-                progress(len(job[2][5]))
+        results = (timed_chunk(*job[2]) for job in jobs)
     else:
         from joblib import delayed
 
         from ..workers import parallel
 
-        runner = parallel(n_jobs)
-        for job, result in zip(
-            jobs, runner(delayed(timed_chunk)(*job[2]) for job in jobs), strict=True
-        ):
-            timed.append(result)
-            if progress:
-                progress(len(job[2][5]))
+        results = parallel(n_jobs)(delayed(timed_chunk)(*job[2]) for job in jobs)
+    for job, result in zip(jobs, results, strict=True):
+        timed.append(result)
+        if progress:
+            progress(len(job[2][5]))
+        name = specs[job[0]].scenario
+        left[name] -= 1
+        if finished and not left[name]:
+            finished(name)
     outputs = [rows for _, rows in timed]
 
+    by_count: dict[tuple[int, int], list[int]] = {}
+    for k, job in enumerate(jobs):
+        by_count.setdefault(job[:2], []).append(k)
     evaluations = []
     for s, spec in enumerate(specs):
         evaluation = Evaluation(spec.scenario, spec.method, seed, _public(spec.params))
         for n in spec.demo_counts:
-            mine = [k for k, job in enumerate(jobs) if job[:2] == (s, n)]
+            mine = by_count.get((s, n), [])
             rows = [r for k in mine for r in outputs[k]]
             templates = Counter(row[1] for row in rows)
             executed = [row[2] for row in rows if row[2] is not None]
