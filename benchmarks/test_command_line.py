@@ -1,6 +1,9 @@
-"""The command line: start-up, JSON Lines throughput, the paper's evaluation.
+"""The command line: start-up, JSON Lines throughput, the paper's evaluation, make demo.
 
-Each runs the installed ``imitrec`` in a subprocess, as a user does.
+Each runs the installed ``imitrec`` in a subprocess, as a user does.  The targets of
+issue 16 that are not in-process latency (``test_latency.py``): JSON Lines over
+10,000 paper-sized scenes, section V at 500 trials, what ``make demo`` runs; the plain
+reference (``nearest``) and the ``tpgmm`` baseline are timed in the same run.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import pytest
 
 SCRIPT = Path(sys.executable).parent / "imitrec"
 SECTION_V = "place_on_coaster,reach_red_cup,set_table,set_table_no_fork"
+PBDLIB = Path(__file__).parents[1] / "examples" / "pbdlib" / "reach_target.npy"
 
 
 def run(*argv) -> float:
@@ -49,8 +53,10 @@ def test_help_starts_fast(benchmark):
     benchmark.pedantic(run, args=("--help",), rounds=5, warmup_rounds=1)
 
 
-@pytest.mark.parametrize("jobs", [1, 2])
-@pytest.mark.parametrize("method", ["paper", "robust"])
+@pytest.mark.parametrize(
+    ("method", "jobs"),
+    [("paper", 1), ("paper", 2), ("robust", 1), ("robust", 2), ("nearest", 1), ("tpgmm", 1)],
+)
 def test_jsonl_throughput(benchmark, scenes, method, jobs):
     """``imitrec reproduce`` over 10,000 scenes; target: >= 5,000 decisions/s after start-up.
 
@@ -70,12 +76,28 @@ def test_jsonl_throughput(benchmark, scenes, method, jobs):
     print(f"\n{method}, {jobs} job(s): start-up {startup:.2f} s, {rate:.0f} decisions/s after it")
 
 
-def test_paper_section_v(benchmark, tmp_path):
-    """``imitrec paper --trials 500`` on section V's four scenarios; target: under 60 s."""
-    benchmark.extra_info["target"] = "< 60 s on 2 cores"
+@pytest.mark.parametrize("methods", [None, "nearest", "tpgmm"])
+def test_paper_section_v(benchmark, tmp_path, methods):
+    """``imitrec paper --trials 500`` on section V's four scenarios (every method, then
+    ``nearest`` alone and ``tpgmm`` alone); target: <= 20 s on 2 cores (every method)."""
+    benchmark.extra_info["target"] = "<= 20 s on 2 cores" if methods is None else "(reference)"
+    chosen = ("--methods", methods) if methods else ()
     benchmark.pedantic(
         run,
-        args=("paper", "-o", tmp_path / "report", "--trials", "500", "--scenarios", SECTION_V),
+        args=("paper", "-o", tmp_path / "report", "--trials", "500", "--scenarios", SECTION_V)
+        + chosen,
+        rounds=1,
+        iterations=1,
+    )
+
+
+def test_make_demo(benchmark, tmp_path):
+    """What ``make demo`` runs (every scenario, the whole tasks, MuJoCo, the ablation,
+    pbdlib); target: <= 4 minutes on 2 cores."""
+    benchmark.extra_info["target"] = "<= 240 s on 2 cores"
+    benchmark.pedantic(
+        run,
+        args=("paper", "-o", tmp_path / "report", "--physics", "--ablation", "--pbdlib", PBDLIB),
         rounds=1,
         iterations=1,
     )
