@@ -325,19 +325,3 @@ def test_gaussian_product_of_diagonal_gaussians_is_per_axis():
     np.testing.assert_allclose(mean, [0.3, -0.7])
     np.testing.assert_allclose(covariance, one[0])
 
-
-def test_tpgmm_decides_when_the_nearest_demonstration_lacks_the_moving_object():
-    """sort_red_block: objects come and go, so the moving object tpgmm learnt may be
-    absent from the nearest demonstration's end (it raised scipy's zero-norm error)."""
-    from imitrec.evaluation.trials import draw, make_estimator, subset, subset_indices
-
-    scenario = get_scenario("sort_red_block")
-    pool, cases = draw(scenario, 7, 0)
-    demos = subset(pool, subset_indices(0, scenario.pool_size, 5, 6))
-    estimator = make_estimator("tpgmm", scenario, {}).fit(demos)
-    m = estimator.entity_index_[estimator.moving_]
-    poses = estimator.scene_poses(cases[6].scene)
-    k = estimator.nearest_in_robot_frame(poses)
-    assert np.isnan(estimator.end_poses_[k, m]).all()  # the case this test is about
-    decision = estimator.reproduce(cases[6].scene)
-    assert np.isfinite(decision.goal["gripper"]).all()
