@@ -324,4 +324,3 @@ def test_gaussian_product_of_diagonal_gaussians_is_per_axis():
     mean, covariance = gaussian_product(np.array([[0.3, -0.7]]), one)
     np.testing.assert_allclose(mean, [0.3, -0.7])
     np.testing.assert_allclose(covariance, one[0])
-
