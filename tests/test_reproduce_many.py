@@ -15,6 +15,7 @@ from taskfactory import pick_and_place, pick_and_place_scene
 
 from imitrec.errors import InputError
 from imitrec.methods import make_method, method_names
+from imitrec.sim import SCENARIOS, TASK_SCENARIOS
 from imitrec.task import Task
 
 
@@ -142,3 +143,50 @@ def test_a_task_s_batch_error_names_the_step_and_the_scene():
     assert all(not isinstance(p, InputError) for i, p in enumerate(out) if i != 3)
     with pytest.raises(ValueError, match="step must be between"):
         task.reproduce_many(scenes, step=9)
+
+
+# ------------------------------------------------------------------ every simulator scenario
+
+
+def scenario_problem(name: str, scenes: int):
+    from imitrec.evaluation.trials import subset
+    from imitrec.sim import get_scenario
+
+    scenario = get_scenario(name)
+    pool = scenario.demonstration_pool(np.random.default_rng([3, 0]))
+    cases = [scenario.test_case(np.random.default_rng([3, 1, t])) for t in range(scenes)]
+    return subset(pool, range(min(6, len(pool.demonstrations)))), [c.scene for c in cases]
+
+
+@pytest.mark.parametrize("method", ["paper", "robust"])
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_a_batch_of_every_scenario_decides_to_the_last_bit_as_scene_by_scene(name, method):
+    demos, scenes = scenario_problem(name, 10)
+    estimator = make_method(method).fit(demos)
+    many = estimator.reproduce_many(scenes, errors="return")
+    for i, (scene, decision) in enumerate(zip(scenes, many, strict=True)):
+        try:
+            one = estimator.reproduce(scene)
+        except InputError as error:
+            assert isinstance(decision, InputError) and str(decision) == str(error)
+            continue
+        same_decision(decision, one)
+        if i < 2:
+            same_trajectory(decision, one)
+
+
+@pytest.mark.parametrize("method", ["paper", "robust"])
+@pytest.mark.parametrize("name", list(TASK_SCENARIOS))
+def test_a_batch_of_every_whole_task_plans_as_scene_by_scene(name, method):
+    demos, scenes = scenario_problem(name, 5)
+    task = Task(method).fit(demos)
+    plans = task.reproduce_many(scenes, errors="return")
+    for scene, plan in zip(scenes, plans, strict=True):
+        try:
+            one = task.reproduce(scene)
+        except InputError as error:
+            assert isinstance(plan, InputError) and str(plan) == str(error)
+            continue
+        assert len(plan.steps) == len(one.steps)
+        for a, b in zip(plan.steps, one.steps, strict=True):
+            same_decision(a.decision, b.decision)

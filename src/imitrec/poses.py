@@ -217,19 +217,29 @@ def weighted_mean_matrix(matrices: np.ndarray, weights: np.ndarray) -> np.ndarra
 
     Positions are averaged linearly; rotations by :meth:`Rotation.mean` (the chordal
     L2 mean) along the first axis, independently for every trailing index.
+    ``weights`` are ``(K,)``, shared by every trailing index, or ``(K, ...)``, one set
+    per trailing index (several scenes at once).
     """
     matrices = np.asarray(matrices, dtype=float)
     if matrices.shape[0] == 1:
         return matrices[0].copy()
     weights = np.asarray(weights, dtype=float)
-    weights = weights / weights.sum()
-    out = np.zeros(matrices.shape[1:])
-    out[..., :3, 3] = np.einsum("k,k...i->...i", weights, matrices[..., :3, 3])
     trailing = matrices.shape[1:-2]
+    k = len(weights)
+    if weights.ndim == 1:
+        weights = weights / weights.sum()
+        out = np.zeros(matrices.shape[1:])
+        out[..., :3, 3] = np.einsum("k,k...i->...i", weights, matrices[..., :3, 3])
+        shaped = np.broadcast_to(weights[:, None], (k, int(np.prod(trailing))))
+    else:
+        weights = np.broadcast_to(weights, (k, *trailing))
+        weights = weights / weights.sum(axis=0)
+        out = np.zeros(matrices.shape[1:])
+        out[..., :3, 3] = (weights[..., None] * matrices[..., :3, 3]).sum(axis=0)
+        shaped = weights.reshape(k, -1)
     rotations = Rotation.from_matrix(
-        matrices[..., :3, :3].reshape((len(weights), -1, 3, 3)), assume_valid=True
+        matrices[..., :3, :3].reshape((k, -1, 3, 3)), assume_valid=True
     )
-    shaped = np.broadcast_to(weights[:, None], rotations.shape)
     mean = rotations.mean(weights=shaped, axis=0).as_matrix()
     out[..., :3, :3] = mean.reshape(trailing + (3, 3))
     out[..., 3, 3] = 1.0

@@ -15,7 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..poses import pose_is_missing, relative_pose, weighted_mean_pose
+from ..poses import (
+    invert_matrix,
+    matrix_from_pose,
+    pose_is_missing,
+    relative_pose,
+    weighted_mean_pose,
+)
 from ..scene import DemonstrationSet
 
 
@@ -142,20 +148,22 @@ class GraspPrior:
     noise: np.ndarray
 
     def fuse(self, observed: np.ndarray) -> np.ndarray:
-        """The grasp ``(7,)`` given one observation: precision-weighted with the prior.
+        """The grasp ``(..., 7)`` given one observation ``(..., 7)`` (or one per scene):
+        precision-weighted with the prior.
 
         Per position axis ``g = (g_obs / noise + g_prior / between) / (1/noise + 1/between)``;
         the rotation is the weighted mean of the two with the angle precisions.
         """
+        observed = np.asarray(observed, dtype=float)
         floor = 1e-12
         w_obs = 1.0 / np.maximum(self.noise, floor)
         w_prior = 1.0 / np.maximum(self.between, floor)
-        position = (observed[:3] * w_obs[:3] + self.mean[:3] * w_prior[:3]) / (
+        position = (observed[..., :3] * w_obs[:3] + self.mean[:3] * w_prior[:3]) / (
             w_obs[:3] + w_prior[:3]
         )
-        both = np.stack([observed, self.mean])
-        rotation = weighted_mean_pose(both, np.array([w_obs[3], w_prior[3]]))[3:]
-        return np.concatenate([position, rotation])
+        both = np.stack([observed, np.broadcast_to(self.mean, observed.shape)])
+        rotation = weighted_mean_pose(both, np.array([w_obs[3], w_prior[3]]))[..., 3:]
+        return np.concatenate([position, rotation], axis=-1)
 
 
 def grasp_prior(demos: DemonstrationSet, gripper: str, held: str) -> GraspPrior | None:
@@ -219,6 +227,12 @@ class DemonstratedGrasp:
     radius: float
     tolerance: float
 
+    def offsets(self, gripper: np.ndarray, held: np.ndarray) -> np.ndarray:
+        """How far ``(...)`` the held object's position in the gripper frame lies from
+        :attr:`mean`, for poses given as matrices ``(..., 4, 4)`` (several scenes at once)."""
+        position = (invert_matrix(gripper) @ held)[..., :3, 3]
+        return np.linalg.norm(position - self.mean, axis=-1)
+
     def check(self, scene) -> None:
         """Raise :class:`~imitrec.errors.InputError` if ``scene`` shows the object out of the grasp.
 
@@ -230,16 +244,23 @@ class DemonstratedGrasp:
         gripper, held = scene.poses.get(self.gripper), scene.poses.get(self.held)
         if gripper is None or held is None:
             return
-        position = relative_pose(held, gripper)[:3]
-        off = float(np.linalg.norm(position - self.mean))
+        off = float(self.offsets(*matrix_from_pose(np.stack([gripper, held]))))
+        error = self.error(scene, off)
+        if error is not None:
+            raise error
+
+    def error(self, scene, off: float):
+        """The :class:`~imitrec.errors.InputError` of :meth:`check` for a scene whose held
+        object lies ``off`` from the grasp (:meth:`offsets`), or None if it is held."""
+        gripper, held = scene.poses[self.gripper], scene.poses[self.held]
         allowed = self.radius + self.tolerance
         if off <= allowed:
-            return
+            return None
         from ..errors import InputError, place
 
         distance = float(np.linalg.norm(held[:3] - gripper[:3]))
         where = place(scene.where, "poses", self.held)
-        raise InputError(
+        return InputError(
             scene.source,
             where,
             f"{self.held!r} is not held: it lies {distance:.3g} from {self.gripper!r}, "

@@ -37,9 +37,10 @@ def loo_errors(x: np.ndarray, y: np.ndarray, penalties, svd=None) -> np.ndarray:
 
     Parameters
     ----------
-    x : ndarray, shape (N, P)
-        Centred regressors.
-    y : ndarray, shape (N, K)
+    x : ndarray, shape (..., N, P)
+        Centred regressors (one problem, or several along leading axes: several
+        scenes' demonstrations).
+    y : ndarray, shape (..., N, K)
         Centred targets.
     penalties : array_like, shape (L,)
         Ridge penalties ``lambda`` (``inf``: the mean).
@@ -48,43 +49,53 @@ def loo_errors(x: np.ndarray, y: np.ndarray, penalties, svd=None) -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape (L, N)
+    ndarray, shape (..., L, N)
         :math:`\|r_j / (1 - h_{jj})\|^2` with residuals ``r`` and the hat matrix
         ``H = 11^T / N + X (X^T X + lambda I)^{-1} X^T`` -- exactly the error of
         refitting without demonstration ``j`` (a row's sum is the PRESS statistic).
         All penalties come from one singular value decomposition ``X = U S V^T``:
         ``X (X^T X + lambda I)^{-1} X^T = U diag(s^2 / (s^2 + lambda)) U^T``.
     """
-    n = len(y)
+    y = np.asarray(y, dtype=float)
+    n = y.shape[-2]
     u, s = svd if svd is not None else np.linalg.svd(x, full_matrices=False)[:2]
-    shrink = _shrinkage(s, np.asarray(penalties, dtype=float))  # (L, r)
-    fitted = np.einsum("ir,lr,rk->lik", u, shrink, u.T @ y)
-    hat = 1.0 / n + shrink @ (u**2).T  # (L, N)
+    shrink = _shrinkage(s, np.asarray(penalties, dtype=float))  # (..., L, r)
+    ut = np.swapaxes(u, -1, -2)
+    fitted = np.einsum("...ir,...lr,...rk->...lik", u, shrink, ut @ y)
+    hat = 1.0 / n + shrink @ (ut**2)  # (..., L, N)
     leverage = np.clip(1.0 - hat, 1e-12, None)
-    return (((y - fitted) / leverage[..., None]) ** 2).sum(axis=2)
+    return (((y[..., None, :, :] - fitted) / leverage[..., None]) ** 2).sum(axis=-1)
 
 
 def _shrinkage(s: np.ndarray, penalties: np.ndarray) -> np.ndarray:
-    """``s^2 / (s^2 + lambda)`` ``(L, r)``: 0 for ``lambda = inf``."""
+    """``s^2 / (s^2 + lambda)`` ``(..., L, r)`` of singular values ``(..., r)``: 0 for
+    ``lambda = inf``."""
+    s = s[..., None, :]
     with np.errstate(invalid="ignore", divide="ignore"):
         out = s**2 / (s**2 + penalties[:, None])
     return np.where(np.isinf(penalties)[:, None], 0.0, out)
 
 
-def choose_penalty(x: np.ndarray, y: np.ndarray, penalties=PENALTIES, svd=None) -> float:
+def choose_penalty(x: np.ndarray, y: np.ndarray, penalties=PENALTIES, svd=None):
     """The penalty by leave-one-out with the one-standard-error rule.
 
     The simplest model (the earliest of ``penalties``, in units of ``N``) whose
     leave-one-out error is within one standard error of the smallest: a dependence
     is used only where it predicts held-out demonstrations clearly better than the
-    mean.  Shapes and ``svd`` as :func:`loo_errors`.
+    mean.  Shapes and ``svd`` as :func:`loo_errors`; a float for one problem
+    (``y`` ``(N, K)``), an array ``(...)`` for several.
     """
-    n = len(y)
-    errors = loo_errors(x, y, np.asarray(penalties, dtype=float) * n, svd)  # (L, N)
-    press = errors.sum(axis=1)
-    best = int(np.argmin(press))
-    standard_error = np.sqrt(n) * errors[best].std(ddof=1)
-    return penalties[int(np.flatnonzero(press <= press[best] + standard_error)[0])]
+    penalties = np.asarray(penalties, dtype=float)
+    n = np.shape(y)[-2]
+    errors = np.ascontiguousarray(loo_errors(x, y, penalties * n, svd))  # (..., L, N)
+    press = errors.sum(axis=-1)
+    best = np.argmin(press, axis=-1)
+    at_best = np.take_along_axis(errors, best[..., None, None], axis=-2)[..., 0, :]
+    standard_error = np.sqrt(n) * at_best.std(axis=-1, ddof=1)
+    smallest = np.take_along_axis(press, best[..., None], axis=-1)
+    within = press <= smallest + standard_error[..., None]
+    chosen = penalties[np.argmax(within, axis=-1)]
+    return float(chosen) if np.ndim(chosen) == 0 else chosen
 
 
 def regress_goal(
@@ -124,40 +135,82 @@ def regress_goal(
         For goals that are not a finite ``(N, K)`` array, starts or a query of
         the wrong shape, or penalties that are not positive and decreasing.
     """
+    start = np.asarray(start, dtype=float)
+    goals = np.asarray(goals, dtype=float)
+    query = np.asarray(query, dtype=float)
+    _check(start, goals, query, penalties)
+    goal, penalty = regress_goals(start[None], goals[None], query[None], angle, penalties)
+    return goal[0], float(penalty[0])
+
+
+def regress_goals(
+    start: np.ndarray,
+    goals: np.ndarray,
+    query: np.ndarray,
+    angle: np.ndarray | None = None,
+    penalties=PENALTIES,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`regress_goal` for ``S`` scenes at once, each with its own demonstrations.
+
+    Parameters
+    ----------
+    start : ndarray, shape (S, N, P)
+        Start features of each scene's ``N`` demonstrations.
+    goals : ndarray, shape (S, N, K)
+        Their goals mapped into each scene.
+    query : ndarray, shape (S, P)
+        Each scene's start features.
+    angle, penalties
+        As for :func:`regress_goal`.
+
+    Returns
+    -------
+    goal : ndarray, shape (S, K)
+    penalty : ndarray, shape (S,)
+    """
     start = np.array(start, dtype=float)
     goals = np.asarray(goals, dtype=float)
     query = np.array(query, dtype=float)
-    _check(start, goals, query, penalties)
-    n = len(goals)
-    mean = goals.mean(axis=0)
+    n = goals.shape[1]
+    mean = goals.mean(axis=1)
+    penalty = np.full(len(goals), np.inf)
     if n < 3:
-        return mean, np.inf
+        return mean, penalty
     if angle is not None and np.any(angle):
         angle = np.asarray(angle, dtype=bool)
-        centre = circular_mean(start[:, angle])
-        start[:, angle] = wrap_angle(start[:, angle] - centre)
-        query[angle] = wrap_angle(query[angle] - centre)
-    scale = start.std(axis=0)
+        centre = circular_mean(start[..., angle])
+        start[..., angle] = wrap_angle(start[..., angle] - centre[..., None, :])
+        query[..., angle] = wrap_angle(query[..., angle] - centre)
+    scale = start.std(axis=1)
     varying = np.isfinite(scale) & (scale > 1e-12)
-    if not varying.any():
-        return mean, np.inf
-    centre = start[:, varying].mean(axis=0)
-    x = (start[:, varying] - centre) / scale[varying]
-    q = (query[varying] - centre) / scale[varying]
-    q = np.clip(q, x.min(axis=0), x.max(axis=0))
-    y = goals - mean
-    u, s, vt = np.linalg.svd(x, full_matrices=False)
-    penalty = choose_penalty(x, y, penalties, svd=(u, s))
-    if np.isinf(penalty):
-        return mean, penalty
-    inverse = s / (s**2 + penalty * n)
-    coef = vt.T @ (inverse[:, None] * (u.T @ y))  # (X^T X + lambda I)^-1 X^T Y
-    return mean + q @ coef, penalty
+    out = mean.copy()
+    patterns: dict[bytes, list[int]] = {}  # scenes with the same varying features go together
+    for i, row in enumerate(varying):
+        if row.any():
+            patterns.setdefault(row.tobytes(), []).append(i)
+    for scenes in patterns.values():
+        g = np.array(scenes)
+        v = varying[g[0]]
+        centre = start[g][:, :, v].mean(axis=1)
+        x = (start[g][:, :, v] - centre[:, None]) / scale[g][:, None, v]
+        q = (query[g][:, v] - centre) / scale[g][:, v]
+        q = np.clip(q, x.min(axis=1), x.max(axis=1))
+        y = goals[g] - mean[g][:, None]
+        u, s, vt = np.linalg.svd(x, full_matrices=False)
+        penalty[g] = choose_penalty(x, y, penalties, svd=(u, s))
+        for a, i in enumerate(scenes):
+            if np.isfinite(penalty[i]):
+                inverse = s[a] / (s[a] ** 2 + penalty[i] * n)
+                # (X^T X + lambda I)^-1 X^T Y
+                coef = vt[a].T @ (inverse[:, None] * (u[a].T @ y[a]))
+                # q[a] copied: a BLAS product's rounding depends on where its operand lies
+                out[i] = mean[i] + q[a].copy() @ coef
+    return out, penalty
 
 
 def circular_mean(angles: np.ndarray) -> np.ndarray:
-    """Circular mean ``(P,)`` of angles ``(N, P)`` (radians), NaN ignored."""
-    return np.arctan2(np.nanmean(np.sin(angles), axis=0), np.nanmean(np.cos(angles), axis=0))
+    """Circular mean ``(..., P)`` of angles ``(..., N, P)`` (radians), NaN ignored."""
+    return np.arctan2(np.nanmean(np.sin(angles), axis=-2), np.nanmean(np.cos(angles), axis=-2))
 
 
 def _check(start: np.ndarray, goals: np.ndarray, query: np.ndarray, penalties) -> None:

@@ -92,25 +92,29 @@ def demonstration_distances(
     Parameters
     ----------
     start : ndarray, shape (D, L)
-    query : ndarray, shape (L,)
+    query : ndarray, shape (..., L)
+        One new start, or several (a leading axis of scenes).
     kinds : ndarray of str, shape (L,)
-    entropies : ndarray, shape (L,)
+    entropies : ndarray, shape (..., L)
+        The entropies of ``query``'s scene(s).
     spread : ndarray, shape (L,)
 
     Returns
     -------
-    ndarray, shape (D,)
+    ndarray, shape (..., D)
         ``inf`` for a demonstration missing one of the dimensions.
     """
     kinds = np.asarray(kinds)
-    diff = np.asarray(start, dtype=float) - np.asarray(query, dtype=float)
+    query = np.asarray(query, dtype=float)
+    diff = np.asarray(start, dtype=float) - query[..., None, :]
     angle = kinds == ANGLE
-    diff[:, angle] = wrap_angle(diff[:, angle])
+    diff[..., angle] = wrap_angle(diff[..., angle])
     category = kinds == CATEGORY
-    cat = diff[:, category]
-    diff[:, category] = np.where(np.isnan(cat), np.nan, (cat != 0).astype(float))
-    weights = np.exp(-np.asarray(entropies, dtype=float))
-    squared = (weights * (diff / spread) ** 2).sum(axis=1)
+    cat = diff[..., category]
+    diff[..., category] = np.where(np.isnan(cat), np.nan, (cat != 0).astype(float))
+    weights = np.exp(-np.asarray(entropies, dtype=float))[..., None, :]
+    # summed in C order: a scene's distances are then the same in any batch
+    squared = np.ascontiguousarray(weights * (diff / spread) ** 2).sum(axis=-1)
     return np.where(np.isnan(squared), np.inf, np.sqrt(squared))
 
 

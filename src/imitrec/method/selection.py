@@ -35,11 +35,20 @@ def ranking(beta: np.ndarray, dimensions: np.ndarray, order: np.ndarray) -> np.n
 
     Parameters
     ----------
-    beta : ndarray, shape (C,)
-        Scores; NaN (a candidate the scene cannot instantiate) ranks last.
+    beta : ndarray, shape (..., C)
+        Scores (of one scene, or of several along leading axes); NaN (a candidate
+        the scene cannot instantiate) ranks last.
     dimensions : ndarray, shape (C,)
     order : ndarray, shape (C,)
         The candidates' position in library-then-declaration order.
+
+    Returns
+    -------
+    ndarray of int, shape (..., C)
+        Every scene's candidates, best first.
     """
     key = np.where(np.isnan(beta), np.inf, np.round(beta, 9))
-    return np.lexsort((order, -np.asarray(dimensions), key))
+    shape = key.shape
+    return np.lexsort(
+        (np.broadcast_to(order, shape), np.broadcast_to(-np.asarray(dimensions), shape), key)
+    )

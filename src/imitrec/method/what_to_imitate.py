@@ -11,6 +11,8 @@ and the reproduction from the nearest demonstration (Eq. 12).
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
+from functools import partial
 
 import numpy as np
 
@@ -45,11 +47,10 @@ from .histograms import (
 )
 from .library import Library
 from .property_roles import held_rule, learn_rules, resolve, with_rule_entities
-from .regression import regress_goal
+from .regression import regress_goals
 from .reproduction import (
     demonstration_distances,
     frame_mappings_matrix,
-    grasp_in_scene,
     map_goal_matrix,
     map_trajectory_matrix,
     nearest_demonstration,
@@ -366,6 +367,11 @@ class WhatToImitate(Estimator):
         self.start_poses_ = demos.stacked(0)
         self.end_poses_ = demos.stacked(-1)
         self.end_matrices_ = matrix_from_pose(self.end_poses_)
+        # the ends with identities for unseen poses: demonstrations lacking a pose a
+        # candidate needs are never mapped (their distance is inf), but a batch maps all
+        unseen = pose_is_missing(self.end_poses_)[..., None, None]
+        self.end_safe_ = np.where(unseen, np.eye(4), self.end_matrices_)
+        self._times: dict[tuple[str, int], np.ndarray] = {}  # (end effector, k) -> times
         self.tracks_ = {  # end effector -> its track in every demonstration, as matrices
             name: [matrix_from_pose(d.poses[name]) for d in demos.demonstrations]
             for name, e in demos.entities.items()
@@ -424,6 +430,7 @@ class WhatToImitate(Estimator):
         ]
         self.n_demonstrations_ = len(demos.demonstrations)
         self.demo_names_ = [d.name for d in demos.demonstrations]
+        self.demo_rank_ = np.argsort(np.argsort(np.array(self.demo_names_, dtype=object)))
         if self.context_weight > 0:
             self._fit_context()
 
@@ -470,12 +477,21 @@ class WhatToImitate(Estimator):
         self.context_kinds_ = self.context_table_.kind_array
 
     # ------------------------------------------------------------ reproduce
+    #
+    # Deciding is vectorised over a leading axis of scenes: ``reproduce_many`` scores
+    # every scene at once (Eq. 6-11), groups the scenes by the candidate each chose
+    # and reproduces every group at once (Eq. 12); ``reproduce(scene)`` is the same
+    # code on a batch of one, so both give the same decisions.
 
     def check_scene(self, scene: Scene) -> np.ndarray:
         """Validate ``scene`` against the demonstrations; its poses ``(E, 7)`` in fit order.
 
         Round objects take the axes of their frames (:mod:`~imitrec.method.round_objects`).
         """
+        return self.round_.scene(self._validated_poses(scene), self.entity_names_)
+
+    def _validated_poses(self, scene: Scene) -> np.ndarray:
+        """The scene's own poses ``(E, 7)`` in fit order, validated (before re-framing)."""
         poses = scene_poses(self.demonstrations_, scene)
         if scene.unoriented:
             name = scene_unoriented_problem(scene, self.round_, self.demonstrations_)
@@ -487,19 +503,20 @@ class WhatToImitate(Estimator):
                     f"no orientation, but the demonstrations give {name!r} one that matters"
                     " (give it one, or declare it round)",
                 )
-        return self.round_.scene(poses, self.entity_names_)
+        return poses
 
     def entropies(self, query_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Conditional entropies ``H_i`` (Eq. 6-7) of every feature for a new start.
 
         Parameters
         ----------
-        query_values : ndarray, shape (F,)
+        query_values : ndarray, shape (..., F)
+            One scene's start features, or several scenes' (leading axes).
 
         Returns
         -------
-        entropy : ndarray, shape (F,)
-        fallback : ndarray of bool, shape (F,)
+        entropy : ndarray, shape (..., F)
+        fallback : ndarray of bool, shape (..., F)
         """
         query_bins = self.quantisation_.bins(query_values, self.kinds_)
         members, fallback = conditional_column(self.start_bins_, self.end_bins_, query_bins)
@@ -518,51 +535,123 @@ class WhatToImitate(Estimator):
 
         Returns
         -------
-        dict with ``poses`` (E, 7), ``query`` (F,), ``entropy`` (F,), ``fallback`` (F,),
-        ``log_likelihood`` (C,), ``beta`` (C,) -- NaN for candidates the scene cannot
-        instantiate -- and ``ranking`` (C,), best first.
+        dict with ``poses`` (E, 7), ``matrices`` (E, 4, 4), ``query`` (F,), ``entropy``
+        (F,), ``fallback`` (F,), ``log_likelihood`` (C,), ``beta`` (C,) -- NaN for
+        candidates the scene cannot instantiate -- and ``ranking`` (C,), best first.
         """
-        poses = self.check_scene(scene)
-        resolved = self.resolve_rules(scene)
-        for name, obj in resolved.items():
-            poses[self.entity_index_[name]] = scene.poses[obj] if obj is not None else np.nan
+        batch, rows = self.score_many([scene])
+        if isinstance(rows[0], InputError):
+            raise rows[0]
+        return scored_row(batch, 0)
+
+    def score_many(self, scenes: Sequence[Scene], check_grasps: bool = False):
+        """:meth:`score` for many scenes at once.
+
+        Parameters
+        ----------
+        scenes : sequence of Scene
+        check_grasps : bool
+            Also check that every held object is in its gripper, as :meth:`reproduce`
+            does first (:meth:`~imitrec.method.held.DemonstratedGrasp.check`).
+
+        Returns
+        -------
+        batch : dict
+            The arrays of :meth:`score` with a leading axis of the ``M`` scenes that
+            could be scored (``ranking`` (M, C) holds every candidate, best first,
+            ``valid`` (M, C) those the scene can instantiate), ``resolved`` a list.
+        rows : list of int or InputError
+            Per scene, its row in ``batch``, or why it could not be scored.
+        """
+        rows: list = [None] * len(scenes)
+        if check_grasps:
+            for grasp in self.grasps_:
+                self._check_grasp(grasp, scenes, rows)
+        own, resolved, properties = [], [], []
+        for i, scene in enumerate(scenes):
+            if rows[i] is not None:
+                continue
+            try:
+                own.append(self._validated_poses(scene))
+                resolved.append(self.resolve_rules(scene))
+            except InputError as error:
+                rows[i] = error
+                continue
+            rows[i] = len(own) - 1
+            properties.append({n: dict(e.properties) for n, e in scene.entities.items()})
+        kept = [i for i, r in enumerate(rows) if not isinstance(r, InputError)]
+        if not kept:
+            return {}, rows
+        names, idx = self.entity_names_, self.entity_index_
+        poses = np.stack(own) if own else np.empty((0, len(names), 7))
+        if self.round_.axes and len(own):
+            starts = {g: poses[:, idx[g]] for g in set(self.round_.gripper.values())}
+            poses = self.round_.frame_poses(poses, names, starts)
+        for row, i in enumerate(kept):
+            for name, obj in resolved[row].items():
+                poses[row, idx[name]] = scenes[i].poses[obj] if obj is not None else np.nan
         present = ~pose_is_missing(poses)
-        properties = {n: dict(e.properties) for n, e in scene.entities.items()}
-        query = self.table_.values(poses, properties=properties or None)
+        matrices = matrix_from_pose(poses)
+        query = self.table_.values_from_matrices(matrices)
+        for row, declared in enumerate(properties):
+            if declared:  # the scene's own declarations override the demonstrations'
+                query[row] = self.table_.values_from_matrices(matrices[row], declared)
         entropy, fallback = self.entropies(query)
-        per_candidate = np.where(self.column_mask_, entropy[self.column_matrix_], 0.0)
-        query_ok = np.where(self.column_mask_, ~np.isnan(query[self.column_matrix_]), True)
-        valid = (
-            (self.entity_mask_ <= present).all(axis=1)
-            & query_ok.all(axis=1)
-            & ~np.isnan(per_candidate).any(axis=1)
+        # C order: a scene's sum over its features is then the same in any batch
+        per_candidate = np.ascontiguousarray(
+            np.where(self.column_mask_, entropy[:, self.column_matrix_], 0.0)
         )
-        for c, names in self.rule_candidates_:  # two roles may not take one object
-            objects = [resolved.get(n, n) for n in names]
-            if len(set(objects)) < len(objects):
-                valid[c] = False
-        log_likelihood = np.where(valid, -per_candidate.sum(axis=1), np.nan)
+        query_ok = np.where(self.column_mask_, ~np.isnan(query[:, self.column_matrix_]), True)
+        valid = (
+            (self.entity_mask_ <= present[:, None, :]).all(axis=-1)
+            & query_ok.all(axis=-1)
+            & ~np.isnan(per_candidate).any(axis=-1)
+        )
+        for c, roles in self.rule_candidates_:  # two roles may not take one object
+            for row in range(len(kept)):
+                objects = [resolved[row].get(n, n) for n in roles]
+                if len(set(objects)) < len(objects):
+                    valid[row, c] = False
+        log_likelihood = np.where(valid, -per_candidate.sum(axis=-1), np.nan)
         beta = model_selection_score(
             log_likelihood, self.dimensions_, self.n_demonstrations_, self.alpha
         )
-        order = ranking(beta, self.dimensions_, self.order_)
-        order = order[valid[order]]
+        context = None
         if self.context_weight > 0:
-            context = self.context_table_.values(poses)
-        else:
-            context = None
-        return {
+            context = self.context_table_.values_from_matrices(matrices)
+        batch = {
             "context": context,
             "poses": poses,
+            "matrices": matrices,
             "present": present,
             "query": query,
             "entropy": entropy,
             "fallback": fallback,
             "log_likelihood": log_likelihood,
             "beta": beta,
-            "ranking": order,
+            "ranking": ranking(beta, self.dimensions_, self.order_),
+            "valid": valid,
             "resolved": resolved,
         }
+        return batch, rows
+
+    def _check_grasp(self, grasp, scenes: Sequence[Scene], rows: list) -> None:
+        """Put the error of ``grasp.check`` in ``rows`` for every scene without one yet."""
+        shown = [
+            i
+            for i, scene in enumerate(scenes)
+            if rows[i] is None and grasp.gripper in scene.poses and grasp.held in scene.poses
+        ]
+        if not shown:
+            return
+        stacked = np.array(
+            [(scenes[i].poses[grasp.gripper], scenes[i].poses[grasp.held]) for i in shown],
+            dtype=float,
+        )
+        matrices = matrix_from_pose(stacked)
+        offsets = grasp.offsets(matrices[:, 0], matrices[:, 1]).tolist()
+        for i, off in zip(shown, offsets, strict=True):
+            rows[i] = grasp.error(scenes[i], off)
 
     def reproduce(self, scene: Scene) -> Decision:
         """The decision for a new start state (Eq. 8-12).
@@ -571,20 +660,60 @@ class WhatToImitate(Estimator):
         others, for demonstrations of a single motion (no openings), a held object that
         is not in the gripper (:meth:`~imitrec.method.held.DemonstratedGrasp.check`).
         """
-        for grasp in self.grasps_:
-            grasp.check(scene)
-        scored = self.score(scene)
-        order = scored["ranking"]
-        if len(order) == 0:
-            needed = sorted({e for c in self.candidates_ for e in c.entities} - set(scene.poses))
-            needed = [n for n in needed if n != self.demonstrations_.frame and n not in self.rules_]
-            raise InputError(
-                scene.source,
-                place(scene.where, "poses"),
-                "no candidate can explain this scene"
-                + (f" (missing: {', '.join(needed)})" if needed else ""),
+        (result,) = self._reproduce_each([scene])
+        if isinstance(result, InputError):
+            raise result
+        return result
+
+    def _reproduce_each(self, scenes: list[Scene]) -> list:
+        """Every scene's decision or :class:`~imitrec.errors.InputError` (``reproduce_many``).
+
+        The scenes are decided in chunks of at most :data:`BATCH_ELEMENTS` ``/ (D F)``
+        (the entropies hold ``D x F`` numbers a scene).  A scene's objects may differ
+        from the next one's (objects that come and go): every scene is laid out on the
+        demonstrations' entities, NaN where it shows none, so scenes of any structure
+        share a batch; they are grouped only by the candidate each one chose.  A
+        subclass that decides otherwise (its own :meth:`reproduce`) loops over it.
+        """
+        if type(self).reproduce is not WhatToImitate.reproduce:
+            return super()._reproduce_each(scenes)
+        size = max(1, BATCH_ELEMENTS // max(1, self.start_values_.size))
+        out: list = []
+        for start in range(0, len(scenes), size):
+            out += self._reproduce_chunk(scenes[start : start + size])
+        return out
+
+    def _reproduce_chunk(self, scenes: list[Scene]) -> list:
+        batch, rows = self.score_many(scenes, check_grasps=True)
+        results: list = list(rows)
+        chosen: dict[int, list[int]] = {}
+        if batch:
+            first = batch["ranking"][:, 0]
+            ok = np.take_along_axis(batch["valid"], first[:, None], axis=1)[:, 0]
+            for i, row in enumerate(rows):
+                if isinstance(row, InputError):
+                    continue
+                if ok[row]:
+                    chosen.setdefault(int(first[row]), []).append(i)
+                else:
+                    results[i] = self._unexplained(scenes[i])
+        for c, members in chosen.items():
+            decided = self._reproduce_group(
+                c, [scenes[i] for i in members], batch, [rows[i] for i in members]
             )
-        return self.reproduce_candidate(scene, scored, int(order[0]))
+            for i, decision in zip(members, decided, strict=True):
+                results[i] = decision
+        return results
+
+    def _unexplained(self, scene: Scene) -> InputError:
+        needed = sorted({e for c in self.candidates_ for e in c.entities} - set(scene.poses))
+        needed = [n for n in needed if n != self.demonstrations_.frame and n not in self.rules_]
+        return InputError(
+            scene.source,
+            place(scene.where, "poses"),
+            "no candidate can explain this scene"
+            + (f" (missing: {', '.join(needed)})" if needed else ""),
+        )
 
     def candidate_scores(self, scored) -> list[CandidateScore]:
         # one FeatureScore per feature, shared by every candidate that has the feature
@@ -635,176 +764,346 @@ class WhatToImitate(Estimator):
 
     def nearest(self, c: int, scored) -> tuple[int, np.ndarray]:
         """Eq. (12): index of the nearest demonstration for candidate ``c``, and all distances."""
+        context = scored.get("context")
+        distances = self.distances(
+            c,
+            scored["query"][None],
+            scored["entropy"][None],
+            None if context is None else context[None],
+        )[0]
+        if not np.isfinite(distances).any():
+            raise self._no_demonstration()
+        return nearest_demonstration(distances, self.demo_names_), distances
+
+    def distances(self, c: int, query, entropy, context=None) -> np.ndarray:
+        """The distances ``(N, D)`` of Eq. (12) for candidate ``c`` from ``N`` scenes'
+        start features ``query`` ``(N, F)`` (entropies ``(N, F)``, ``context`` ``(N, Fc)``)
+        to every demonstration's start; ``inf`` for a demonstration lacking the
+        choice's features or frames at its end (it cannot be mapped)."""
         cols = self.candidate_columns_[c]
         distances = demonstration_distances(
             self.start_values_[:, cols],
-            scored["query"][cols],
+            query[:, cols],
             self.kinds_[cols],
-            scored["entropy"][cols],
+            entropy[:, cols],
             self.spread_[cols],
         )
         if self.context_weight > 0 and len(self.context_columns_[c]):
             ctx = self.context_columns_[c]
-            diff = self.context_start_[:, ctx] - scored["context"][ctx]
+            diff = self.context_start_[:, ctx] - context[:, None, ctx]
             angle = self.context_kinds_[ctx] == ANGLE
-            diff[:, angle] = wrap_angle(diff[:, angle])
-            squared = np.nansum((diff / self.context_widths_[ctx]) ** 2, axis=1)
+            diff[..., angle] = wrap_angle(diff[..., angle])
+            squared = np.nansum(
+                np.ascontiguousarray((diff / self.context_widths_[ctx]) ** 2), axis=-1
+            )
             distances = np.sqrt(distances**2 + self.context_weight * squared)
-        # a demonstration lacking the choice's features or frames at its end cannot be mapped
+        return np.where(self._unusable(c), np.inf, distances)
+
+    def _unusable(self, c: int) -> np.ndarray:
+        """The demonstrations ``(D,)`` lacking candidate ``c``'s features or frames at their end."""
+        cols = self.candidate_columns_[c]
         candidate = self.candidates_[c]
         needed = [self.entity_index_[n] for n in candidate.entities if n in self.entity_index_]
-        unusable = np.isnan(self.end_values_[:, cols]).any(axis=1) | pose_is_missing(
+        return np.isnan(self.end_values_[:, cols]).any(axis=1) | pose_is_missing(
             self.end_poses_[:, needed]
         ).any(axis=1)
-        distances = np.where(unusable, np.inf, distances)
-        if not np.isfinite(distances).any():
-            raise InputError(
-                self.demonstrations_.source, "", "no demonstration has every feature of the choice"
-            )
-        return nearest_demonstration(distances, self.demo_names_), distances
+
+    def _no_demonstration(self) -> InputError:
+        return InputError(
+            self.demonstrations_.source, "", "no demonstration has every feature of the choice"
+        )
 
     def frame_weights(self, c: int, scored) -> np.ndarray:
         """Each frame's confidence: the mean ``exp(-H_i)`` of the features expressed in it."""
+        return self._frame_weights(c, scored["entropy"][None])[0]
+
+    def _frame_weights(self, c: int, entropy: np.ndarray) -> np.ndarray:
+        """:meth:`frame_weights` ``(N, K)`` for ``N`` scenes' entropies ``(N, F)``."""
         candidate = self.candidates_[c]
-        cols = self.candidate_columns_[c]
-        confidence = np.exp(-scored["entropy"][cols])
-        weights = []
-        for frame in candidate.frames:
+        confidence = np.exp(-entropy[:, self.candidate_columns_[c]])
+        weights = np.ones((len(entropy), len(candidate.frames)))
+        for j, frame in enumerate(candidate.frames):
             mine = [k for k, f in enumerate(candidate.features) if f.reference == frame]
-            weights.append(confidence[mine].mean() if mine else 1.0)
-        weights = np.asarray(weights, dtype=float)
-        return weights if weights.sum() > 0 else np.ones_like(weights)
-
-    def neighbour_goal(self, c, scored, goals_from, distances, gripper_goal, held_goal, grasp):
-        """The goal from up to ``neighbours`` nearest demonstrations (``robust``).
-
-        Demonstrations are taken in order of ``distances`` (ties by name); one counts
-        only if its goal lands within two length bins of the nearest one's, so that
-        the two sides of a two-sided goal are never averaged.  Their rotations are
-        averaged only over those within :data:`ROTATION_AGREEMENT` of the nearest
-        one's, so that two grasps a symmetry apart are never averaged either.  With ``grasp`` (the
-        template moves the held object) the held object's goals are combined and the
-        gripper follows; otherwise the gripper's.  They are averaged, or with
-        ``regression`` their positions are regressed on candidate ``c``'s start
-        features (:func:`~imitrec.method.regression.regress_goal`).  ``goals_from(js)``
-        maps the demonstrations ``js`` ``(n,)`` into the scene: ``(mappings,
-        (gripper (n, 4, 4), held (n, 4, 4) or None))``.  Matrices ``(4, 4)`` in and
-        out, then the indices of the demonstrations combined and the regression's
-        penalty (``lambda / N``; ``inf``: their mean; None: not regressed).
-        """
-        moved = 1 if grasp is not None else 0
-        anchor = (held_goal if grasp is not None else gripper_goal)[:3, 3]
-        finite = np.flatnonzero(np.isfinite(distances))
-        rounded = np.round(distances, 12).tolist()
-        ranked = np.array(sorted(finite.tolist(), key=lambda j: (rounded[j], self.demo_names_[j])))
-        goals = goals_from(ranked)[1][moved]
-        agree = np.linalg.norm(goals[:, :3, 3] - anchor, axis=1) <= 2 * self.bin_length_
-        members, agreeing = ranked[agree][: self.neighbours], goals[agree][: self.neighbours]
-        mean = weighted_mean_matrix(agreeing, np.ones(len(agreeing)))
-        anchor_rotation = (held_goal if grasp is not None else gripper_goal)[:3, :3]
-        same_turn = rotation_angle(anchor_rotation, agreeing) <= ROTATION_AGREEMENT
-        if not same_turn.all():  # the rotation from the goals in the nearest one's turn only
-            turned = agreeing[same_turn] if same_turn.any() else anchor_rotation[None]
-            mean[:3, :3] = weighted_mean_matrix(turned, np.ones(len(turned)))[:3, :3]
-        penalty = None
-        if self.regression and len(members) >= 3:
-            cols = self.candidate_columns_[c]
-            cols = cols[self.kinds_[cols] != CATEGORY]
-            mean[:3, 3], penalty = regress_goal(
-                self.start_values_[members][:, cols],
-                agreeing[:, :3, 3],
-                scored["query"][cols],
-                angle=self.kinds_[cols] == ANGLE,
-            )
-        if grasp is not None:
-            return mean @ invert_matrix(grasp), mean, members, penalty
-        return mean, held_goal, members, penalty
+            if mine:
+                weights[:, j] = np.ascontiguousarray(confidence[:, mine]).mean(axis=-1)
+        return np.where(weights.sum(axis=-1, keepdims=True) > 0, weights, 1.0)
 
     def reproduce_candidate(self, scene: Scene, scored, c: int) -> Decision:
         """Reproduce candidate ``c`` (an index into ``candidates_``) in ``scene``."""
+        batch = {k: (v if k == "resolved" or v is None else v[None]) for k, v in scored.items()}
+        batch["resolved"] = [scored.get("resolved") or {}]
+        if "ranking" in scored:  # a scored row holds its valid candidates only
+            batch["valid"] = None
+        (decision,) = self._reproduce_group(c, [scene], batch, [0])
+        if isinstance(decision, InputError):
+            raise decision
+        return decision
+
+    def _reproduce_group(self, c: int, scenes: list[Scene], batch, rows: list[int]) -> list:
+        """Reproduce candidate ``c`` in ``scenes`` (rows ``rows`` of ``batch``): Eq. (12).
+
+        Every step is done for the whole group at once (the nearest demonstrations,
+        the frames' mappings, the goals and their neighbours); the scenes whose held
+        object is seen and those where it is not are done apart.  Returns each scene's
+        decision or :class:`~imitrec.errors.InputError`.
+        """
+        rows = np.asarray(rows, dtype=int)
+        out: list = [None] * len(scenes)
         candidate = self.candidates_[c]
-        k, distances = self.nearest(c, scored)
-        demo = self.demonstrations_.demonstrations[k]
-        poses = scored["poses"]
+        idx = self.entity_index_
+        context = batch["context"]
+        distances = self.distances(
+            c,
+            batch["query"][rows],
+            batch["entropy"][rows],
+            None if context is None else context[rows],
+        )
+        rounded = np.round(distances, 12)
+        ranked = np.lexsort((np.broadcast_to(self.demo_rank_, rounded.shape), rounded))
+        finite = np.isfinite(np.take_along_axis(distances, ranked, axis=1))
+        gripper_name = candidate.binding["gripper"]
+        held_name = self.held_.get(gripper_name)
+        present = batch["present"][rows]
+        groups: dict[bool, list[int]] = {True: [], False: []}
+        for s, scene in enumerate(scenes):
+            if not finite[s, 0]:
+                out[s] = self._no_demonstration()
+            elif not present[s, idx[gripper_name]]:
+                where = place(scene.where, "poses")
+                out[s] = InputError(
+                    scene.source, where, f"no pose for the end effector {gripper_name!r}"
+                )
+            else:
+                groups[held_name is not None and bool(present[s, idx[held_name]])].append(s)
+        for has_grasp, members in groups.items():
+            if members:
+                members = np.array(members)
+                decisions = self._reproduce_alike(
+                    c,
+                    [scenes[s] for s in members],
+                    batch,
+                    rows[members],
+                    ranked[members],
+                    finite[members],
+                    has_grasp,
+                )
+                for s, decision in zip(members.tolist(), decisions, strict=True):
+                    out[s] = decision
+        return out
+
+    def _reproduce_alike(self, c, scenes, batch, rows, ranked, finite, has_grasp) -> list:
+        """:meth:`_reproduce_group` for scenes that all show the held object, or none does.
+
+        ``ranked`` ``(G, D)``: every scene's demonstrations nearest first (ties by
+        name), ``finite`` where their distance is finite.
+        """
+        candidate = self.candidates_[c]
         idx = self.entity_index_
         gripper_name = candidate.binding["gripper"]
-        gripper = poses[idx[gripper_name]]
-        if pose_is_missing(gripper):
-            where = place(scene.where, "poses")
-            raise InputError(scene.source, where, f"no pose for the end effector {gripper_name!r}")
         held_name = self.held_.get(gripper_name)
+        matrices = batch["matrices"][rows]
+        nearest = ranked[:, 0]
         grasp = None
-        if held_name is not None and not pose_is_missing(poses[idx[held_name]]):
-            grasp = grasp_in_scene(gripper, poses[idx[held_name]])
+        if has_grasp:
+            gripper_m, held_m = matrices[:, idx[gripper_name]], matrices[:, idx[held_name]]
+            grasp = pose_from_matrix(invert_matrix(gripper_m) @ held_m)  # (G, 7)
             prior = self.grasp_priors_.get(gripper_name)
             if prior is not None:
                 grasp = prior.fuse(grasp)
-        frames = [idx[f] for f in candidate.frames]
-        weights = self.frame_weights(c, scored)
+            grasp = matrix_from_pose(grasp)
         uses_held = candidate.template.moves_held and grasp is not None
-        # the algebra below is on matrices (..., 4, 4); poses come back at the end
-        scene_matrices = matrix_from_pose(poses)
-        grasp = None if grasp is None else matrix_from_pose(grasp)
-        ends = self.end_matrices_
-
-        def goals_from(js):  # (n,) demonstrations -> mappings (K, n, 4, 4) and their goals
-            mapping = np.moveaxis(
-                frame_mappings_matrix(ends[js][:, frames], scene_matrices[frames]), 1, 0
+        frames = [idx[f] for f in candidate.frames]
+        weights = self._frame_weights(c, batch["entropy"][rows])  # (G, K)
+        neighbours = self.neighbours is None or self.neighbours > 1
+        js = ranked if neighbours else nearest[:, None]  # (G, n) demonstrations mapped
+        scene_frames = matrices[:, frames]  # (G, K, 4, 4)
+        mappings = np.moveaxis(
+            frame_mappings_matrix(self.end_safe_[js][:, :, frames], scene_frames[:, None]), 2, 0
+        )  # (K, G, n, 4, 4)
+        ends = self.end_safe_
+        gripper_goals, held_goals = map_goal_matrix(
+            mappings,
+            weights.T[:, :, None],
+            ends[js, idx[gripper_name]],
+            ends[js, idx[held_name]] if uses_held else None,
+            None if grasp is None else grasp[:, None],
+        )  # (G, n, 4, 4) each
+        gripper_goal, held_goal = gripper_goals[:, 0], None
+        if held_goals is not None:
+            held_goal = held_goals[:, 0]
+        sources = [[j] for j in nearest.tolist()]
+        penalties: list = [None] * len(scenes)
+        if neighbours:
+            moved = held_goals if uses_held else gripper_goals
+            mean, sources, penalties = self._neighbour_goals(c, batch, rows, js, finite, moved)
+            if uses_held:
+                gripper_goal, held_goal = mean @ invert_matrix(grasp), mean
+            else:
+                gripper_goal = mean
+                if grasp is not None:
+                    held_goal = gripper_goal @ grasp
+        gripper_poses = pose_from_matrix(gripper_goal)
+        held_poses = None if held_goal is None else pose_from_matrix(held_goal)
+        out = []
+        scores = batch["beta"][rows, c].tolist()
+        for s, (row, k) in enumerate(zip(rows.tolist(), nearest.tolist(), strict=True)):
+            resolved = batch["resolved"][row]
+            held_object = resolved.get(held_name) or held_name
+            goal = {gripper_name: gripper_poses[s]}
+            if held_poses is not None:
+                goal[held_object] = held_poses[s]
+            binding, rules = self.binding_in_scene(candidate, {"resolved": resolved})
+            out.append(
+                Decision(
+                    method=self.name,
+                    template=candidate.template.name,
+                    binding=binding,
+                    rules=rules,
+                    score=scores[s],
+                    demonstration=self.demo_names_[k],
+                    goal=goal,
+                    times=self._track_times(gripper_name, k),
+                    trajectory=LazyTrajectory(
+                        self._trajectory(
+                            k,
+                            gripper_name,
+                            held_object,
+                            mappings[:, s, 0],
+                            weights[s],
+                            matrices[s, idx[gripper_name]],
+                            gripper_goal[s],
+                            None if held_goal is None else grasp[s],
+                        )
+                    ),
+                    candidates=LazyCandidates(partial(self._row_scores, batch, row)),
+                    goal_sources=[self.demo_names_[j] for j in sources[s]],
+                    goal_penalty=None if penalties[s] is None else float(penalties[s]),
+                )
             )
-            held_end = ends[js, idx[held_name]] if uses_held else None
-            goals = map_goal_matrix(mapping, weights, ends[js, idx[gripper_name]], held_end, grasp)
-            return mapping, goals
+        return out
 
-        mappings, (gripper_goal, held_goal) = goals_from(np.array([k]))
-        mappings, gripper_goal = mappings[:, 0], gripper_goal[0]
-        held_goal = None if held_goal is None else held_goal[0]
-        sources, penalty = [k], None
-        if self.neighbours is None or self.neighbours > 1:
-            moved_grasp = grasp if uses_held else None
-            gripper_goal, held_goal, sources, penalty = self.neighbour_goal(
-                c, scored, goals_from, distances, gripper_goal, held_goal, moved_grasp
-            )
-            if not uses_held and held_goal is not None:
-                held_goal = gripper_goal @ grasp
-        goal = {gripper_name: pose_from_matrix(gripper_goal)}
-        held_object = (scored.get("resolved") or {}).get(held_name) or held_name
-        if held_goal is not None:
-            goal[held_object] = pose_from_matrix(held_goal)
-        demo_track = self.tracks_[gripper_name][k]
-        times = demo.times[seen_samples(demo_track)]
+    def _row_scores(self, batch, row: int) -> list[CandidateScore]:
+        """:meth:`candidate_scores` of row ``row`` of a batch (a decision's, on first use)."""
+        return self.candidate_scores(scored_row(batch, row))
 
-        def trajectory():  # built when it is read (the evaluation only judges goals)
-            current = scene_matrices[idx[gripper_name]]
+    def _track_times(self, gripper: str, k: int) -> np.ndarray:
+        """Seconds ``(T',)`` from the start of demonstration ``k``'s samples where
+        ``gripper`` was seen (the times of the reproduced trajectory); a new array."""
+        key = (gripper, k)
+        if key not in self._times:
+            track = self.tracks_[gripper][k]
+            times = self.demonstrations_.demonstrations[k].times[seen_samples(track)]
+            self._times[key] = times - times[0]
+        return self._times[key].copy()
+
+    def _trajectory(self, k, gripper, held_object, mappings, weights, current, goal, grasp):
+        """The builder of a decision's trajectory (built when it is read: the evaluation
+        only judges goals): demonstration ``k``'s track mapped by ``mappings`` ``(K, 4, 4)``
+        and warped from ``current`` to ``goal`` ``(4, 4)``; the held object follows by
+        ``grasp`` ``(4, 4)`` (None: no held object in the goal)."""
+        demo = self.demonstrations_.demonstrations[k]
+
+        def build():
             _, track = map_trajectory_matrix(
                 mappings,
                 weights,
                 demo.times,
-                demo_track,
+                self.tracks_[gripper][k],
                 current,
-                gripper_goal,
+                goal,
                 float(self.trajectory_smoothing or 0.0),
             )
-            out = {gripper_name: pose_from_matrix(track)}
-            if held_goal is not None:
+            out = {gripper: pose_from_matrix(track)}
+            if grasp is not None:
                 out[held_object] = pose_from_matrix(track @ grasp)
             return out
 
-        candidates = LazyCandidates(lambda: self.candidate_scores(scored))
-        binding, rules = self.binding_in_scene(candidate, scored)
-        return Decision(
-            method=self.name,
-            template=candidate.template.name,
-            binding=binding,
-            rules=rules,
-            score=float(scored["beta"][c]),
-            demonstration=demo.name,
-            goal=goal,
-            times=times - times[0],
-            trajectory=LazyTrajectory(trajectory),
-            candidates=candidates,
-            goal_sources=[self.demo_names_[j] for j in sources],
-            goal_penalty=None if penalty is None else float(penalty),
+        return build
+
+    def _neighbour_goals(self, c, batch, rows, js, finite, goals):
+        """The goal from up to ``neighbours`` nearest demonstrations (``robust``), ``(G, 4, 4)``.
+
+        ``js`` ``(G, D)`` are every scene's demonstrations in order of distance (ties by
+        name), ``finite`` those with a finite distance, and ``goals`` ``(G, D, 4, 4)``
+        their goals mapped into the scene (the held object's when the template moves
+        it, else the gripper's); the first is the nearest one's.  A demonstration
+        counts only if its goal lands within two length bins of the nearest one's, so
+        that the two sides of a two-sided goal are never averaged.  Their rotations
+        are averaged only over those within :data:`ROTATION_AGREEMENT` of the nearest
+        one's, so that two grasps a symmetry apart are never averaged either.  With
+        ``regression`` their positions are regressed on candidate ``c``'s start
+        features (:func:`~imitrec.method.regression.regress_goals`).  Scenes combining as
+        many goals are combined at once.
+
+        Returns
+        -------
+        mean : ndarray, shape (G, 4, 4)
+        sources : list of list of int
+            Per scene, the demonstrations combined.
+        penalties : list of float or None
+            Per scene, the regression's penalty (``lambda / N``; ``inf``: their mean;
+            None: not regressed).
+        """
+        anchor = goals[:, 0]
+        agree = finite & (
+            np.linalg.norm(goals[..., :3, 3] - anchor[:, None, :3, 3], axis=-1)
+            <= 2 * self.bin_length_
         )
+        if self.neighbours is not None:
+            agree &= np.cumsum(agree, axis=1) <= self.neighbours
+        mean = np.empty_like(anchor)
+        sources: list = [None] * len(goals)
+        penalties: list = [None] * len(goals)
+        cols = self.candidate_columns_[c]
+        cols = cols[self.kinds_[cols] != CATEGORY]
+        counts = agree.sum(axis=1)
+        for n in np.unique(counts).tolist():  # scenes combining as many goals go together
+            alike = np.flatnonzero(counts == n)
+            agreeing = goals[alike][agree[alike]].reshape(len(alike), n, 4, 4)
+            members = js[alike][agree[alike]].reshape(len(alike), n)
+            mean[alike] = weighted_mean_matrix(np.moveaxis(agreeing, 1, 0), np.ones(n))
+            same_turn = rotation_angle(anchor[alike, None], agreeing) <= ROTATION_AGREEMENT
+            turns = same_turn.sum(axis=1)
+            split = turns < n  # the rotation from the goals in the nearest one's turn only
+            for m in np.unique(turns[split]).tolist():
+                some = np.flatnonzero(split & (turns == m))
+                if m == 0:
+                    rotation = anchor[alike[some], :3, :3]
+                else:
+                    turned = agreeing[some][same_turn[some]].reshape(len(some), m, 4, 4)
+                    rotation = weighted_mean_matrix(np.moveaxis(turned, 1, 0), np.ones(m))
+                    rotation = rotation[:, :3, :3]
+                mean[alike[some], :3, :3] = rotation
+            for a, s in enumerate(alike.tolist()):
+                sources[s] = members[a].tolist()
+            if self.regression and n >= 3:
+                positions, penalty = regress_goals(
+                    self.start_values_[members][..., cols],
+                    agreeing[:, :, :3, 3],
+                    batch["query"][rows[alike]][:, cols],
+                    angle=self.kinds_[cols] == ANGLE,
+                )
+                mean[alike, :3, 3] = positions
+                for a, s in enumerate(alike.tolist()):
+                    penalties[s] = float(penalty[a])
+        return mean, sources, penalties
+
+
+#: Numbers a chunk of ``reproduce_many`` may hold per array of its entropies
+#: (scenes x demonstrations x features): a chunk of paper-sized scenes is a few
+#: thousand, one of 50 objects and 50 demonstrations a few.
+BATCH_ELEMENTS = 2_000_000
+
+
+def scored_row(batch, row: int) -> dict:
+    """Row ``row`` of :meth:`WhatToImitate.score_many`'s batch, as :meth:`~WhatToImitate.score`
+    returns it (``ranking``: the candidates the scene can instantiate, best first)."""
+    out = {k: (None if v is None else v[row]) for k, v in batch.items() if k != "valid"}
+    valid = batch.get("valid")
+    if valid is not None:
+        order = out["ranking"]
+        out["ranking"] = order[valid[row][order]]
+    return out
 
 
 def without_unobserved_yaw(candidates: list[Candidate], demos: DemonstrationSet) -> list[Candidate]:
