@@ -116,9 +116,15 @@ def task_problem(method: str, scenes: int = 8):
 @pytest.mark.parametrize("step", [1, 2])
 def test_a_task_plans_a_batch_as_scene_by_scene(method, step):
     task, scenes = task_problem(method)
-    plans = task.reproduce_many(scenes, step=step)
+    if step > 1:  # the scenes predicted before the step (as observed when closing the loop)
+        scenes = [task.reproduce(s).steps[step - 1].scene for s in scenes]
+    plans = task.reproduce_many(scenes, step=step, errors="return")
     for scene, plan in zip(scenes, plans, strict=True):
-        one = task.reproduce(scene, step=step)
+        try:
+            one = task.reproduce(scene, step=step)
+        except InputError as error:  # the baseline's predicted scene may not hold the cup
+            assert isinstance(plan, InputError) and str(plan) == str(error)
+            continue
         assert plan.method == one.method
         assert [s.number for s in plan.steps] == [s.number for s in one.steps]
         for a, b in zip(plan.steps, one.steps, strict=True):
