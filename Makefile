@@ -21,11 +21,11 @@ demo: $(STAMP)  ## the main job: the paper's evaluation (section V) -> report/re
 example: $(STAMP)  ## the shipped example, explained
 	$(BIN)/imitrec reproduce examples/place_cup_on_coaster.json examples/scene.json --explain
 
-test: $(STAMP)
-	$(BIN)/pytest
+test: $(STAMP)  ## the fast suite, on every core (the slow tests: make test-all, CI)
+	$(BIN)/pytest -n auto
 
-test-all: $(STAMP)  ## the whole suite, the slow interruption tests too (CI)
-	$(BIN)/pytest -m ''
+test-all: $(STAMP)  ## the whole suite, the slow tests too (CI)
+	$(BIN)/pytest -n auto -m ''
 
 docs: $(STAMP)  ## the documentation site, built strictly (broken links and references fail) -> site/
 	$(BIN)/mkdocs build --strict --clean

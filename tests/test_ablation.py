@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from factories import reaching
 from test_evaluation import run
 
@@ -52,6 +53,7 @@ def test_bin_scale_zero_is_the_paper_bins():
     assert make_method("robust").fit(pool).bin_length_ != 0.02
 
 
+@pytest.mark.slow
 def test_ablation_runs_the_same_cases_as_evaluate():
     scenario = get_scenario("set_table")
     results = run_ablation([scenario], trials=6, seed=0)
@@ -68,6 +70,7 @@ def test_ablation_runs_the_same_cases_as_evaluate():
     assert len(table) == 2 + 2 and table[2].startswith("| set_table | 5 | ")
 
 
+@pytest.mark.slow
 def test_paper_ablation_section_and_numbers(tmp_path, capsys):
     out = tmp_path / "r"
     argv = "paper --trials 3 --scenarios reach_red_cup --methods robust --ablation -o".split()
@@ -86,6 +89,7 @@ def test_paper_ablation_section_and_numbers(tmp_path, capsys):
         assert [r["trials"] for r in evaluation["results"]] == [3, 3]
 
 
+@pytest.mark.slow
 def test_leave_one_out_rows_of_the_ablation():
     demos = reaching(np.random.default_rng(0), n=6)
     loo = ablation_leave_one_out(demos)

@@ -167,6 +167,7 @@ def test_the_check_in_python_and_for_many_scenes(files):
     assert isinstance(plans[1], InputError) and plans[1].index == 1
 
 
+@pytest.mark.slow
 def test_json_lines_and_worker_processes_give_the_same_plans(capsys, files, tmp_path):
     code, one, _ = run(capsys, "reproduce", files["demos"], files["scenes"])
     assert code == 0 and len(one.splitlines()) == 4
@@ -183,6 +184,7 @@ def test_json_lines_and_worker_processes_give_the_same_plans(capsys, files, tmp_
     assert [len(json.loads(line)["steps"]) for line in three.splitlines()] == [1] * 4
 
 
+@pytest.mark.slow
 def test_the_installed_command_plans_scenes_from_stdin(files):
     stdin = files["scenes"].read_text(encoding="utf-8")
     done = subprocess.run(
@@ -208,6 +210,7 @@ def test_explain_goes_step_by_step(capsys, files):
     assert out.count("Rating matrix E") == 3
 
 
+@pytest.mark.slow
 def test_show_draws_one_panel_per_step(files, tmp_path, capsys):
     out = tmp_path / "plan.png"
     code, stdout, _ = run(capsys, "show", files["demos"], files["scene"], "-o", out)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from marks import fast_first
 
 from imitrec.baselines.tpgmm import gaussian_product
 from imitrec.cli import main
@@ -55,7 +56,7 @@ def numbers(evaluation) -> list[tuple]:
 
 
 @pytest.mark.parametrize(
-    ("scenario", "method"), [("place_on_coaster", "paper"), ("set_table", "robust")]
+    ("scenario", "method"), fast_first([("place_on_coaster", "paper"), ("set_table", "robust")])
 )
 def test_results_do_not_depend_on_the_number_of_workers(scenario, method):
     one = evaluate(scenario, method, [5, 6], trials=12, seed=3, n_jobs=1)
@@ -119,7 +120,7 @@ def test_another_seed_draws_other_cases():
     assert numbers(a) != numbers(b)
 
 
-@pytest.mark.parametrize("name", ["set_table", "heavy_noise", "place_on_coaster"])
+@pytest.mark.parametrize("name", fast_first(["set_table", "heavy_noise", "place_on_coaster"]))
 def test_the_oracle_is_an_upper_bound_of_robust(name):
     counts = [5]
     robust, oracle = evaluate_many(
@@ -143,7 +144,7 @@ def test_seconds_are_measured_per_demo_count():
     assert seconds[0] != pytest.approx(seconds[1], rel=1e-9)  # not one total split in two
 
 
-@pytest.mark.parametrize("name", PAPER_SCENARIOS)
+@pytest.mark.parametrize("name", fast_first(PAPER_SCENARIOS, "reach_red_cup"))
 def test_the_oracle_is_never_below_the_paper(name):
     largest = max(get_scenario(name).demo_counts)
     counts = sorted({5, largest})
@@ -162,7 +163,7 @@ def test_the_oracle_is_never_below_the_paper(name):
 # ------------------------------------------------------------- the JSON contract
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", fast_first(METHODS))
 def test_evaluate_prints_one_json_object(method):
     done = subprocess.run(
         [*COMMAND, "evaluate", "place_on_coaster", "--demos", "5,6", "--trials", "20"]
@@ -208,6 +209,7 @@ def test_evaluate_bad_input_exits_2(capsys, argv, message):
 # ---------------------------------------------------------------------- report
 
 
+@pytest.mark.slow  # the whole paper command: make test checks its parts
 def test_paper_writes_the_report_and_its_figures(tmp_path, capsys):
     pytest.importorskip("matplotlib")
     out = tmp_path / "report"

@@ -4,11 +4,13 @@ import json
 import re
 
 import numpy as np
+import pytest
 from factories import place_on_coaster, write_demonstrations
 
 from imitrec.cli import main
 
 
+@pytest.mark.slow
 def test_table_median_is_the_json_median(tmp_path, capsys):
     # eight demonstrations: the median is the mean of the two middle errors
     path = write_demonstrations(tmp_path / "d.json", place_on_coaster(np.random.default_rng(1)))

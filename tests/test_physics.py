@@ -148,6 +148,7 @@ def test_reach_success_and_a_reach_that_knocks_the_cup():
     assert np.linalg.norm(outcome.settled["red_cup"][:3] - cup[:3]) > 0.01
 
 
+@pytest.mark.slow
 def test_physical_success_of_the_papers_decisions():
     pool = COASTER_SCENARIO.demonstration_pool(np.random.default_rng(0))
     model = WhatToImitate().fit(pool)
@@ -241,6 +242,7 @@ def test_the_camera_frames_every_point():
         assert (np.abs(rel @ right / depth) <= limit * 4 / 3).all()
 
 
+@pytest.mark.slow
 def test_evaluate_physics_through_the_command_line(capsys):
     argv = ["evaluate", "place_on_coaster", "--physics", "--trials", "20", "--demos", "5"]
     assert main([*argv, "--json", "--jobs", "1"]) == 0

@@ -15,6 +15,7 @@ from factories import (
     write_demonstrations,
     write_scene,
 )
+from marks import fast_first
 
 from imitrec.cli import main
 from imitrec.evaluation.trials import evaluate, subset
@@ -179,7 +180,7 @@ def test_the_paper_binds_by_name_only_and_its_decisions_have_no_rules():
     assert "rules" not in decision.to_dict()
 
 
-@pytest.mark.parametrize("name", ["new_red_cup", "sort_red_block"])
+@pytest.mark.parametrize("name", fast_first(["new_red_cup", "sort_red_block"]))
 def test_robust_learns_the_rule_on_the_simulated_scenarios(name):
     """Fails on main (a new instance, a different block each time: no name explains it)."""
     robust = evaluate(name, "robust", [5], trials=30, seed=0).results[0]

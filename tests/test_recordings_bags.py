@@ -83,6 +83,7 @@ def recorded(tmp_path_factory, scenario):
     return root, write_map(root), bags
 
 
+@pytest.mark.slow
 def test_every_format_matches_the_truth(recorded, scenario, capsys):
     root, map_file, bags = recorded
     for fmt in FORMATS:
@@ -482,6 +483,7 @@ def test_entities_never_seen_together(tmp_path, scenario):
 # --------------------------------------------------------------------------- end to end
 
 
+@pytest.mark.slow
 def test_imported_bags_feed_reproduce(tmp_path, capsys):
     """Place the mug on the saucer: four bags, then ``imitrec reproduce`` on a new scene."""
     from imitrec.cli import _register, app

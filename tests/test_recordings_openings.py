@@ -105,6 +105,7 @@ def recorded(tmp_path_factory):
     return root, bags, scenarios
 
 
+@pytest.mark.slow
 def test_the_opening_comes_from_the_gripper_joint(recorded, capsys, tmp_path):
     root, bags, scenarios = recorded
     out = tmp_path / "demos.json"

@@ -38,6 +38,7 @@ from factories import (
     reaching_scene,
     straight_track,
 )
+from marks import fast_first
 from scipy.spatial.transform import Rotation
 
 from imitrec.evaluation.trials import evaluate, subset
@@ -288,6 +289,7 @@ def test_neighbours_none_combines_every_agreeing_demonstration_and_k_caps_them()
     assert one.goal_sources == [one.demonstration] and one.goal_penalty is None
 
 
+@pytest.mark.slow
 def test_neighbours_agreeing_goals_average_the_noise_out():
     """Noisy markers (4 mm): the mean of three agreeing neighbours' goals is nearer the
     true cup pose than the nearest demonstration's alone, on average."""
@@ -332,6 +334,7 @@ def overshooting_reaches(rng: np.random.Generator, n: int = 8, samples: int = 8)
     return DemonstrationSet("reach_for_red_cup", "torso", reaching_entities(), demos)
 
 
+@pytest.mark.slow
 def test_regression_follows_an_end_that_depends_on_the_start():
     """The teacher overshoots the cup by 3 % of the reach: the mean of the agreeing goals
     misses by that much, the regression on the start features follows it."""
@@ -606,7 +609,7 @@ def test_paper_preset_is_faithful():
             np.testing.assert_array_equal(a.goal[entity], b.goal[entity])
 
 
-@pytest.mark.parametrize("name", PAPER_SCENARIOS)
+@pytest.mark.parametrize("name", fast_first(PAPER_SCENARIOS, "reach_red_cup"))
 def test_robust_is_never_below_the_paper(name):
     paper = evaluate(name, "paper", [5], trials=40, seed=0).results[0]
     robust = evaluate(name, "robust", [5], trials=40, seed=0).results[0]

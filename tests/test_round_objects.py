@@ -140,6 +140,7 @@ def test_frames_at_a_round_object_have_the_robots_axes():
     np.testing.assert_allclose(matrix_from_pose(poses[bowl])[:3, :3], np.eye(3), atol=0.05)
 
 
+@pytest.mark.slow
 def test_where_nothing_is_round_paper_and_robust_keep_their_candidates():
     for name in ("place_in_robot_frame", "align_with_box", "set_table"):
         demos = pool(name)

@@ -24,6 +24,7 @@ def test_the_teacher_satisfies_its_own_rule(name):
             assert scenario.success(truth.case, truth.goal), (seed, truth.name)
 
 
+@pytest.mark.slow
 def test_the_plate_comes_and_goes():
     scenario = get_scenario("mug_on_saucer")
     present = []

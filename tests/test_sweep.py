@@ -71,6 +71,7 @@ def test_local_sweep_writes_the_table_and_the_figure(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.csv", "sweep.png"]
 
 
+@pytest.mark.slow
 def test_local_processes_and_a_dask_cluster_give_the_same_table(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     local = tmp_path / "local.csv"
