@@ -121,6 +121,7 @@ class Scenario:
     extra_frames: int = 0  # more moving frames on /tf, as a real robot publishes
     opening: Callable[[np.ndarray], np.ndarray] | None = None  # the gripper joint over time
     joint_rate: float = 30.0
+    saucer_quaternion: tuple | None = None  # written as is in every PoseStamped (bad data)
 
     # -- the truth
 
@@ -309,6 +310,9 @@ def messages(scenario: Scenario, build: _Messages) -> list[tuple[str, str, int, 
     if "saucer" in s.streams:
         times = np.arange(s.pose_start, s.pose_end or s.duration, 1 / s.pose_rate) + 0.003
         saucer = compose(inverse(s.tilt(times)), s.truth("saucer", times))
+        raw = saucer.copy()
+        if s.saucer_quaternion is not None:
+            raw[:, 3:] = s.saucer_quaternion
         for k, t in enumerate(times):
             ns = _ns(t)
             out.append(
@@ -316,7 +320,7 @@ def messages(scenario: Scenario, build: _Messages) -> list[tuple[str, str, int, 
                     "/saucer_pose",
                     "geometry_msgs/msg/PoseStamped",
                     ns + 20_000_000,
-                    build.pose_stamped(ns, "head_tilt_link", saucer[k]),
+                    build.pose_stamped(ns, "head_tilt_link", raw[k]),
                 )
             )
     if s.opening is not None:

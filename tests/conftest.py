@@ -42,3 +42,35 @@ def example_demos_path() -> Path:
 @pytest.fixture
 def example_scene_path() -> Path:
     return EXAMPLES / "scene.json"
+
+
+# ------------------------------------------------------- hostile input, counted by class
+
+
+def pytest_collection_modifyitems(items):
+    """A fuzz case carries its class (``@pytest.mark.fuzz(klass)``) into its reports."""
+    for item in items:
+        marker = item.get_closest_marker("fuzz")
+        if marker is not None:
+            item.user_properties.append(("fuzz", marker.args[0]))
+
+
+def pytest_terminal_summary(terminalreporter):
+    """After a run with fuzz cases: cases handled out of cases tried, by class (issue 15)."""
+    tried: dict[str, int] = {}
+    handled: dict[str, int] = {}
+    for outcome in ("passed", "failed", "error", "xfailed", "xpassed"):
+        for report in terminalreporter.stats.get(outcome, []):
+            klass = dict(getattr(report, "user_properties", ())).get("fuzz")
+            if klass is None or (report.when != "call" and report.outcome != "failed"):
+                continue
+            tried[klass] = tried.get(klass, 0) + 1
+            handled[klass] = handled.get(klass, 0) + (report.outcome == "passed")
+    if not tried:
+        return
+    terminalreporter.section("hostile input: cases handled / tried, by class")
+    order = sorted(tried, key=lambda k: (int(k.split()[0]) if k[0].isdigit() else 99, k))
+    for klass in order:
+        terminalreporter.write_line(f"{handled[klass]:5d} / {tried[klass]:<5d} {klass}")
+    total = sum(handled.values()), sum(tried.values())
+    terminalreporter.write_line(f"{total[0]:5d} / {total[1]:<5d} all")

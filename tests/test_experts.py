@@ -144,8 +144,10 @@ def write(path, text):
 def test_a_user_file_adds_a_template_and_an_expert_with_a_python_rule(
     tmp_path, monkeypatch, reaching_demos
 ):
+    site = tmp_path / "site"  # an installed module: on the path, not beside the experts file
+    site.mkdir()
     write(
-        tmp_path / "colour_rules_for_test.py",
+        site / "colour_rules_for_test.py",
         """
         CALLS = []
 
@@ -155,7 +157,7 @@ def test_a_user_file_adds_a_template_and_an_expert_with_a_python_rule(
             return entity.properties.get("color") == "red"
         """,
     )
-    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.syspath_prepend(str(site))
     path = write(
         tmp_path / "mine.yaml",
         """

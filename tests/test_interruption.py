@@ -95,6 +95,7 @@ def many_scenes(tmp_path_factory) -> Path:
 
 
 SIGNALS = [signal.SIGINT, signal.SIGTERM]
+pytestmark = pytest.mark.fuzz("9 processes left behind")
 
 
 @pytest.mark.slow

@@ -200,6 +200,17 @@ def _short(value) -> str:
     return f"of type {type(value).__name__}"
 
 
+def _is_local(entry: str, base: Path | None) -> bool:
+    """Whether the ``sys.path`` entry is the current folder or the experts file's folder."""
+    if entry in ("", "."):
+        return True
+    try:
+        folder = Path(entry).resolve()
+        return folder == Path.cwd().resolve() or (base is not None and folder == base.resolve())
+    except (OSError, RuntimeError, ValueError):
+        return False
+
+
 def _relevance_function(spec: str, module: str, name: str, base: Path | None) -> Condition:
     """Import the relevance function of ``spec`` (runs the module's code: on request only)."""
     import inspect
@@ -214,9 +225,10 @@ def _relevance_function(spec: str, module: str, name: str, base: Path | None) ->
             code = importlib.util.module_from_spec(loaded)
             loaded.loader.exec_module(code)
         else:
-            here = {"", "."}  # the current folder of `python -m`; the experts file's stays
             saved = list(sys.path)
-            sys.path[:] = [p for p in sys.path if p not in here]  # never the current folder
+            # an installed module only: never one that happens to lie in the current
+            # folder (``python -m``, ``PYTHONPATH=.``) or beside the experts file
+            sys.path[:] = [p for p in sys.path if not _is_local(p, base)]
             try:
                 code = importlib.import_module(module)
             finally:

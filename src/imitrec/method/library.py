@@ -9,7 +9,6 @@ a default replaces it.  ``replace_defaults: true`` drops the defaults altogether
 from __future__ import annotations
 
 import re
-import sys
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -78,9 +77,6 @@ class Library:
         """This library with the templates and experts of the file at ``path``."""
         source = str(path)
         data = read_document(path)
-        beside = str(Path(path).resolve().parent)  # a module beside the file is found
-        if beside not in sys.path:
-            sys.path.insert(0, beside)
         if not isinstance(data, dict):
             raise InputError(source, "", "expected a mapping with 'templates' and/or 'experts'")
         unknown = set(data) - {"templates", "experts", "replace_defaults"}
