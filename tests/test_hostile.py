@@ -20,6 +20,7 @@ import pytest
 from factories import place_on_coaster, place_scene, write_demonstrations
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from marks import fast_first
 
 from imitrec.cli import main
 from imitrec.errors import InputError
@@ -387,8 +388,9 @@ MISSING = [
 ]
 
 
-@pytest.mark.parametrize(
-    "command", ["reproduce", "reproduce --method paper", "reproduce --explain", "leave-one-out"]
+@pytest.mark.parametrize(  # make test: reproduce; CI: every command
+    "command",
+    fast_first(["reproduce", "reproduce --method paper", "reproduce --explain", "leave-one-out"]),
 )
 @pytest.mark.parametrize(
     ("where", "entity"),
