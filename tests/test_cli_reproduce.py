@@ -509,6 +509,7 @@ def test_without_the_coaster_only_the_robot_frame_explains_the_scene(capsys, tmp
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_worker_processes_give_the_same_decisions_in_order(capsys, tmp_path, monkeypatch):
     import imitrec.commands.reproduce as command
 

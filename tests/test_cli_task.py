@@ -85,6 +85,7 @@ def scene_after(plan: dict, step: int, scene: Path) -> dict:
     return document
 
 
+@pytest.mark.slow
 def test_closing_the_loop_with_nothing_moved_gives_the_same_steps(capsys, files, tmp_path):
     full = plan_of(capsys, files["demos"], files["scene"])
     for k in (2, 3):

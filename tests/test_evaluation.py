@@ -66,6 +66,7 @@ def test_results_do_not_depend_on_the_number_of_workers(scenario, method):
     assert all(r.trials == 12 and sum(r.templates.values()) == 12 for r in one.results)
 
 
+@pytest.mark.slow
 def test_many_specs_at_once_equal_one_at_a_time():
     specs = [Spec("reach_red_cup", "paper", demo_counts=[5]), Spec("set_table", "nearest")]
     together = evaluate_many(specs, trials=10, seed=1)

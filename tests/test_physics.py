@@ -199,6 +199,7 @@ def test_models_are_compiled_once_per_layout():
     assert [b.name for b in bodies] == ["cup", "plate"] and held == "cup"
 
 
+@pytest.mark.slow
 def test_render_trials_writes_pictures(tmp_path):
     pictures = render_trials("place_on_coaster", tmp_path, seed=0, n=1)
     assert len(pictures) == 1

@@ -150,6 +150,7 @@ def test_rate_option(recorded, capsys):
     assert times[-1] == pytest.approx(5.6)  # the end is kept exactly
 
 
+@pytest.mark.slow
 def test_old_tf_message_type_and_held_mug(tmp_path, capsys):
     """ROS 1's ``tf/tfMessage``; a mug carried by the gripper, seen by a panning head."""
     scenario = bf.Scenario(gripper=bf.reach(START, GOAL), held=True, tf_type="tf/msg/tfMessage")
@@ -191,6 +192,7 @@ def test_short_gap_is_bridged_with_a_warning(tmp_path, capsys):
     assert position <= MM and angle <= DEG
 
 
+@pytest.mark.slow
 def test_long_gap_is_left_out(tmp_path, capsys):
     scenario = bf.Scenario(gripper=bf.reach(START, GOAL), marker_gaps=[(2.0, 3.5)])
     bags = [record(tmp_path, n, "ros1", scenario) for n in ("a", "b")]
@@ -255,6 +257,7 @@ def test_split_standstill(tmp_path, capsys):
         assert 1.9 <= demo.times[-1] <= 2.25  # the 2 s motion, within a sample each side
 
 
+@pytest.mark.slow
 def test_split_ranges(tmp_path, capsys):
     a = pose_from_xyz_yaw([0.5, -0.3, 0.0], 0.2)
     b = pose_from_xyz_yaw([0.6, 0.1, -0.1], -0.5)

@@ -80,6 +80,7 @@ def test_demonstrations_are_observed_with_the_configured_noise(name, factor):
         assert np.std(rotation, axis=0) == pytest.approx([rotation_sigma] * 3, rel=0.2)
 
 
+@pytest.mark.slow
 def test_test_scenes_are_observed_with_the_configured_noise():
     scenario = get_scenario("reach_red_cup")
     rng = np.random.default_rng(13)
