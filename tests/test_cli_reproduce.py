@@ -176,10 +176,12 @@ def test_shared_options_reach_the_method(capsys):
 
 
 def test_a_user_experts_file_through_the_command(capsys, tmp_path, monkeypatch):
-    (tmp_path / "cli_rules_for_test.py").write_text(
+    site = tmp_path / "site"  # an installed module: on the path, not beside the experts file
+    site.mkdir()
+    (site / "cli_rules_for_test.py").write_text(
         "def always(candidate, context):\n    return True\n", encoding="utf-8"
     )
-    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.syspath_prepend(str(site))
     experts = tmp_path / "experts.yaml"
     experts.write_text(
         textwrap.dedent(
