@@ -252,3 +252,22 @@ def test_evaluate_physics_through_the_command_line(capsys):
     for result in document["results"]:
         assert 0.0 <= result["physical_success_rate"] <= 1.0
         assert result["physical_success_rate"] >= 0.6
+
+
+def test_the_reports_physics_pictures_are_the_same_on_workers(tmp_path, monkeypatch):
+    """imitrec paper --physics renders its pictures on the workers: the same files as in
+    one process; where MuJoCo cannot render, the error's message in place of the files."""
+    from imitrec.evaluation import report
+
+    jobs = [("place_on_coaster", "paper"), ("set_table_no_fork", "robust")]
+    alone = report.physics_pictures(jobs, tmp_path / "one", 0, n_jobs=1)
+    shared = report.physics_pictures(jobs, tmp_path / "two", 0, n_jobs=2)
+    assert alone == shared and all(isinstance(v, list) and v for v in alone.values())
+    for start, settled in alone[jobs[1]]:
+        assert (tmp_path / "two" / start).is_file() and (tmp_path / "two" / settled).is_file()
+
+    def no_gl(*args, **kwargs):
+        raise RuntimeError("no OpenGL")
+
+    monkeypatch.setattr("imitrec.physics.render_trials", no_gl)
+    assert report.physics_pictures(jobs[:1], tmp_path, 0) == {jobs[0]: "no OpenGL"}

@@ -616,8 +616,6 @@ def _write_report_in(
             "",
         ]
     if physics:
-        from ..physics import render_trials
-
         shown = [m for m in physics_methods if m in methods] or methods[:1]
         lines += [
             "## Physics: start and settled states",
@@ -630,29 +628,33 @@ def _write_report_in(
             "(physics) columns).",
             "",
         ]
-        failed = False
+        say(f"physics pictures: {len(chosen)} scenario(s) x {len(shown)} method(s)")
+        pictures = physics_pictures(
+            [(scenario.name, method) for scenario in chosen for method in shown],
+            output,
+            seed,
+            n_jobs,
+        )
         for scenario in chosen:
-            say(f"physics pictures of {scenario.name}")
             lines += [f"### {scenario.name}", ""]
             for method in shown:
-                try:
-                    pictures = render_trials(scenario.name, output, seed, n=3, method=method)
-                except Exception as error:  # no offscreen OpenGL here (OSMesa or EGL)
+                shots = pictures[(scenario.name, method)]
+                if isinstance(shots, str):  # no offscreen OpenGL here (OSMesa or EGL)
                     lines += [
-                        f"(No pictures: MuJoCo could not render offscreen here -- {error}. "
+                        f"(No pictures: MuJoCo could not render offscreen here -- {shots}. "
                         "Install Debian's `libosmesa6`; the physical success rates above do "
                         "not need it.)",
                         "",
                     ]
-                    failed = True
                     break
                 lines.append(f"`{method}`:")
                 lines.append("")
-                for start, settled in pictures:
-                    lines.append(f"![start]({start.name}) ![settled]({settled.name})")
+                for start, settled in shots:
+                    lines.append(f"![start]({start}) ![settled]({settled})")
                 lines.append("")
-            if failed:
-                break
+            else:
+                continue
+            break
     task_document = None
     if task_names:
         from .task_report import task_section
@@ -707,6 +709,36 @@ def _write_report_in(
         document["ablation"] = ablation_document
     write_atomic(output / "results.json", json.dumps(document, indent=1) + "\n")
     return output / "report.md"
+
+
+def _pictures(scenario: str, output: Path, seed: int, method: str) -> list[tuple[str, str]] | str:
+    """The file names of :func:`imitrec.physics.render_trials`' pictures, or why there are
+    none (the error's message)."""
+    from ..physics import render_trials
+
+    try:
+        shots = render_trials(scenario, output, seed, n=3, method=method)
+    except Exception as error:  # noqa: BLE001 - no offscreen OpenGL here (OSMesa or EGL)
+        return str(error)
+    return [(start.name, settled.name) for start, settled in shots]
+
+
+def physics_pictures(
+    jobs: list[tuple[str, str]], output: Path, seed: int, n_jobs: int = 1
+) -> dict[tuple[str, str], list[tuple[str, str]] | str]:
+    """MuJoCo pictures of the first three trials of each ``(scenario, method)`` in ``jobs``,
+    written to ``output`` on ``n_jobs`` workers: ``{job: [(start, settled) file names]}``,
+    or the error's message where MuJoCo could not render."""
+    if n_jobs == 1 or len(jobs) < 2:
+        results = [_pictures(name, output, seed, method) for name, method in jobs]
+    else:
+        from joblib import delayed
+
+        from ..workers import parallel
+
+        runner = parallel(n_jobs)
+        results = list(runner(delayed(_pictures)(name, output, seed, m) for name, m in jobs))
+    return dict(zip(jobs, results, strict=True))
 
 
 PBDLIB_METHODS = ("paper", "robust", "tpgmm", "nearest")
