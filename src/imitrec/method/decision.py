@@ -129,6 +129,18 @@ class LazyTrajectory(Mapping):
         return dict, (self._dict(),)
 
 
+def document_fields(
+    parts: Sequence[tuple[str, Callable[[], Any]]], fields: Collection[str] | None
+) -> dict[str, Any]:
+    """A document of ``parts`` in their order, only those named in ``fields`` (None: all).
+
+    Each part is ``(name, compute)``; a part left out is never computed, so a compact
+    decision does not map its trajectory nor list its candidates.
+    """
+    keep = (lambda name: True) if fields is None else set(fields).__contains__
+    return {name: compute() for name, compute in parts if keep(name)}
+
+
 @dataclass
 class Decision:
     """The decision for one scene.
@@ -184,29 +196,22 @@ class Decision:
             whatever their order here; None keeps all.  A field left out is not
             computed (the trajectory is not mapped, the candidates not listed).
         """
-        keep = (lambda name: True) if fields is None else set(fields).__contains__
-        out: dict[str, Any] = {}
-        if keep("format"):
-            out["format"] = DECISION_FORMAT
-        if keep("method"):
-            out["method"] = self.method
-        if keep("template"):
-            out["template"] = self.template
-        if keep("binding"):
-            out["binding"] = dict(self.binding)
-        if keep("rules") and self.rules:
-            out["rules"] = dict(self.rules)
-        if keep("score"):
-            out["score"] = float(self.score)
-        if keep("demonstration"):
-            out["demonstration"] = self.demonstration
-        if keep("goal"):
-            out["goal"] = {name: pose_to_dict(pose) for name, pose in self.goal.items()}
-        if keep("trajectory"):
-            out["trajectory"] = self._trajectory_samples()
-        if keep("candidates"):
-            out["candidates"] = [c.to_dict() for c in self.candidates]
-        return out
+        parts: list[tuple[str, Callable[[], Any]]] = [
+            ("format", lambda: DECISION_FORMAT),
+            ("method", lambda: self.method),
+            ("template", lambda: self.template),
+            ("binding", lambda: dict(self.binding)),
+        ]
+        if self.rules:
+            parts.append(("rules", lambda: dict(self.rules)))
+        parts += [
+            ("score", lambda: float(self.score)),
+            ("demonstration", lambda: self.demonstration),
+            ("goal", lambda: {name: pose_to_dict(pose) for name, pose in self.goal.items()}),
+            ("trajectory", self._trajectory_samples),
+            ("candidates", lambda: [c.to_dict() for c in self.candidates]),
+        ]
+        return document_fields(parts, fields)
 
     def _trajectory_samples(self) -> list[dict[str, Any]]:
         """The trajectory as the document's samples ``{"time", "poses"}``."""

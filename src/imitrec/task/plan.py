@@ -24,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..files import DECISION_FORMAT, pose_to_dict
-from ..method.decision import Decision
+from ..method.decision import Decision, document_fields
 from ..scene import Scene
 
 Grip = Literal["close", "open"]
@@ -144,25 +144,19 @@ class Plan:
             fields of the whole task's document and of every step's (which keeps
             ``"step"``, ``"held"`` and ``"grip"``); ``"steps"`` is always there.
         """
-        keep = (lambda name: True) if fields is None else set(fields).__contains__
-        out: dict[str, Any] = {}
-        if keep("format"):
-            out["format"] = DECISION_FORMAT
-        if keep("method"):
-            out["method"] = self.method
-        if keep("template"):
-            out["template"] = self.template
-        if keep("binding"):
-            out["binding"] = self.binding
-        if keep("score"):
-            out["score"] = self.score
-        if keep("demonstration"):
-            out["demonstration"] = self.demonstration
-        if keep("goal"):
-            out["goal"] = {name: pose_to_dict(pose) for name, pose in self.goal.items()}
-        if keep("trajectory"):
-            out["trajectory"] = self.trajectory()
-        if keep("candidates"):
-            out["candidates"] = []
+        out = document_fields(
+            [
+                ("format", lambda: DECISION_FORMAT),
+                ("method", lambda: self.method),
+                ("template", lambda: self.template),
+                ("binding", lambda: self.binding),
+                ("score", lambda: self.score),
+                ("demonstration", lambda: self.demonstration),
+                ("goal", lambda: {name: pose_to_dict(pose) for name, pose in self.goal.items()}),
+                ("trajectory", self.trajectory),
+                ("candidates", list),
+            ],
+            fields,
+        )
         out["steps"] = [step.to_dict(fields) for step in self.steps]
         return out
