@@ -7,7 +7,7 @@ from factories import GRASP, TABLE, random_gripper_start, straight_track
 from scipy.spatial.transform import Rotation
 
 from imitrec.method.held import HeldDetection
-from imitrec.poses import compose, pose_from_xyz_yaw
+from imitrec.poses import compose, pose_from_xyz_yaw, pose_is_missing, relative_pose
 from imitrec.scene import Demonstration, DemonstrationSet, Entity
 
 ENTITIES = {
@@ -163,3 +163,74 @@ def test_whole_tasks_are_not_checked():
         ],
     )
     assert make_method("paper").fit(with_openings).grasps_ == []
+
+
+def occluded(demos, rng, fraction=0.3):
+    """``demos`` with random samples of every track missing and the last demonstration shorter."""
+    out = []
+    for d, demo in enumerate(demos.demonstrations):
+        keep = slice(None) if d < len(demos.demonstrations) - 1 else slice(0, -5)
+        poses = {}
+        for name, track in demo.poses.items():
+            track = track[keep].copy()
+            track[rng.random(len(track)) < fraction] = np.nan
+            poses[name] = track
+        out.append(Demonstration(demo.name, demo.times[keep], poses))
+    return DemonstrationSet(demos.action, demos.frame, demos.entities, out)
+
+
+def one_deviation(track, gripper):
+    """The deviation of one object in one demonstration, one scipy call at a time."""
+    seen = ~pose_is_missing(track) & ~pose_is_missing(gripper)
+    if seen.sum() < 2:
+        return np.inf, np.inf
+    rel = relative_pose(track[seen], gripper[seen])
+    position = rel[:, :3] - rel[:, :3].mean(axis=0)
+    rotations = Rotation.from_quat(rel[:, 3:])
+    angles = (rotations.mean().inv() * rotations).magnitude()
+    return np.sqrt((position**2).sum(axis=1).mean()), np.degrees(np.sqrt((angles**2).mean()))
+
+
+def test_rigidity_of_every_object_at_once_is_each_ones_deviation(rng):
+    demos = occluded(carrying(rng, n=6), rng)
+    del demos.demonstrations[2].poses["box"]  # an object a demonstration does not show
+    demos.demonstrations[3].poses["coaster"][:] = np.nan  # one it never sees
+    found = HeldDetection().rigidity(demos, "gripper")
+    assert found.objects == ["cup", "coaster", "box"]
+    for d, demo in enumerate(demos.demonstrations):
+        for o, name in enumerate(found.objects):
+            if name not in demo.poses:
+                assert found.length[d, o] == np.inf and np.isnan(found.travel[d, o])
+                continue
+            length, angle = one_deviation(demo.poses[name], demo.poses["gripper"])
+            np.testing.assert_allclose([found.length[d, o], found.angle[d, o]], [length, angle],
+                                       rtol=1e-12)  # fmt: skip
+            assert (length, angle) == HeldDetection().deviation(
+                demo.poses[name], demo.poses["gripper"]
+            )
+    assert HeldDetection().detect(demos) == {"gripper": "cup"}
+    assert HeldDetection().held_in_each(demos, "gripper") == ["cup"] * 6
+
+
+def test_grasp_statistics_with_missing_samples_are_those_of_each_demonstration(rng):
+    from imitrec.method.held import demonstrated_grasps, grasp_prior
+
+    demos = occluded(carrying(rng, n=5), rng)
+    rels = []
+    for demo in demos.demonstrations:
+        track, hand = demo.poses["cup"], demo.poses["gripper"]
+        seen = ~pose_is_missing(track) & ~pose_is_missing(hand)
+        rels.append(relative_pose(track[seen], hand[seen]))
+    means = np.array([rel[:, :3].mean(axis=0) for rel in rels])
+    (grasp,) = demonstrated_grasps(demos, {"gripper": "cup"}, HeldDetection())
+    np.testing.assert_allclose(grasp.mean, means.mean(axis=0), rtol=1e-12)
+    np.testing.assert_allclose(grasp.radius, np.linalg.norm(means - means.mean(0), axis=1).max())
+    prior = grasp_prior(demos, "gripper", "cup")
+    rotations = [Rotation.from_quat(rel[:, 3:]) for rel in rels]
+    residual = np.concatenate([rel[:, :3] - rel[:, :3].mean(axis=0) for rel in rels])
+    scatter = np.concatenate([(r.mean().inv() * r).magnitude() for r in rotations])
+    np.testing.assert_allclose(prior.noise[:3], (residual**2).mean(axis=0), rtol=1e-12)
+    np.testing.assert_allclose(prior.noise[3], (scatter**2).mean() / 3.0, rtol=1e-12)
+    np.testing.assert_allclose(prior.between[:3], means.var(axis=0), rtol=1e-12)
+    mean_rotation = Rotation.from_quat(np.array([r.mean().as_quat() for r in rotations])).mean()
+    assert (mean_rotation.inv() * Rotation.from_quat(prior.mean[3:])).magnitude() < 1e-12

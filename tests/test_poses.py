@@ -183,3 +183,19 @@ def test_continuous_quaternions_only_flips_signs():
     q = out[seen, 3:]
     assert ((q[1:] * q[:-1]).sum(axis=1) > 0).all()
     np.testing.assert_array_equal(out[0], track[0])
+
+
+def test_rotation_means_are_scipys_mean_of_each_stack(rng):
+    from imitrec.poses import rotation_means
+
+    for spread in (0.05, 0.5, 3.0):
+        centres = Rotation.random(7, rng=rng).as_quat()
+        noise = Rotation.from_rotvec(rng.normal(size=(7, 30, 3)) * spread)
+        quat = (Rotation.from_quat(centres[:, None]) * noise).as_quat() * rng.uniform(
+            0.5, 2, (7, 30, 1)
+        )
+        means = rotation_means(quat)  # (7, 4): the quaternions need not be unit
+        for g in range(7):
+            expected = Rotation.from_quat(quat[g]).mean().as_quat()
+            np.testing.assert_allclose(means[g], expected, rtol=0, atol=1e-15)
+    assert rotation_means(quat[None]).shape == (1, 7, 4)

@@ -449,6 +449,64 @@ def test_denoise_option_of_the_method():
             np.testing.assert_array_equal(a.poses[name], raw.poses[name])
 
 
+def one_track_at_a_time(demos, held, detection):
+    """The denoised tracks, every mean one scipy ``Rotation.mean`` call per track."""
+    from imitrec.poses import (
+        matrix_from_pose,
+        pose_from_matrix,
+        pose_is_missing,
+        weighted_mean_matrix,
+    )
+
+    def mean(rows):
+        matrices = matrix_from_pose(rows)[:, None]  # (N, 1, 4, 4): scipy's mean over axis 0
+        return pose_from_matrix(weighted_mean_matrix(matrices, np.ones(len(rows))))[0]
+
+    holders = {obj: gripper for gripper, obj in held.items() if obj is not None}
+    out = []
+    for demo in demos.demonstrations:
+        poses = dict(demo.poses)
+        for name, track in demo.poses.items():
+            seen = ~pose_is_missing(track)
+            if demos.entities[name].kind != "object" or seen.sum() < 2:
+                continue
+            fixed = track.copy()
+            if name in holders:
+                hand = demo.poses[holders[name]]
+                both = seen & ~pose_is_missing(hand)
+                if both.sum() >= 2:
+                    fixed[both] = compose(hand[both], mean(relative_pose(track[both], hand[both])))
+                    poses[name] = fixed
+                continue
+            positions = track[seen, :3]
+            rms = np.sqrt(((positions - positions.mean(axis=0)) ** 2).sum(axis=1).mean())
+            if (
+                rms < detection.tolerance_length
+                and np.linalg.norm(positions[-1] - positions[0]) < detection.min_travel
+            ):
+                fixed[seen] = mean(track[seen])
+                poses[name] = fixed
+        out.append(poses)
+    return out
+
+
+def test_denoise_in_batches_is_one_track_at_a_time():
+    """Tracks of every length (samples missing at random) averaged in batches give the
+    tracks averaged one at a time."""
+    demos, _ = denoise_demonstrations(seed=4)
+    rng = np.random.default_rng(5)
+    for d, demo in enumerate(demos.demonstrations):
+        for name in ("cup", "plate", "box"):
+            demo.poses[name][rng.random(SAMPLES) < 0.2 * d] = np.nan
+    held = HeldDetection().detect(demos)
+    clean = denoise(demos, held, HeldDetection())
+    expected = one_track_at_a_time(demos, held, HeldDetection())
+    for out, poses in zip(clean.demonstrations, expected, strict=True):
+        assert set(out.poses) == set(poses)
+        for name, track in poses.items():
+            np.testing.assert_allclose(out.poses[name], track, rtol=0, atol=1e-12)
+
+
 # --------------------------------------------------------- drop_unobserved_yaw
 
 

@@ -212,6 +212,29 @@ def weighted_mean_pose(poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
     return np.concatenate([position, quat], axis=-1).reshape(poses.shape[1:])
 
 
+def rotation_means(quat: np.ndarray) -> np.ndarray:
+    """:meth:`Rotation.mean` of every stack of ``N`` rotations: ``(..., N, 4)`` -> ``(..., 4)``.
+
+    The chordal L2 mean: the eigenvector of the largest eigenvalue of
+    :math:`K = Q^T Q`, ``Q`` the ``(N, 4)`` unit quaternions (scalar last) of one stack.
+    Scipy evaluates exactly this, by ``Q.T @ Q`` and ``numpy.linalg.eigh``, for the mean
+    of a one-dimensional :class:`Rotation` (``Rotation.from_quat(q).mean()``); the mean
+    of a stack (``mean(axis=...)``) takes another path (the outer products averaged)
+    whose results differ in the last bits and, for some, in the quaternion's sign.
+    The fit needs the means of thousands of stacks (every object's grasp in every
+    demonstration) that were each one ``mean()`` call; this evaluates the same
+    formula once over the stack -- the quaternions normalised by scipy, ``K`` by
+    ``matmul``, ``eigh`` batched -- so that it gives, stack by stack, the bits of
+    ``Rotation.from_quat(q).mean().as_quat()`` (tested to 1e-15).  The result is
+    not normalised again (neither is scipy's); wrap it with
+    ``Rotation(mean, normalize=False)`` to compose with it as scipy's mean would.
+    """
+    quat = np.asarray(quat, dtype=float)
+    unit = Rotation.from_quat(quat.reshape(-1, 4)).as_quat().reshape(quat.shape)
+    _, vectors = np.linalg.eigh(np.swapaxes(unit, -1, -2) @ unit)
+    return vectors[..., -1]
+
+
 def weighted_mean_matrix(matrices: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Weighted mean of ``K`` rigid matrices ``(K, ..., 4, 4)``, as :func:`weighted_mean_pose`.
 

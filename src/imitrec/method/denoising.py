@@ -23,49 +23,66 @@ from ..poses import (
     matrix_from_pose,
     pose_from_matrix,
     pose_is_missing,
-    relative_pose,
     weighted_mean_matrix,
 )
 from ..scene import Demonstration, DemonstrationSet
-from .held import HeldDetection
+from .held import HeldDetection, Segments
 
 
 def mean_pose(track: np.ndarray) -> np.ndarray:
     """Mean ``(7,)`` of the observed rows of a ``(T, 7)`` track (rotations: chordal mean)."""
-    seen = track[~pose_is_missing(track)]
-    matrices = matrix_from_pose(seen)
-    return pose_from_matrix(weighted_mean_matrix(matrices, np.ones(len(seen))))
+    return mean_poses(track[~pose_is_missing(track)][None])[0]
+
+
+def mean_poses(tracks: np.ndarray) -> np.ndarray:
+    """Mean ``(G, 7)`` of each of ``G`` tracks of ``N`` seen poses ``(G, N, 7)``.
+
+    Positions averaged, rotations by :meth:`Rotation.mean` (chordal L2 mean), in one
+    :func:`~imitrec.poses.weighted_mean_matrix` call for every track.
+    """
+    matrices = matrix_from_pose(np.swapaxes(tracks, 0, 1))  # (N, G, 4, 4)
+    return pose_from_matrix(weighted_mean_matrix(matrices, np.ones(len(matrices))))
 
 
 def denoise(
     demos: DemonstrationSet, held: dict[str, str | None], detection: HeldDetection
 ) -> DemonstrationSet:
-    """A copy of ``demos`` with static objects averaged and held objects re-attached."""
+    """A copy of ``demos`` with static objects averaged and held objects re-attached.
+
+    Every track of the same number of samples is averaged in the same batch.
+    """
     held_objects = {obj: gripper for gripper, obj in held.items() if obj is not None}
-    out = []
-    for demo in demos.demonstrations:
-        poses = {}
-        for name, track in demo.poses.items():
-            entity = demos.entities[name]
-            seen = ~pose_is_missing(track)
-            poses[name] = track
-            if entity.kind != "object" or seen.sum() < 2:
-                continue
-            if name in held_objects:
-                gripper = demo.poses[held_objects[name]]
-                both = seen & ~pose_is_missing(gripper)
-                if both.sum() >= 2:
-                    grasp = mean_pose(relative_pose(track[both], gripper[both]))
-                    fixed = track.copy()
-                    fixed[both] = compose(gripper[both], grasp)
-                    poses[name] = fixed
-                continue
-            positions = track[seen, :3]
-            rms = np.sqrt(((positions - positions.mean(axis=0)) ** 2).sum(axis=1).mean())
-            travel = np.linalg.norm(positions[-1] - positions[0])
-            if rms < detection.tolerance_length and travel < detection.min_travel:
+    poses = [dict(demo.poses) for demo in demos.demonstrations]
+    for obj, gripper in held_objects.items():  # the held object follows the gripper
+        samples = Segments.collect(demos, [obj], gripper)
+        for segments, rows in samples.groups(min_count=2):
+            for s, grasp in zip(segments.tolist(), mean_poses(rows), strict=True):
+                d = int(samples.demo[s])
+                track, hand = poses[d][obj], poses[d][gripper]
+                both = ~pose_is_missing(track) & ~pose_is_missing(hand)
                 fixed = track.copy()
-                fixed[seen] = mean_pose(track)
-                poses[name] = fixed
-        out.append(Demonstration(demo.name, demo.times, poses, demo.openings))
+                fixed[both] = compose(hand[both], grasp)
+                poses[d][obj] = fixed
+    resting = [  # every other object: averaged where it stays at rest
+        n for n, e in demos.entities.items() if e.kind == "object" and n not in held_objects
+    ]
+    samples = Segments.collect(demos, resting)
+    for segments, rows in samples.groups(min_count=2):
+        positions = rows[..., :3]
+        centred = positions - positions.mean(axis=1, keepdims=True)
+        rms = np.sqrt((centred**2).sum(axis=-1).mean(axis=-1))
+        travel = samples.travel[segments]
+        still = (rms < detection.tolerance_length) & (travel < detection.min_travel)
+        if not still.any():
+            continue
+        for s, mean in zip(segments[still].tolist(), mean_poses(rows[still]), strict=True):
+            d, name = int(samples.demo[s]), samples.objects[samples.obj[s]]
+            track = poses[d][name]
+            fixed = track.copy()
+            fixed[~pose_is_missing(track)] = mean
+            poses[d][name] = fixed
+    out = [
+        Demonstration(demo.name, demo.times, poses[d], demo.openings)
+        for d, demo in enumerate(demos.demonstrations)
+    ]
     return DemonstrationSet(demos.action, demos.frame, demos.entities, out, demos.source)

@@ -20,9 +20,157 @@ from ..poses import (
     matrix_from_pose,
     pose_is_missing,
     relative_pose,
+    rotation_means,
     weighted_mean_pose,
 )
 from ..scene import DemonstrationSet
+
+
+@dataclass(frozen=True)
+class Segments:
+    """Every object's seen samples over every demonstration, as rows of one array.
+
+    A *segment* is one object in one demonstration: its samples where it is seen
+    (and, given a frame, where the frame's end effector is seen too), in time order,
+    as consecutive rows of :attr:`rows` -- in the end effector's frame if one is
+    given.  The fit's statistics of grasps and of objects at rest
+    (:meth:`HeldDetection.rigidity`, :func:`grasp_prior`, :func:`demonstrated_grasps`,
+    :func:`~imitrec.method.denoising.denoise`) are computed for every segment at once
+    (:meth:`groups`), instead of one ``relative_pose`` and one :meth:`Rotation.mean`
+    per object and demonstration.
+
+    Attributes
+    ----------
+    objects : list of str
+        The objects, in the order of :attr:`obj`.
+    rows : ndarray, shape (M, 7)
+        The poses, segment after segment.
+    demo, obj : ndarray of int, shape (S,)
+        Each segment's demonstration (index into the set's) and object (into :attr:`objects`).
+    start, count : ndarray of int, shape (S,)
+        Each segment's first row and number of rows.
+    travel : ndarray, shape (S,)
+        How far the object moves (robot frame, first to last sample where it is seen,
+        with or without the end effector); NaN if it is never seen.
+    """
+
+    objects: list[str]
+    rows: np.ndarray
+    demo: np.ndarray
+    obj: np.ndarray
+    start: np.ndarray
+    count: np.ndarray
+    travel: np.ndarray
+
+    @classmethod
+    def collect(
+        cls, demos: DemonstrationSet, objects: list[str], frame: str | None = None
+    ) -> Segments:
+        """The samples of ``objects``, in the frame of the end effector ``frame`` (None:
+        as given).  Segments go in demonstration then object order; a demonstration
+        without ``frame``, or without an object, has no segment for it."""
+        tracks, hands, demo_of, obj_of, counts, travels = [], [], [], [], [], []
+        for d, demo in enumerate(demos.demonstrations):
+            hand = None if frame is None else demo.poses.get(frame)
+            present = [o for o, name in enumerate(objects) if name in demo.poses]
+            if (frame is not None and hand is None) or not present:
+                continue
+            stacked = np.stack([demo.poses[objects[o]] for o in present])  # (k, T, 7)
+            own = ~pose_is_missing(stacked)
+            both = own if hand is None else own & ~pose_is_missing(hand)
+            tracks.append(stacked[both])
+            if hand is not None:
+                hands.append(np.broadcast_to(hand, stacked.shape)[both])
+            demo_of += [d] * len(present)
+            obj_of += present
+            counts.append(both.sum(axis=1))
+            first = np.argmax(own, axis=1)
+            last = own.shape[1] - 1 - np.argmax(own[:, ::-1], axis=1)
+            ends = np.take_along_axis(stacked[..., :3], np.stack([first, last], 1)[..., None], 1)
+            # one norm per segment: numpy's norm of a vector is a dot product, whose
+            # last bits differ from those of a batched norm along an axis
+            travel = [float(np.linalg.norm(e[1] - e[0])) for e in ends]
+            travels.append(np.where(own.any(axis=1), travel, np.nan))
+        if not tracks:
+            empty = np.zeros(0, dtype=int)
+            return cls(objects, np.zeros((0, 7)), empty, empty, empty, empty, np.zeros(0))
+        count = np.concatenate(counts)
+        start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(int)
+        rows = np.concatenate(tracks)
+        if frame is not None:
+            rows = relative_pose(rows, np.concatenate(hands))
+        return cls(
+            objects,
+            rows,
+            np.array(demo_of, dtype=int),
+            np.array(obj_of, dtype=int),
+            start,
+            count,
+            np.concatenate(travels),
+        )
+
+    def groups(self, min_count: int = 1):
+        """Segments with at least ``min_count`` rows, those of equal length together.
+
+        Yields
+        ------
+        segments : ndarray of int, shape (G,)
+            Indices of the segments.
+        rows : ndarray, shape (G, N, 7)
+            Their rows.
+        """
+        for n in np.unique(self.count[self.count >= min_count]).tolist():
+            segments = np.flatnonzero(self.count == n)
+            yield segments, self.rows[self.start[segments, None] + np.arange(n)]
+
+
+def grasp_statistics(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean grasp and the scatter about it of ``G`` segments of ``N`` relative poses.
+
+    Parameters
+    ----------
+    rows : ndarray, shape (G, N, 7)
+        Each segment's poses of an object in the end effector's frame.
+
+    Returns
+    -------
+    mean : ndarray, shape (G, 7)
+        Mean position and chordal mean rotation (:func:`~imitrec.poses.rotation_means`).
+    residual : ndarray, shape (G, N, 3)
+        Positions minus their mean.
+    angles : ndarray, shape (G, N)
+        Angle (radians) of every rotation from the mean rotation.
+    """
+    g, n = rows.shape[:2]
+    position = rows[..., :3].mean(axis=1)
+    residual = rows[..., :3] - position[:, None]
+    mean = rotation_means(rows[..., 3:])
+    turns = Rotation(np.repeat(mean, n, axis=0), normalize=False).inv()
+    angles = (turns * Rotation.from_quat(rows[..., 3:].reshape(-1, 4))).magnitude()
+    return np.concatenate([position, mean], axis=-1), residual, angles.reshape(g, n)
+
+
+@dataclass(frozen=True)
+class Rigidity:
+    """How rigidly every object stays in an end effector's frame, per demonstration.
+
+    Attributes
+    ----------
+    objects : list of str
+        The columns.
+    length : ndarray, shape (D, O)
+        RMS deviation (metres) of the object's position in the gripper frame; ``inf``
+        where fewer than two samples show both (or the demonstration lacks one).
+    angle : ndarray, shape (D, O)
+        RMS deviation (degrees) of its orientation in the gripper frame; ``inf`` as above.
+    travel : ndarray, shape (D, O)
+        How far the object moves (start to end, robot frame); NaN where never seen.
+    """
+
+    objects: list[str]
+    length: np.ndarray
+    angle: np.ndarray
+    travel: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -53,53 +201,55 @@ class HeldDetection:
         seen = ~pose_is_missing(track) & ~pose_is_missing(gripper)
         if seen.sum() < 2:
             return np.inf, np.inf
-        rel = relative_pose(track[seen], gripper[seen])
-        position = rel[:, :3] - rel[:, :3].mean(axis=0)
-        rotations = Rotation.from_quat(rel[:, 3:])
-        angles = (rotations.mean().inv() * rotations).magnitude()
-        return (
-            float(np.sqrt((position**2).sum(axis=1).mean())),
-            float(np.degrees(np.sqrt((angles**2).mean()))),
-        )
+        length, angle = _deviations(relative_pose(track[seen], gripper[seen])[None])
+        return float(length[0]), float(angle[0])
 
-    def detect(self, demos: DemonstrationSet) -> dict[str, str | None]:
+    def rigidity(self, demos: DemonstrationSet, gripper: str) -> Rigidity:
+        """:meth:`deviation` of every object in every demonstration, in batches."""
+        objects = [n for n, e in demos.entities.items() if e.kind == "object"]
+        shape = (len(demos.demonstrations), len(objects))
+        length, angle = np.full(shape, np.inf), np.full(shape, np.inf)
+        travel = np.full(shape, np.nan)
+        samples = Segments.collect(demos, objects, gripper)
+        travel[samples.demo, samples.obj] = samples.travel
+        for segments, rows in samples.groups(min_count=2):
+            where = samples.demo[segments], samples.obj[segments]
+            length[where], angle[where] = _deviations(rows)
+        return Rigidity(objects, length, angle, travel)
+
+    def _rigidities(self, demos: DemonstrationSet, rigidity) -> dict[str, Rigidity]:
+        grippers = [n for n, e in demos.entities.items() if e.kind == "end_effector"]
+        given = rigidity or {}
+        return {g: given[g] if g in given else self.rigidity(demos, g) for g in grippers}
+
+    def detect(
+        self, demos: DemonstrationSet, rigidity: dict[str, Rigidity] | None = None
+    ) -> dict[str, str | None]:
         """The held object of every end effector (``None`` if it holds nothing).
 
         An object is held by an end effector iff in every demonstration where both
         are seen its pose in the gripper frame deviates less than the tolerances,
         and it travels at least :attr:`min_travel` in one of them.  If several
         objects qualify, the one with the smallest mean position deviation wins.
+        ``rigidity`` (end effector -> :meth:`rigidity`) saves computing it again.
         """
         out: dict[str, str | None] = {}
-        objects = [n for n, e in demos.entities.items() if e.kind == "object"]
-        for gripper, entity in demos.entities.items():
-            if entity.kind != "end_effector":
-                continue
+        for gripper, found in self._rigidities(demos, rigidity).items():
+            seen = np.isfinite(found.length)
+            within = (found.length <= self.tolerance_length) & (found.angle <= self.tolerance_angle)
+            travel = np.where(seen, found.travel, -np.inf).max(axis=0, initial=-np.inf)
+            held = seen.any(axis=0) & (within | ~seen).all(axis=0) & (travel >= self.min_travel)
             best, best_deviation = None, np.inf
-            for obj in objects:
-                deviations, travel, rigid = [], 0.0, True
-                for demo in demos.demonstrations:
-                    track = demo.poses.get(obj)
-                    hand = demo.poses.get(gripper)
-                    if track is None or hand is None:
-                        continue
-                    length, angle = self.deviation(track, hand)
-                    if not np.isfinite(length):
-                        continue
-                    if length > self.tolerance_length or angle > self.tolerance_angle:
-                        rigid = False
-                        break
-                    deviations.append(length)
-                    seen = track[~pose_is_missing(track)]
-                    travel = max(travel, float(np.linalg.norm(seen[-1, :3] - seen[0, :3])))
-                if rigid and deviations and travel >= self.min_travel:
-                    mean = float(np.mean(deviations))
-                    if mean < best_deviation:
-                        best, best_deviation = obj, mean
+            for o in np.flatnonzero(held).tolist():
+                mean = float(np.mean(found.length[seen[:, o], o].tolist()))
+                if mean < best_deviation:
+                    best, best_deviation = found.objects[o], mean
             out[gripper] = best
         return out
 
-    def held_in_each(self, demos: DemonstrationSet, gripper: str) -> list[str | None]:
+    def held_in_each(
+        self, demos: DemonstrationSet, gripper: str, rigidity: Rigidity | None = None
+    ) -> list[str | None]:
         """Per demonstration, the object ``gripper`` holds in it (``None``: nothing).
 
         The test of :meth:`detect` applied to each demonstration alone: the object
@@ -108,24 +258,20 @@ class HeldDetection:
         position deviation.  Tells a different object held from one demonstration to
         the next (:mod:`imitrec.method.property_roles`).
         """
-        objects = [n for n, e in demos.entities.items() if e.kind == "object"]
-        out: list[str | None] = []
-        for demo in demos.demonstrations:
-            hand = demo.poses.get(gripper)
-            best, best_deviation = None, np.inf
-            for obj in objects:
-                track = demo.poses.get(obj)
-                if track is None or hand is None:
-                    continue
-                length, angle = self.deviation(track, hand)
-                if not (length <= self.tolerance_length and angle <= self.tolerance_angle):
-                    continue
-                seen = track[~pose_is_missing(track)]
-                travel = float(np.linalg.norm(seen[-1, :3] - seen[0, :3]))
-                if travel >= self.min_travel and length < best_deviation:
-                    best, best_deviation = obj, length
-            out.append(best)
-        return out
+        found = rigidity if rigidity is not None else self.rigidity(demos, gripper)
+        within = (found.length <= self.tolerance_length) & (found.angle <= self.tolerance_angle)
+        with np.errstate(invalid="ignore"):
+            held = within & (found.travel >= self.min_travel)
+        length = np.where(held, found.length, np.inf)
+        best = np.argmin(length, axis=1)
+        return [found.objects[o] if held[d, o] else None for d, o in enumerate(best.tolist())]
+
+
+def _deviations(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """RMS position (m) and angle (deg) deviations ``(G,)`` of segments ``(G, N, 7)``."""
+    _, residual, angles = grasp_statistics(rows)
+    length = np.sqrt((residual**2).sum(axis=-1).mean(axis=-1))
+    return length, np.degrees(np.sqrt((angles**2).mean(axis=-1)))
 
 
 @dataclass(frozen=True)
@@ -171,30 +317,24 @@ def grasp_prior(demos: DemonstrationSet, gripper: str, held: str) -> GraspPrior 
 
     ``None`` with fewer than two demonstrations that show both for two samples.
     """
-    means, positions, angles = [], [], []
-    for demo in demos.demonstrations:
-        track, hand = demo.poses.get(held), demo.poses.get(gripper)
-        if track is None or hand is None:
-            continue
-        seen = ~pose_is_missing(track) & ~pose_is_missing(hand)
-        if seen.sum() < 2:
-            continue
-        rel = relative_pose(track[seen], hand[seen])
-        rotations = Rotation.from_quat(rel[:, 3:])
-        mean_rotation = rotations.mean()
-        means.append(np.concatenate([rel[:, :3].mean(axis=0), mean_rotation.as_quat()]))
-        positions.append(rel[:, :3] - rel[:, :3].mean(axis=0))
-        angles.append((mean_rotation.inv() * rotations).magnitude())
-    if len(means) < 2:
+    samples = Segments.collect(demos, [held], gripper)
+    means: list = [None] * len(samples.count)
+    positions, angles = list(means), list(means)
+    for segments, rows in samples.groups(min_count=2):
+        mean, residual, scatter = grasp_statistics(rows)
+        for i, s in enumerate(segments.tolist()):
+            means[s], positions[s], angles[s] = mean[i], residual[i], scatter[i]
+    kept = [s for s, mean in enumerate(means) if mean is not None]  # in demonstration order
+    if len(kept) < 2:
         return None
-    means = np.array(means)
+    means = np.array([means[s] for s in kept])
     rotations = Rotation.from_quat(means[:, 3:])
     mean_rotation = rotations.mean()
     between = np.concatenate(
         [means[:, :3].var(axis=0), [((mean_rotation.inv() * rotations).magnitude() ** 2).mean()]]
     )
-    residual = np.concatenate(positions)
-    scatter = np.concatenate(angles)
+    residual = np.concatenate([positions[s] for s in kept])
+    scatter = np.concatenate([angles[s] for s in kept])
     noise = np.concatenate([(residual**2).mean(axis=0), [(scatter**2).mean() / 3.0]])
     # a rotation's angle error spreads over three axes; compare like with like
     between[3] = between[3] / 3.0
@@ -278,14 +418,12 @@ def demonstrated_grasps(
     for gripper, obj in held.items():
         if obj is None:
             continue
-        means = []
-        for demo in demos.demonstrations:
-            track, hand = demo.poses.get(obj), demo.poses.get(gripper)
-            if track is None or hand is None:
-                continue
-            seen = ~pose_is_missing(track) & ~pose_is_missing(hand)
-            if seen.any():
-                means.append(relative_pose(track[seen], hand[seen])[:, :3].mean(axis=0))
+        samples = Segments.collect(demos, [obj], gripper)
+        means: list = [None] * len(samples.count)
+        for segments, rows in samples.groups(min_count=1):
+            for i, s in enumerate(segments.tolist()):
+                means[s] = rows[i, :, :3].mean(axis=0)
+        means = [m for m in means if m is not None]
         if not means:
             continue
         means = np.array(means)

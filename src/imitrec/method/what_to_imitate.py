@@ -239,12 +239,17 @@ class WhatToImitate(Estimator):
         self.entity_names_ = demos.entity_names
         self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
         detection = self.held_detection or HeldDetection()
-        self.held_ = detection.detect(demos)
+        rigidity = {  # every object's rigidity in every end effector's frame, computed once
+            name: detection.rigidity(demos, name)
+            for name, e in demos.entities.items()
+            if e.kind == "end_effector"
+        }
+        self.held_ = detection.detect(demos, rigidity)
         self.declared_entities_ = dict(demos.entities)
         self.rules_, self.rule_objects_, self.held_objects_ = {}, {}, set()
         self.aliases_ = {}
         if self.property_roles:
-            demos = self._bind_by_properties(demos, detection)
+            demos = self._bind_by_properties(demos, detection, rigidity)
             self.demonstrations_ = demos
             self.entity_names_ = demos.entity_names
             self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
@@ -293,13 +298,16 @@ class WhatToImitate(Estimator):
         self._fit_features()
         return self
 
-    def _bind_by_properties(self, demos: DemonstrationSet, detection) -> DemonstrationSet:
-        """``demos`` with a rule entity for every rule learnt (``property_roles``)."""
+    def _bind_by_properties(
+        self, demos: DemonstrationSet, detection, rigidity: dict
+    ) -> DemonstrationSet:
+        """``demos`` with a rule entity for every rule learnt (``property_roles``);
+        ``rigidity``: end effector -> :meth:`~imitrec.method.held.HeldDetection.rigidity`."""
         rules = []
         for gripper, entity in demos.entities.items():
             if entity.kind != "end_effector":
                 continue
-            each = detection.held_in_each(demos, gripper)
+            each = detection.held_in_each(demos, gripper, rigidity[gripper])
             others = {h for g, h in self.held_.items() if g != gripper and h is not None}
             rule = held_rule(demos, each, others)
             if rule is not None and all(rule.name != r.name for r, _ in rules):
