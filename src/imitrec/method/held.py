@@ -97,7 +97,7 @@ class Segments:
         count = np.concatenate(counts)
         start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(int)
         rows = np.concatenate(tracks)
-        if frame is not None:
+        if frame is not None and len(rows):
             rows = relative_pose(rows, np.concatenate(hands))
         return cls(
             objects,
