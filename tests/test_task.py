@@ -169,11 +169,20 @@ def test_every_step_is_learnt_by_the_method_itself(fitted, whole_task):
     assert [type(m).__name__ for m in fitted.steps_] == ["RobustWhatToImitate"] * 3
     # reaching, carrying (the cup moves with the gripper), reaching
     assert [h["gripper"] for h in fitted.held_] == [None, "cup", None]
-    # the task layer wraps the method: step k decides as the method fitted on step k alone
+    # the task layer wraps the method: step k decides as the method fitted on step k
+    # alone, from the scene with the resting objects' heights fused; the trajectory
+    # of a step that ends with a grasp ends with the demonstrated approach
     scene = pick_and_place_scene(np.random.default_rng(8))
-    alone = make_method("robust").fit(fitted.step_demonstrations_[0]).reproduce(scene)
+    method = make_method("robust").fit(fitted.step_demonstrations_[0])
+    alone = method.reproduce(fitted.resting_[0].fuse(scene))
     first = fitted.reproduce(scene).steps[0].decision
-    assert first.to_dict() == alone.to_dict()
+    shaped = fitted.approaches_[0].shape(alone).to_dict()
+    assert first.to_dict() == shaped
+    assert first.to_dict()["goal"] == alone.to_dict()["goal"]
+    # without the two task-layer options, exactly the method's decision on the scene
+    plain = Task("robust", resting_heights=False, grasp_approach=False).fit(whole_task)
+    assert plain.resting_ == [None] * 3 and plain.approaches_ == [None] * 3
+    assert plain.reproduce(scene).steps[0].decision.to_dict() == method.reproduce(scene).to_dict()
 
 
 def test_a_step_ending_with_a_grasp_knows_the_object_it_closes_on(fitted, whole_task):

@@ -44,6 +44,17 @@ defaults.  What each one fixes (measured in the README and the report):
   look less certain than an unrelated object's: the step is reproduced in the
   grasped object's frame alone.  Demonstrations without a grasp at their end
   decide as before.
+* ``resting_heights=True`` (whole tasks only, read by the task layer) -- a flat object's
+  grasp closes within millimetres of it, and one marker reading of its height has
+  the camera's noise; the objects resting on one surface keep their heights
+  relative to one another in every demonstration, so in a new scene their heights
+  are fused before each step is decided (:mod:`imitrec.task.resting`).  A file
+  without openings, or with a single step, decides as before.
+* ``grasp_approach=True`` (whole tasks only, read by the task layer) -- a reaching
+  step's path, warped from a start low beside the object, came in sideways and the
+  fingers pushed the object before they closed; it now ends with the straight
+  approach the demonstrations end with, reached from above
+  (:mod:`imitrec.task.approach`).  Goals do not change.
 * ``grasp_prior=True`` -- the grasp seen in the new scene is a single noisy marker
   observation; it is fused with the demonstrations' grasps by precision.
 * ``trajectory_smoothing=0.15`` -- the reproduced trajectory replayed the
@@ -84,7 +95,11 @@ class RobustWhatToImitate(WhatToImitate):
         fair_support: bool = True,
         property_roles: bool = True,
         grasped_frame: bool = True,
+        resting_heights: bool = True,
+        grasp_approach: bool = True,
     ):
+        self.resting_heights = resting_heights
+        self.grasp_approach = grasp_approach
         super().__init__(
             alpha=alpha,
             bin_length=bin_length,

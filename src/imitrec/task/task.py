@@ -23,7 +23,9 @@ from ..poses import compose, pose_is_missing, relative_pose
 from ..scene import DemonstrationSet, Scene
 from .events import EventDetection
 from .observed import check_start, step_starts
+from .approach import Approach
 from .plan import Plan, Step
+from .resting import RestingHeights
 from .steps import segment, task_events
 
 
@@ -59,6 +61,14 @@ class Task:
     openings_ : list of dict of str to float
         Per step, end effector -> its opening during the step (the mean over the
         demonstrations of the median over the step's samples).
+    resting_ : list of RestingHeights or None
+        Per step, the objects resting on one surface whose heights are fused in the
+        scene the step is decided from (:mod:`imitrec.task.resting`), for a method
+        whose ``resting_heights`` is true (``robust``); None otherwise.
+    approaches_ : list of Approach or None
+        Per step that ends with a grasp, the approach the demonstrations end it with,
+        given to the step's trajectory (:mod:`imitrec.task.approach`), for a method
+        whose ``grasp_approach`` is true (``robust``); None otherwise.
     """
 
     def __init__(self, method: Any = "robust", detection: EventDetection | None = None, **params):
@@ -106,6 +116,8 @@ class Task:
         # on from the object the next step holds (DemonstrationSet.grasped)
         steps: list = [None] * len(parts)
         held: list[dict] = [{} for _ in parts]
+        resting: list[RestingHeights | None] = [None] * len(parts)
+        approaches: list[Approach | None] = [None] * len(parts)
         for k in reversed(range(len(parts))):
             part = parts[k]
             grasped = grasped_objects(self.events_, k, held[k + 1] if k + 1 < len(parts) else {})
@@ -118,9 +130,18 @@ class Task:
                 raise _at_step(error, k + 1, len(parts)) from None
             steps[k] = estimator
             held[k] = dict(getattr(estimator, "held_", {}))
+            resting[k] = None
+            # a task of one step decides as the same file without openings does
+            if len(parts) > 1 and getattr(estimator, "resting_heights", False):
+                carried = {name for name in held[k].values() if name is not None}
+                resting[k] = RestingHeights.learn(part, exclude=carried)
+            if grasped and len(parts) > 1 and getattr(estimator, "grasp_approach", False):
+                approaches[k] = Approach.learn(part, next(iter(grasped)))
         self.step_demonstrations_ = parts
         self.steps_ = steps
         self.held_ = held
+        self.resting_ = resting
+        self.approaches_ = approaches
         # what a predicted scene says of the fingers: the opening during each step
         self.openings_ = [step_openings(part) for part in parts]
         # what an observed scene must show to start each step (reproduce checks it)
@@ -151,7 +172,7 @@ class Task:
         current = scene
         for k in range(step - 1, count):
             try:
-                decision = self.steps_[k].reproduce(current)
+                decision = self.steps_[k].reproduce(self._perceived(k, current))
             except InputError as error:
                 raise _at_step(error, k + 1, count) from None
             current = self._take_step(plan, k, current, decision)
@@ -199,7 +220,9 @@ class Task:
         for k in range(step - 1, count):
             if not alive:
                 break
-            decisions = _decide_each(self.steps_[k], [current[i] for i in alive])
+            decisions = _decide_each(
+                self.steps_[k], [self._perceived(k, current[i]) for i in alive]
+            )
             still = []
             for i, decision in zip(alive, decisions, strict=True):
                 if isinstance(decision, InputError):
@@ -209,6 +232,13 @@ class Task:
                 still.append(i)
             alive = still
         return batch_results(results, errors)
+
+    def _perceived(self, k: int, scene: Scene) -> Scene:
+        """The scene step ``k`` (0-based) is decided from: ``scene`` with the heights of
+        the objects resting on one surface fused (:mod:`imitrec.task.resting`), where
+        the step learnt them; ``scene`` itself otherwise."""
+        resting = self.resting_[k]
+        return scene if resting is None else resting.fuse(scene)
 
     def _check_observed(self, scene: Scene, step: int) -> None:
         """InputError if the observed ``scene`` disagrees with step ``step``'s start."""
@@ -228,6 +258,9 @@ class Task:
     def _take_step(self, plan: Plan, k: int, current: Scene, decision: Decision) -> Scene:
         """Append step ``k`` (0-based), decided from ``current``, to ``plan``; the scene
         the next step starts from (``current`` after the last step)."""
+        approach = self.approaches_[k]
+        if approach is not None:
+            decision = approach.shape(decision)
         gripper = decision.binding.get("gripper") or next(iter(decision.goal))
         held = self.held_[k].get(gripper)
         plan.steps.append(Step(k + 1, decision, held, self.grips_[k], current))
