@@ -90,3 +90,26 @@ def test_every_step_is_seen_settled_and_pictured(tmp_path):
     plan = _planner(scenario, case, shift=np.array([0.0, 0.0, 0.03]))
     execute_task(scenario, case, plan, np.random.default_rng, renderer)
     assert [title for title, _ in renderer.panels] == ["start", "1. grasp the cup, close: failure"]
+
+
+@pytest.mark.slow
+def test_the_cup_is_reached_from_above_and_not_pushed_away():
+    """task_set_table, five demonstrations, trial 5 of seed 0 (subset 5 of 10): the
+    fork let go beside the plate leaves the gripper low beside the cup; the warped
+    path came in sideways and the fingers pushed the cup away before closing.  With
+    the demonstrated approach (reached from above) the cup is grasped."""
+    from imitrec.evaluation.trials import draw, subset, subset_indices
+    from imitrec.physics import run_task
+    from imitrec.sim import get_scenario
+    from imitrec.task import Task
+
+    scenario = get_scenario("task_set_table")
+    pool, cases = draw(scenario, 6, 0)
+    demos = subset(pool, subset_indices(0, scenario.pool_size, 5, 5))
+    verdicts = {}
+    for shaped in (True, False):
+        task = Task("robust", grasp_approach=shaped).fit(demos)
+        outcome = run_task(scenario, cases[5], task, lambda k: np.random.default_rng([0, 4, 5, k]))
+        verdicts[shaped] = outcome.verdicts[:3]
+    assert verdicts[True] == [True, True, True]
+    assert verdicts[False] == [True, True, False]

@@ -176,8 +176,8 @@ def test_every_step_is_learnt_by_the_method_itself(fitted, whole_task):
     method = make_method("robust").fit(fitted.step_demonstrations_[0])
     alone = method.reproduce(fitted.resting_[0].fuse(scene))
     first = fitted.reproduce(scene).steps[0].decision
-    shaped = fitted.approaches_[0].shape(alone).to_dict()
-    assert first.to_dict() == shaped
+    approach = fitted.approaches_[0]
+    assert first.to_dict() == (alone if approach is None else approach.shape(alone)).to_dict()
     assert first.to_dict()["goal"] == alone.to_dict()["goal"]
     # without the two task-layer options, exactly the method's decision on the scene
     plain = Task("robust", resting_heights=False, grasp_approach=False).fit(whole_task)

@@ -91,9 +91,7 @@ class RestingHeights:
             for name, entity in demonstrations.entities.items()
             if entity.kind == "object"
             and name not in exclude
-            and all(
-                name in d.poses and np.isfinite(d.poses[name][:, 2]).any() for d in demos
-            )
+            and all(name in d.poses and np.isfinite(d.poses[name][:, 2]).any() for d in demos)
         ]
         if len(names) < 2:
             return None
@@ -117,9 +115,7 @@ class RestingHeights:
                 ratio = np.where(noise[members] > 0, spread / noise[members], np.inf)
             worst = int(np.argmax(ratio))
             if ratio[worst] <= KNOWN_BETTER:
-                return cls(
-                    tuple(names[i] for i in members), offsets, spread, noise[members].copy()
-                )
+                return cls(tuple(names[i] for i in members), offsets, spread, noise[members].copy())
             members.pop(worst)
         return None
 

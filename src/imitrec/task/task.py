@@ -21,9 +21,9 @@ from ..estimator import ErrorHandling, batch_results
 from ..method.decision import Decision
 from ..poses import compose, pose_is_missing, relative_pose
 from ..scene import DemonstrationSet, Scene
+from .approach import Approach
 from .events import EventDetection
 from .observed import check_start, step_starts
-from .approach import Approach
 from .plan import Plan, Step
 from .resting import RestingHeights
 from .steps import segment, task_events
