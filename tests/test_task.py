@@ -257,6 +257,13 @@ def test_predict_scene_moves_the_held_object_by_its_grasp_when_the_goal_omits_it
     np.testing.assert_array_equal(after.poses["gripper"], decision.goal["gripper"])
 
 
+def test_predict_scene_keeps_what_the_scene_gives_without_orientation(fitted):
+    carry = fitted.reproduce(pick_and_place_scene(np.random.default_rng(4))).steps[1]
+    scene = replace(carry.scene, unoriented=frozenset({"cup"}))
+    after = predict_scene(scene, carry.decision, "gripper", "cup")
+    assert after.unoriented == frozenset({"cup"})
+
+
 def test_closing_the_loop_with_nothing_moved_gives_the_same_steps(fitted):
     scene = pick_and_place_scene(np.random.default_rng(6))
     plan = fitted.reproduce(scene)

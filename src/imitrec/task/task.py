@@ -283,7 +283,8 @@ def predict_scene(
     ``scene`` (its pose in the gripper frame); every other object stays where it
     was (a released object where it was put, an object about to be grasped where
     it lies).  ``openings`` (end effector -> finger distance) replace the scene's.
-    Poses ``(7,)`` ``[x, y, z, qx, qy, qz, qw]``.
+    An entity the scene gives without orientation stays so: moving it does not
+    make its heading known.  Poses ``(7,)`` ``[x, y, z, qx, qy, qz, qw]``.
     """
     poses = {name: np.array(pose, dtype=float) for name, pose in scene.poses.items()}
     goal = decision.goal
@@ -301,6 +302,7 @@ def predict_scene(
         scene.source,
         scene.where,
         {**scene.openings, **(openings or {})},
+        scene.unoriented,
     )
 
 
