@@ -304,8 +304,28 @@ def parse_json(text: str, source: str, line: int | None = None) -> Any:
         raise InputError(source, at, f"nested deeper than {MAX_DEPTH} levels") from None
     except ValueError as error:  # e.g. an integer of more than 4,300 digits
         raise InputError(source, at, " ".join(str(error).split())[:200]) from None
-    check_tree(data, source, at)
+    if not _plainly_safe(text):
+        check_tree(data, source, at)
     return data
+
+
+def _plainly_safe(text: str) -> bool:
+    """Whether the JSON ``text`` (parsed without error) passes :func:`check_tree` for sure.
+
+    A JSON document has no aliases; ASCII text without ``\\u`` escapes and without DEL
+    holds no lone surrogate and no control character a key could carry (the parser
+    refuses raw ones below U+0020); with at most :data:`MAX_DEPTH` brackets it is
+    nested no deeper, and with at most :data:`MAX_VALUES` characters it holds no more
+    values.  The usual scene line passes here, in a few string scans; any other
+    document gets the whole walk.
+    """
+    return (
+        len(text) <= MAX_VALUES
+        and text.isascii()
+        and "\\u" not in text
+        and "\x7f" not in text
+        and text.count("[") + text.count("{") <= MAX_DEPTH
+    )
 
 
 def _parse_text(text: str, source: str, yaml_ok: bool) -> Any:

@@ -215,17 +215,19 @@ class Decision:
 
     def _trajectory_samples(self) -> list[dict[str, Any]]:
         """The trajectory as the document's samples ``{"time", "poses"}``."""
-        # whole arrays to Python floats at once (tolist), then sliced per sample
-        tracks = {
-            name: np.asarray(track, dtype=float).tolist() for name, track in self.trajectory.items()
-        }
+        # whole arrays to Python floats at once (tolist), one pose dict per sample
+        names, poses = [], []
+        for name, track in self.trajectory.items():
+            track = np.asarray(track, dtype=float)
+            names.append(name)
+            poses.append(
+                [
+                    {"position": p, "orientation": o}
+                    for p, o in zip(track[:, :3].tolist(), track[:, 3:].tolist(), strict=True)
+                ]
+            )
+        times = np.asarray(self.times, dtype=float).tolist()
         return [
-            {
-                "time": t,
-                "poses": {
-                    name: {"position": rows[s][:3], "orientation": rows[s][3:]}
-                    for name, rows in tracks.items()
-                },
-            }
-            for s, t in enumerate(np.asarray(self.times, dtype=float).tolist())
+            {"time": t, "poses": dict(zip(names, sample, strict=True))}
+            for t, *sample in zip(times, *poses, strict=True)
         ]

@@ -1021,10 +1021,10 @@ class WhatToImitate(Estimator):
                 goal,
                 float(self.trajectory_smoothing or 0.0),
             )
-            out = {gripper: pose_from_matrix(track)}
-            if grasp is not None:
-                out[held_object] = pose_from_matrix(track @ grasp)
-            return out
+            if grasp is None:
+                return {gripper: pose_from_matrix(track)}
+            both = pose_from_matrix(np.stack([track, track @ grasp]))  # one conversion
+            return {gripper: both[0], held_object: both[1]}
 
         return build
 
