@@ -1,0 +1,130 @@
+"""The decisions written by ``imitrec reproduce`` stay the same, byte for byte.
+
+Work on speed (issue 16) must not change a single decision.  The SHA-256 digest of
+``imitrec reproduce``'s output -- the whole documents: choice, scores, goal, trajectory,
+candidates -- on the shipped examples and on JSON Lines files of simulated scenes, for
+``paper`` and ``robust``, was recorded before that work and is compared here.
+
+The last bits of floating-point results may depend on the numerical libraries and the
+processor (BLAS kernels), so the digests hold for the versions recorded with them; with
+other versions the test is skipped, saying so.  To record them again after a change
+that is *meant* to change decisions: ``python tests/test_decisions_unchanged.py``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy
+from marks import fast_first
+
+from imitrec.cli import main
+
+EXAMPLES = Path(__file__).parents[1] / "examples"
+
+#: numpy and scipy versions the digests were recorded with.
+VERSIONS = {"numpy": "2.4.6", "scipy": "1.17.1"}
+
+#: (what, method) -> SHA-256 of the output of ``imitrec reproduce``.
+# recorded on main at ce49ba8, before issue 16's work on the decision's cost
+DIGESTS = {
+    ("example", "paper"): "5f65b0cdd30b0ec8e8499a22c7e7645ac419900528631a45cd34b396e8eddd78",
+    ("example", "robust"): "99483dcf3208fed4d4fa4acb9870aceed8964d28db089a78cadd833724fa2843",
+    ("handwritten", "paper"): "114eb8d0ad0b3dc19f60f211438b9fc4d7f6c516e267298b9b3a163122438d03",
+    ("handwritten", "robust"): "1692edfb2c2a6b7079ce773681240305aad8d284e011aee54b64cc64791f86c1",
+    (
+        "place_on_coaster",
+        "paper",
+    ): "0c0c3e7b0afa457acd34d069291b0c81941daaaa0668e53806b881c88464a12b",
+    (
+        "place_on_coaster",
+        "robust",
+    ): "b8752ebcca4a84717c384812b360a029f0859f1aeae82bf4293b2370eff434ad",
+    ("set_table", "paper"): "32264fde02af2b055d94d047ad72ef3ecc8366ac4495a74b7f12568dd746d249",
+    ("set_table", "robust"): "b591eed63222ec185916f68b5f04d7d5e277a98c4006c41e7ee7050daa03b987",
+    ("mug_on_saucer", "paper"): "47ef569d203a84039e06144556419cd8640da7e3279ca02a195579b7eaa4851a",
+    ("mug_on_saucer", "robust"): "574cace803b287b96cf0e4b0a31eba4f0bfe80bbace24201c89d31ca8bcbd3f6",
+    ("sort_red_block", "paper"): "4513d33f8738aa7f05422c0dddcfb11499c4e6f05e9fa3147b0e4302b4e4f9de",
+    (
+        "sort_red_block",
+        "robust",
+    ): "a19664e1d81cb38402cf0de4227977b5be9936f0f6287690fc2807d5c99759fd",
+    ("pour_into_bowl", "paper"): "32f8055a35dc2def2c1d2cc8836b5db3be6ab543c97f8742de1504044ba86272",
+    (
+        "pour_into_bowl",
+        "robust",
+    ): "c7ead6681edde3b9fa7e74f95be849530df126a6efa02eb0eec1a61462ad2a3f",
+    ("new_red_cup", "paper"): "2711dca28472920b91814261073076e4dbf7e467184ad33fcff1df8f2633e2a8",
+    ("new_red_cup", "robust"): "72b3580a80eef95e520d3c38dd1803e1b0dfd1e5b7505c16c58e5168fe799553",
+    (
+        "task_pick_place",
+        "paper",
+    ): "0eb6c1f0b3f6ae5440c66430fc984e653da9bbc1ab7829fb8734783ffcec4b8c",
+    (
+        "task_pick_place",
+        "robust",
+    ): "94388f6f74284904aa41ce5047f5f6e1f0c5cc4840bf1ef67d523c9892263e97",
+}
+
+CASES = {
+    "example": (EXAMPLES / "place_cup_on_coaster.json", EXAMPLES / "scene.json"),
+    "handwritten": (
+        EXAMPLES / "handwritten" / "put_block_in_box.json",
+        EXAMPLES / "handwritten" / "scene.json",
+    ),
+}
+#: Simulated scenarios: demonstrations (seed 3) and 20 scenes (seed 4) each.
+SCENARIOS = [
+    "place_on_coaster",
+    "set_table",
+    "mug_on_saucer",
+    "sort_red_block",
+    "pour_into_bowl",
+    "new_red_cup",
+    "task_pick_place",
+]
+SCENES = 20
+
+
+def decisions_digest(what: str, method: str, where: Path) -> str:
+    """SHA-256 of ``imitrec reproduce``'s output for case ``what`` with ``method``."""
+    if what in CASES:
+        demos, scenes = CASES[what]
+    else:
+        demos, scenes = where / f"{what}.json", where / f"{what}.jsonl"
+        if not demos.exists():
+            assert main(["simulate", what, "--demos", "10", "--seed", "3", "-o", str(demos)]) == 0
+            command = ["simulate", what, "--scenes", str(SCENES), "--seed", "4", "-o", str(scenes)]
+            assert main(command) == 0
+    out = where / f"{what}.{method}.out"
+    assert main(["reproduce", str(demos), str(scenes), "--method", method, "-o", str(out)]) == 0
+    return hashlib.sha256(out.read_bytes()).hexdigest()
+
+
+def _recorded_versions() -> bool:
+    return np.__version__ == VERSIONS["numpy"] and scipy.__version__ == VERSIONS["scipy"]
+
+
+@pytest.mark.parametrize("what", fast_first([*CASES, *SCENARIOS], fast="example"))
+@pytest.mark.parametrize("method", ["paper", "robust"])
+def test_decisions_are_byte_identical_to_the_recorded_ones(tmp_path, what, method):
+    if not _recorded_versions():
+        pytest.skip(f"digests recorded with {VERSIONS}; here numpy {np.__version__}")
+    assert decisions_digest(what, method, tmp_path) == DIGESTS[(what, method)]
+
+
+if __name__ == "__main__":  # record the digests again (prints the DIGESTS dict)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        print("DIGESTS = {")
+        for what in [*CASES, *SCENARIOS]:
+            for method in ("paper", "robust"):
+                digest = decisions_digest(what, method, Path(folder))
+                print(f"    ({what!r}, {method!r}): {digest!r},")
+        print("}")
+    sys.exit(0)
