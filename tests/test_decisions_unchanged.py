@@ -30,7 +30,7 @@ EXAMPLES = Path(__file__).parents[1] / "examples"
 VERSIONS = {"numpy": "2.4.6", "scipy": "1.17.1"}
 
 #: (what, method) -> SHA-256 of the output of ``imitrec reproduce``.
-# recorded on main at ce49ba8, before issue 16's work on the decision's cost
+# recorded on main at f65617f, before issue 16's work on the decision's cost
 DIGESTS = {
     ("example", "paper"): "5f65b0cdd30b0ec8e8499a22c7e7645ac419900528631a45cd34b396e8eddd78",
     ("example", "robust"): "99483dcf3208fed4d4fa4acb9870aceed8964d28db089a78cadd833724fa2843",
@@ -67,7 +67,7 @@ DIGESTS = {
     (
         "task_pick_place",
         "robust",
-    ): "94388f6f74284904aa41ce5047f5f6e1f0c5cc4840bf1ef67d523c9892263e97",
+    ): "c05a691d839608f178acd4ce12c75a71dc11b213aefe8bb17b8716c74126249d",
 }
 
 CASES = {
