@@ -191,11 +191,11 @@ def test_rotation_means_are_scipys_mean_of_each_stack(rng):
     for spread in (0.05, 0.5, 3.0):
         centres = Rotation.random(7, rng=rng).as_quat()
         noise = Rotation.from_rotvec(rng.normal(size=(7, 30, 3)) * spread)
-        quat = (Rotation.from_quat(centres[:, None]) * noise).as_quat() * rng.uniform(
-            0.5, 2, (7, 30, 1)
-        )
-        means = rotation_means(quat)  # (7, 4): the quaternions need not be unit
+        raw = (Rotation.from_quat(centres[:, None]) * noise).as_quat()
+        raw *= rng.uniform(0.5, 2, (7, 30, 1))  # not unit: scipy normalises them
+        quat = Rotation.from_quat(raw.reshape(-1, 4)).as_quat().reshape(raw.shape)
+        means = rotation_means(quat)  # (7, 4)
         for g in range(7):
-            expected = Rotation.from_quat(quat[g]).mean().as_quat()
+            expected = Rotation.from_quat(raw[g]).mean().as_quat()
             np.testing.assert_allclose(means[g], expected, rtol=0, atol=1e-15)
     assert rotation_means(quat[None]).shape == (1, 7, 4)

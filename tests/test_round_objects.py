@@ -234,3 +234,25 @@ def test_an_object_taken_in_two_equivalent_ways_is_not_round():
     assert folded_spread(own) < 0.05
     uniform = Rotation.from_euler("z", rng.uniform(-np.pi, np.pi, (200, 1))).as_matrix()
     assert folded_spread(uniform) > 0.3
+
+
+def test_spreads_of_many_stacks_are_each_stacks_spread(rng):
+    from imitrec.method.round_objects import (
+        folded_spread,
+        folded_spreads,
+        position_spread,
+        position_spreads,
+        rotation_spread,
+        rotation_spreads,
+    )
+
+    rotations = Rotation.from_rotvec(rng.normal(size=(4, 9, 3))).as_matrix()
+    points = rng.normal(size=(4, 9, 3))
+    for g in range(4):
+        np.testing.assert_allclose(rotation_spreads(rotations)[g], rotation_spread(rotations[g]))
+        np.testing.assert_allclose(folded_spreads(rotations)[g], folded_spread(rotations[g]))
+        np.testing.assert_allclose(position_spreads(points)[g], position_spread(points[g]))
+        # scipy's mean of the one stack, one call
+        turns = Rotation.from_matrix(rotations[g])
+        angles = (turns.mean().inv() * turns).magnitude()
+        np.testing.assert_allclose(rotation_spread(rotations[g]), np.sqrt(np.mean(angles**2)))

@@ -215,23 +215,27 @@ def weighted_mean_pose(poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
 def rotation_means(quat: np.ndarray) -> np.ndarray:
     """:meth:`Rotation.mean` of every stack of ``N`` rotations: ``(..., N, 4)`` -> ``(..., 4)``.
 
-    The chordal L2 mean: the eigenvector of the largest eigenvalue of
-    :math:`K = Q^T Q`, ``Q`` the ``(N, 4)`` unit quaternions (scalar last) of one stack.
-    Scipy evaluates exactly this, by ``Q.T @ Q`` and ``numpy.linalg.eigh``, for the mean
-    of a one-dimensional :class:`Rotation` (``Rotation.from_quat(q).mean()``); the mean
-    of a stack (``mean(axis=...)``) takes another path (the outer products averaged)
-    whose results differ in the last bits and, for some, in the quaternion's sign.
-    The fit needs the means of thousands of stacks (every object's grasp in every
-    demonstration) that were each one ``mean()`` call; this evaluates the same
-    formula once over the stack -- the quaternions normalised by scipy, ``K`` by
-    ``matmul``, ``eigh`` batched -- so that it gives, stack by stack, the bits of
-    ``Rotation.from_quat(q).mean().as_quat()`` (tested to 1e-15).  The result is
-    not normalised again (neither is scipy's); wrap it with
-    ``Rotation(mean, normalize=False)`` to compose with it as scipy's mean would.
+    ``quat`` are the unit quaternions (scalar last) as scipy holds them
+    (:meth:`Rotation.as_quat` of a :class:`Rotation` built from them); the result is
+    the chordal L2 mean of each stack: the eigenvector of the largest eigenvalue of
+    :math:`K = Q^T Q`, ``Q`` the stack's ``(N, 4)`` quaternions.
+
+    Why not scipy's own call on the stack: scipy evaluates exactly this formula (by
+    ``Q.T @ Q`` and ``numpy.linalg.eigh``) for the mean of a one-dimensional
+    :class:`Rotation` (``Rotation.from_quat(q).mean()``), but the mean of a stack
+    (``mean(axis=...)``) takes another path (the outer products averaged), whose
+    results differ in the last bits and, for some stacks, in the quaternion's sign --
+    which would change the decisions' last bits.  The fit needs the means of
+    thousands of stacks (every object's grasp in every demonstration, every spread of
+    the round-object test) that were each one ``mean()`` call; this evaluates the same
+    formula once over the stack (``K`` by ``matmul``, ``eigh`` batched), so that it
+    gives, stack by stack, scipy's ``mean().as_quat()`` (tested to 1e-15; bit for bit
+    with numpy's LAPACK here).  The result is not normalised again (neither is
+    scipy's): wrap it as ``Rotation(mean, normalize=False)`` to compose with it as
+    with scipy's mean.
     """
     quat = np.asarray(quat, dtype=float)
-    unit = Rotation.from_quat(quat.reshape(-1, 4)).as_quat().reshape(quat.shape)
-    _, vectors = np.linalg.eigh(np.swapaxes(unit, -1, -2) @ unit)
+    _, vectors = np.linalg.eigh(np.swapaxes(quat, -1, -2) @ quat)
     return vectors[..., -1]
 
 

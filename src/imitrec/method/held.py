@@ -144,9 +144,10 @@ def grasp_statistics(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     g, n = rows.shape[:2]
     position = rows[..., :3].mean(axis=1)
     residual = rows[..., :3] - position[:, None]
-    mean = rotation_means(rows[..., 3:])
+    rotations = Rotation.from_quat(rows[..., 3:].reshape(-1, 4))
+    mean = rotation_means(rotations.as_quat().reshape(g, n, 4))
     turns = Rotation(np.repeat(mean, n, axis=0), normalize=False).inv()
-    angles = (turns * Rotation.from_quat(rows[..., 3:].reshape(-1, 4))).magnitude()
+    angles = (turns * rotations).magnitude()
     return np.concatenate([position, mean], axis=-1), residual, angles.reshape(g, n)
 
 

@@ -34,7 +34,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..poses import IDENTITY_POSE, matrix_from_pose, matrix_from_rotvec, yaw_of, yaw_of_matrix
+from ..poses import (
+    IDENTITY_POSE,
+    matrix_from_pose,
+    matrix_from_rotvec,
+    rotation_means,
+    yaw_of,
+    yaw_of_matrix,
+)
 from ..scene import Demonstration, DemonstrationSet, Scene
 from .templates import Candidate
 
@@ -149,9 +156,19 @@ def swing_matrix(rotations: np.ndarray) -> np.ndarray:
 
 def rotation_spread(matrices: np.ndarray) -> float:
     """RMS angle (radians) of rotations ``(N, 3, 3)`` about their chordal mean."""
-    rotations = Rotation.from_matrix(matrices)
-    mean = rotations.mean()
-    return float(np.sqrt(np.mean((mean.inv() * rotations).magnitude() ** 2)))
+    return float(rotation_spreads(np.asarray(matrices)[None])[0])
+
+
+def rotation_spreads(matrices: np.ndarray) -> np.ndarray:
+    """:func:`rotation_spread` ``(...)`` of every stack of rotations ``(..., N, 3, 3)``,
+    in one batch (the means by :func:`~imitrec.poses.rotation_means`)."""
+    matrices = np.asarray(matrices, dtype=float)
+    shape, n = matrices.shape[:-3], matrices.shape[-3]
+    rotations = Rotation.from_matrix(matrices.reshape(-1, 3, 3))
+    mean = rotation_means(rotations.as_quat().reshape(shape + (n, 4)))
+    turns = Rotation(np.repeat(mean.reshape(-1, 4), n, axis=0), normalize=False).inv()
+    angles = (turns * rotations).magnitude().reshape(shape + (n,))
+    return np.sqrt(np.mean(angles**2, axis=-1))
 
 
 #: Turns about an object's own z axis under which common objects look the same: none,
@@ -168,23 +185,34 @@ def folded_spread(rotations: np.ndarray, folds: tuple[int, ...] = SYMMETRIES) ->
     explain them up to its symmetry.  Turning each back to the nearest of the
     ``k``-fold turns of their circular mean heading folds that symmetry away.
     """
+    return float(folded_spreads(np.asarray(rotations)[None], folds)[0])
+
+
+def folded_spreads(rotations: np.ndarray, folds: tuple[int, ...] = SYMMETRIES) -> np.ndarray:
+    """:func:`folded_spread` ``(G,)`` of ``G`` stacks of rotations ``(G, N, 3, 3)`` at once."""
     rotations = np.asarray(rotations, dtype=float)
-    yaw = yaw_of_matrix(rotations)
-    best = rotation_spread(rotations)
+    yaw = yaw_of_matrix(rotations)  # (G, N)
+    best = rotation_spreads(rotations)
     for k in folds:
         if k == 1:
             continue
         step = 2 * np.pi / k
-        centre = np.arctan2(np.sin(k * yaw).mean(), np.cos(k * yaw).mean()) / k
-        turns = np.round((yaw - centre) / step) * step
-        back = Rotation.from_euler("z", -turns[:, None]).as_matrix()
-        best = min(best, rotation_spread(back @ rotations))
+        centre = np.arctan2(np.sin(k * yaw).mean(axis=-1), np.cos(k * yaw).mean(axis=-1)) / k
+        turns = np.round((yaw - centre[:, None]) / step) * step
+        back = Rotation.from_euler("z", -turns.reshape(-1, 1)).as_matrix()
+        best = np.minimum(best, rotation_spreads(back.reshape(rotations.shape) @ rotations))
     return best
 
 
 def position_spread(points: np.ndarray) -> float:
     """RMS distance of points ``(N, 3)`` from their mean."""
-    return float(np.sqrt(np.mean(np.sum((points - points.mean(axis=0)) ** 2, axis=1))))
+    return float(position_spreads(np.asarray(points)[None])[0])
+
+
+def position_spreads(points: np.ndarray) -> np.ndarray:
+    """:func:`position_spread` ``(...)`` of every stack of points ``(..., N, 3)``."""
+    centred = points - points.mean(axis=-2, keepdims=True)
+    return np.sqrt(np.mean(np.sum(centred**2, axis=-1), axis=-1))
 
 
 def detect_round(
@@ -211,7 +239,10 @@ def detect_round(
       positions in the robot frame (``X`` is where ``m`` goes), and not more than
       in ``X``'s own axes plus a tenth of that (the own axes explain no offset).
 
-    The gripper's heading is taken only when it halves the robot axes' spread.
+    The gripper's heading is taken only when it halves the robot axes' spread.  The
+    first mover (end effectors in order, each before its held object) for which ``X``
+    is round decides its axes.  Every object seen at the same demonstrations' ends is
+    tested against a mover in one batch.
 
     Returns
     -------
@@ -229,49 +260,68 @@ def detect_round(
     objects = [n for n, e in demos.entities.items() if e.kind == "object" and n not in held_objects]
     axes: dict[str, str] = {}
     grippers: dict[str, str] = {}
-    for x in objects:
-        xi = index[x]
-        for gripper in end_effectors:
-            movers = [gripper] + ([held[gripper]] if held.get(gripper) else [])
-            for mover in movers:
-                mi, gi = index[mover], index[gripper]
-                ok = ~(np.isnan(end[:, [xi, mi], :3]).any(axis=(1, 2)))
-                ok &= ~np.isnan(start[:, gi, :3]).any(axis=1)
-                if ok.sum() < 3:
-                    continue
-                frame, pose = end_m[ok, xi], end_m[ok, mi]
-                if np.rad2deg(rotation_spread(frame[:, :3, :3])) < min_heading_spread:
-                    continue
-                own = np.linalg.inv(frame) @ pose
-                offset = pose[:, :3, 3] - frame[:, :3, 3]
-                heading = Rotation.from_euler("z", yaw_of(start[ok, gi, 3:])[:, None]).as_matrix()
-                choices = {
-                    ROBOT_AXES: (pose[:, :3, :3], offset),
-                    GRIPPER_HEADING: (
-                        np.swapaxes(heading, 1, 2) @ pose[:, :3, :3],
-                        np.einsum("nji,nj->ni", heading, offset),
-                    ),
-                }
-                own_rotation = folded_spread(own[:, :3, :3])
-                own_position = position_spread(own[:, :3, 3])
-                robot_position = position_spread(pose[:, :3, 3])
-                spreads = {k: rotation_spread(r) for k, (r, _) in choices.items()}
-                best = ROBOT_AXES
-                if spreads[GRIPPER_HEADING] <= ratio * spreads[ROBOT_AXES]:
-                    best = GRIPPER_HEADING
-                rotation, position = spreads[best], position_spread(choices[best][1])
-                if (
-                    rotation <= ratio * own_rotation
-                    and position <= ratio * robot_position
-                    and position <= own_position + 0.1 * robot_position
-                ):
-                    axes[x] = best
-                    if best == GRIPPER_HEADING:
-                        grippers[x] = gripper
-                    break
-            if x in axes:
-                break
-    return axes, grippers
+    seen = ~np.isnan(end[..., :3]).any(axis=-1)  # (D, E)
+    for gripper in end_effectors:
+        movers = [gripper] + ([held[gripper]] if held.get(gripper) else [])
+        for mover in movers:
+            mi, gi = index[mover], index[gripper]
+            pending = [x for x in objects if x not in axes]
+            ok = seen[:, [index[x] for x in pending]] & seen[:, [mi]]  # (D, X)
+            ok &= ~np.isnan(start[:, gi, :3]).any(axis=1)[:, None]
+            alike: dict[bytes, list[int]] = {}  # objects seen at the same ends, together
+            for j in range(len(pending)):
+                if ok[:, j].sum() >= 3:
+                    alike.setdefault(ok[:, j].tobytes(), []).append(j)
+            for js in alike.values():
+                rows = ok[:, js[0]]
+                xs = [pending[j] for j in js]
+                found = _round_axes(
+                    end_m[rows][:, [index[x] for x in xs]].swapaxes(0, 1),
+                    end_m[rows, mi],
+                    start[rows, gi],
+                    min_heading_spread,
+                    ratio,
+                )
+                for x, best in zip(xs, found, strict=True):
+                    if best is not None:
+                        axes[x] = best
+                        if best == GRIPPER_HEADING:
+                            grippers[x] = gripper
+    ordered = [x for x in objects if x in axes]  # in the objects' order
+    return {x: axes[x] for x in ordered}, {x: grippers[x] for x in ordered if x in grippers}
+
+
+def _round_axes(frame, pose, gripper_start, min_heading_spread, ratio) -> list[str | None]:
+    """:func:`detect_round`'s test of ``G`` objects against one mover over ``N`` ends.
+
+    ``frame`` ``(G, N, 4, 4)``: the objects' end poses; ``pose`` ``(N, 4, 4)``: the
+    mover's; ``gripper_start`` ``(N, 7)``: the end effector's start poses.  Each
+    object's axes (:data:`ROBOT_AXES` or :data:`GRIPPER_HEADING`), or None if not round.
+    """
+    heading_spread = np.rad2deg(rotation_spreads(frame[..., :3, :3]))
+    own = np.linalg.inv(frame) @ pose
+    offset = pose[:, :3, 3] - frame[..., :3, 3]  # (G, N, 3)
+    heading = Rotation.from_euler("z", yaw_of(gripper_start[:, 3:])[:, None]).as_matrix()
+    rotations = {
+        ROBOT_AXES: pose[:, :3, :3],
+        GRIPPER_HEADING: np.swapaxes(heading, 1, 2) @ pose[:, :3, :3],
+    }
+    spreads = {k: rotation_spreads(r[None])[0] for k, r in rotations.items()}
+    best = ROBOT_AXES
+    if spreads[GRIPPER_HEADING] <= ratio * spreads[ROBOT_AXES]:
+        best = GRIPPER_HEADING
+        offset = np.stack([np.einsum("nji,nj->ni", heading, o) for o in offset])
+    own_rotation = folded_spreads(own[..., :3, :3])
+    own_position = position_spreads(own[..., :3, 3])
+    robot_position = position_spreads(pose[:, :3, 3])
+    rotation, position = spreads[best], position_spreads(offset)
+    round_ = (
+        (heading_spread >= min_heading_spread)
+        & (rotation <= ratio * own_rotation)
+        & (position <= ratio * robot_position)
+        & (position <= own_position + 0.1 * robot_position)
+    )
+    return [best if r else None for r in round_.tolist()]
 
 
 def round_objects(
