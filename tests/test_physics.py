@@ -254,20 +254,28 @@ def test_evaluate_physics_through_the_command_line(capsys):
         assert result["physical_success_rate"] >= 0.6
 
 
-def test_the_reports_physics_pictures_are_the_same_on_workers(tmp_path, monkeypatch):
+PICTURE_JOBS = [("place_on_coaster", "paper"), ("set_table_no_fork", "robust")]
+
+
+@pytest.mark.slow  # 12 renders and two workers starting MuJoCo (the longest test of the suite)
+def test_the_reports_physics_pictures_are_the_same_on_workers(tmp_path):
     """imitrec paper --physics renders its pictures on the workers: the same files as in
-    one process; where MuJoCo cannot render, the error's message in place of the files."""
+    one process."""
     from imitrec.evaluation import report
 
-    jobs = [("place_on_coaster", "paper"), ("set_table_no_fork", "robust")]
-    alone = report.physics_pictures(jobs, tmp_path / "one", 0, n_jobs=1)
-    shared = report.physics_pictures(jobs, tmp_path / "two", 0, n_jobs=2)
+    alone = report.physics_pictures(PICTURE_JOBS, tmp_path / "one", 0, n_jobs=1)
+    shared = report.physics_pictures(PICTURE_JOBS, tmp_path / "two", 0, n_jobs=2)
     assert alone == shared and all(isinstance(v, list) and v for v in alone.values())
-    for start, settled in alone[jobs[1]]:
+    for start, settled in alone[PICTURE_JOBS[1]]:
         assert (tmp_path / "two" / start).is_file() and (tmp_path / "two" / settled).is_file()
+
+
+def test_where_mujoco_cannot_render_the_report_gives_the_message(tmp_path, monkeypatch):
+    from imitrec.evaluation import report
 
     def no_gl(*args, **kwargs):
         raise RuntimeError("no OpenGL")
 
     monkeypatch.setattr("imitrec.physics.render_trials", no_gl)
-    assert report.physics_pictures(jobs[:1], tmp_path, 0) == {jobs[0]: "no OpenGL"}
+    assert report.physics_pictures(PICTURE_JOBS[:1], tmp_path, 0) == {PICTURE_JOBS[0]: "no OpenGL"}
+    assert list(tmp_path.iterdir()) == []

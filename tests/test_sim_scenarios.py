@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from marks import fast_first
 
 from imitrec.errors import InputError
 from imitrec.poses import compose, pose_from_xyz_yaw, relative_pose
@@ -265,10 +266,11 @@ def test_pool_structure(name):
         assert held == scenario.oracle[1].get("held")
 
 
+@pytest.mark.parametrize("seeds", fast_first([1, 5]))  # pools: make test one, CI five
 @pytest.mark.parametrize("name", PAPER + EXTRA)
-def test_the_teacher_satisfies_its_own_rule(name):
+def test_the_teacher_satisfies_its_own_rule(name, seeds):
     scenario = get_scenario(name)
-    for seed in range(5):
+    for seed in range(seeds):
         _, truths = scenario.demonstration_pool(np.random.default_rng(seed), return_truth=True)
         for truth in truths:
             assert scenario.success(truth.case, truth.goal), (seed, truth.name)
@@ -303,12 +305,12 @@ def test_test_cases_are_deterministic():
             assert np.array_equal(x.truth.poses[name], y.truth.poses[name])
 
 
-def _true_starts(scenario, entity, seeds=range(10)):
+def _true_starts(scenario, entity, pools=10, cases=300):
     demo = []
-    for seed in seeds:
+    for seed in range(pools):
         _, truths = scenario.demonstration_pool(np.random.default_rng(seed), return_truth=True)
         demo += [t.case.truth.poses[entity] for t in truths]
-    tests = [c.truth.poses[entity] for c in scenario.test_cases(np.random.default_rng(99), 300)]
+    tests = [c.truth.poses[entity] for c in scenario.test_cases(np.random.default_rng(99), cases)]
     return np.array(demo), np.array(tests)
 
 
@@ -323,8 +325,9 @@ def _true_starts(scenario, entity, seeds=range(10)):
         ("align_with_box", "box"),
     ],
 )
-def test_demonstrations_vary_less_than_tests(name, entity):
-    demo, tests = _true_starts(get_scenario(name), entity)
+@pytest.mark.parametrize(("pools", "cases"), fast_first([(4, 100), (10, 300)]))
+def test_demonstrations_vary_less_than_tests(name, entity, pools, cases):
+    demo, tests = _true_starts(get_scenario(name), entity, pools, cases)
     assert (demo[:, :2].std(axis=0) < tests[:, :2].std(axis=0)).all()
     assert (np.ptp(demo[:, :2], axis=0) < np.ptp(tests[:, :2], axis=0)).all()
 
@@ -427,10 +430,11 @@ def test_held_cup_starts_in_the_gripper_above_the_table(name):
 # ---------------------------------------------------------------- success rules
 
 
+@pytest.mark.parametrize("cases", fast_first([15, 60]))  # make test 15 cases, CI 60
 @pytest.mark.parametrize("name", PAPER + EXTRA)
-def test_success_rule_accepts_right_goals_and_rejects_wrong_ones(name):
+def test_success_rule_accepts_right_goals_and_rejects_wrong_ones(name, cases):
     scenario = get_scenario(name)
-    for case in scenario.test_cases(np.random.default_rng(10), 60):
+    for case in scenario.test_cases(np.random.default_rng(10), cases):
         assert case.scene.frame == "torso" and "torso" not in case.scene.poses
         right, wrong = GOALS[name](case)
         for k, goal in enumerate(right):
