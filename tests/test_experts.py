@@ -110,6 +110,34 @@ def test_features_change_against_sigma():
     assert not features_change(sigma_length=1.0, sigma_angle=25.0)(reach, context)
 
 
+def test_features_change_per_feature_is_the_candidates_own_change(place_demos_with_plate):
+    """Decided once per feature, the condition is what each candidate's own start and end
+    values give (angles wrapped, a feature never seen changing nothing)."""
+    from imitrec.method.features import ANGLE
+    from imitrec.poses import wrap_angle
+
+    demos = place_demos_with_plate
+    demos.demonstrations[0].poses["plate"][-1] = np.nan  # a feature not seen at one end
+    candidates = [
+        c
+        for t in default_templates()
+        for c in instantiate(
+            t, ["gripper"], ["cup", "coaster", "plate"], {"gripper": "cup"}, demos.frame
+        )
+    ]
+    for sigma in (0.0, 0.01, 0.03, 0.2):
+        context = ExpertContext(demos, {"gripper": "cup"})
+        context.prepare(candidates)
+        answers = [features_change(sigma, 15.0)(c, context) for c in candidates]
+        for candidate, answer in zip(candidates, answers, strict=True):
+            start, end, kinds = ExpertContext(demos, {}).start_end(candidate)
+            change = end - start
+            change[:, kinds == ANGLE] = wrap_angle(change[:, kinds == ANGLE])
+            limit = np.where(kinds == ANGLE, np.radians(15.0), sigma)
+            assert answer == bool(np.any(np.abs(np.nan_to_num(change)) > limit))
+        assert any(answers) and (sigma == 0.0 or not all(answers))
+
+
 def test_gripper_moves_and_held_object_conditions():
     demos = two_demos(0.0, 0.06)
     candidates, context = candidates_of(demos)

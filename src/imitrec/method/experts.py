@@ -84,7 +84,28 @@ class ExpertContext:
         start = table.values(demos.stacked(0))
         end = table.values(demos.stacked(-1))
         column = {f: i for i, f in enumerate(features)}
+        self._cache.clear()  # slices and changes of the columns before
         self._cache["columns"] = (column, start, end, table.kind_array)
+
+    def changes(self, candidate: Candidate, sigma_length: float, sigma_angle: float) -> bool:
+        """Whether some feature of the candidate changes by more than sigma between start
+        and end in some demonstration (:func:`features_change`).
+
+        Decided per feature once for every feature :meth:`prepare` evaluated (the
+        changes of a candidate are those of its features), not per candidate.
+        """
+        if not all(f in self._cache.get("columns", ({},))[0] for f in candidate.features):
+            self.prepare([candidate])
+        column, start, end, kinds = self._cache["columns"]
+        key = ("changes", sigma_length, sigma_angle)
+        if key not in self._cache:
+            change = end - start
+            angle = kinds == ANGLE
+            change[:, angle] = wrap_angle(change[:, angle])
+            sigma = np.where(angle, np.radians(sigma_angle), sigma_length)
+            self._cache[key] = np.any(np.abs(np.nan_to_num(change)) > sigma, axis=0).tolist()
+        changed = self._cache[key]
+        return any(changed[column[f]] for f in candidate.features)
 
 
 Condition = Callable[[Candidate, ExpertContext], bool]
@@ -107,12 +128,7 @@ def features_change(sigma_length: float = 0.03, sigma_angle: float = 15.0) -> Co
     _check_sigma("sigma_angle", sigma_angle)
 
     def condition(candidate: Candidate, context: ExpertContext) -> bool:
-        start, end, kinds = context.start_end(candidate)
-        change = end - start
-        angle = kinds == ANGLE
-        change[:, angle] = wrap_angle(change[:, angle])
-        sigma = np.where(angle, np.radians(sigma_angle), sigma_length)
-        return bool(np.any(np.abs(np.nan_to_num(change)) > sigma))
+        return context.changes(candidate, sigma_length, sigma_angle)
 
     condition.__name__ = f"features_change(sigma_length={sigma_length}, sigma_angle={sigma_angle})"
     return condition
