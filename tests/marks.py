@@ -16,3 +16,10 @@ def fast_first(values: list, fast=None) -> list:
         v if v == keep else pytest.param(*v if isinstance(v, tuple) else (v,), marks=slow)
         for v in values
     ]
+
+
+def fast_few(values, count: int) -> list:
+    """``values`` for ``pytest.mark.parametrize``: the first ``count`` run in ``make test``,
+    the others are marked ``slow`` (seeds of a property: a few in ``make test``, all in CI)."""
+    slow = pytest.mark.slow
+    return [v if k < count else pytest.param(v, marks=slow) for k, v in enumerate(values)]

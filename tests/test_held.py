@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from factories import GRASP, TABLE, random_gripper_start, straight_track
+from marks import fast_first
 from scipy.spatial.transform import Rotation
 
 from imitrec.method.held import HeldDetection
@@ -132,7 +134,8 @@ def test_a_grasp_within_the_tolerance_is_accepted():
     assert decision.binding["held"] == "block"
 
 
-def test_the_check_passes_every_simulated_test_case():
+@pytest.mark.parametrize("cases", fast_first([50, 200]))  # make test 50 cases, CI 200
+def test_the_check_passes_every_simulated_test_case(cases):
     from imitrec.method.held import demonstrated_grasps
     from imitrec.sim import get_scenario
 
@@ -143,7 +146,7 @@ def test_the_check_passes_every_simulated_test_case():
         grasps = demonstrated_grasps(pool, detection.detect(pool), detection)
         assert grasps, name
         rng = np.random.default_rng(1)
-        for _ in range(200):
+        for _ in range(cases):
             case = scenario.test_case(rng)
             for grasp in grasps:
                 grasp.check(case.scene)  # raises if refused

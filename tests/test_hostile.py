@@ -247,6 +247,10 @@ EXAMPLE_SCENE = EXAMPLES / "scene.json"
 BAG_WITH_MAP = ["import-bag", "{bag}", "-m", "{map.json}", "-o", "{out}/d.json"]
 
 
+#: Cases of each generator that ``make test`` runs; CI runs them all (the others are slow).
+FAST_CASES = 2
+
+
 def _corpus():
     import tempfile
     from pathlib import Path
@@ -254,11 +258,10 @@ def _corpus():
     with tempfile.TemporaryDirectory() as scratch:
         for klass, generators in CLASSES.items():
             for generate in generators:
-                for name, files, argv in generate(Path(scratch)):
+                for k, (name, files, argv) in enumerate(generate(Path(scratch))):
                     label = klass.partition(" ")[2]
-                    yield pytest.param(
-                        klass, files, argv, id=f"{label}:{name}"[:90], marks=pytest.mark.fuzz(klass)
-                    )
+                    marks = [pytest.mark.fuzz(klass)] + [pytest.mark.slow] * (k >= FAST_CASES)
+                    yield pytest.param(klass, files, argv, id=f"{label}:{name}"[:90], marks=marks)
 
 
 CASES = list(_corpus())
@@ -458,12 +461,14 @@ def test_output_onto_a_symlink_replaces_its_target_and_keeps_the_link(tmp_path, 
 
 @SPECIAL
 @pytest.mark.parametrize(
-    "argv",
-    [
-        ["reproduce", str(EXAMPLE_DEMOS), str(EXAMPLE_SCENE)],
-        ["make-scene", str(EXAMPLE_DEMOS)],
-        ["simulate", "place_on_coaster", "--demos", "2"],
-    ],
+    "argv",  # make test: reproduce; CI: every command (each a process of its own)
+    fast_first(
+        [
+            ["reproduce", str(EXAMPLE_DEMOS), str(EXAMPLE_SCENE)],
+            ["make-scene", str(EXAMPLE_DEMOS)],
+            ["simulate", "place_on_coaster", "--demos", "2"],
+        ]
+    ),
     ids=["reproduce", "make-scene", "simulate"],
 )
 def test_a_full_disk_on_standard_output_is_one_line(argv):

@@ -31,6 +31,7 @@ from factories import (
     renamed_scene,
     reordered_demonstrations,
 )
+from marks import fast_few
 from scipy.spatial.transform import Rotation
 
 from imitrec.errors import InputError
@@ -39,6 +40,8 @@ from imitrec.poses import compose, relative_pose
 from imitrec.scene import Entity, Scene
 
 CASES = 20
+#: make test: the first 5 seeds of each property; CI: all 20
+SEEDS = fast_few(range(CASES), 5)
 
 
 def assert_same_pose(a, b, atol=1e-9):
@@ -193,19 +196,19 @@ def check_rigid_motion(demos, scene, motion):
     np.testing.assert_allclose(after.times, before.times)
 
 
-@pytest.mark.parametrize("seed", range(CASES))
+@pytest.mark.parametrize("seed", SEEDS)
 def test_a_rigid_motion_about_z_moves_the_placing_goal_with_it(seed):
     rng = np.random.default_rng(1000 + seed)
     check_rigid_motion(place_on_coaster(rng, n=6), place_scene(rng), random_yaw_motion(rng))
 
 
-@pytest.mark.parametrize("seed", range(CASES))
+@pytest.mark.parametrize("seed", SEEDS)
 def test_a_rigid_motion_about_z_moves_the_reaching_goal_with_it(seed):
     rng = np.random.default_rng(2000 + seed)
     check_rigid_motion(reaching(rng, n=6), reaching_scene(rng), random_yaw_motion(rng))
 
 
-@pytest.mark.parametrize("seed", range(CASES))
+@pytest.mark.parametrize("seed", SEEDS)
 def test_object_relative_decisions_survive_a_general_3d_motion(seed):
     # Relations between objects (the pose of one in the frame of another, yaw about
     # the *reference's* z axis) do not see a rotation of the whole world, whatever its
@@ -214,7 +217,7 @@ def test_object_relative_decisions_survive_a_general_3d_motion(seed):
     check_rigid_motion(place_on_coaster(rng, n=6), place_scene(rng), random_motion(rng))
 
 
-@pytest.mark.parametrize("seed", range(CASES))
+@pytest.mark.parametrize("seed", SEEDS)
 def test_renaming_entities_changes_nothing_but_names(seed):
     rng = np.random.default_rng(4000 + seed)
     if seed % 2:
@@ -241,7 +244,7 @@ def test_renaming_entities_changes_nothing_but_names(seed):
         assert_same_pose(after.goal[names[name]], goal)
 
 
-@pytest.mark.parametrize("seed", range(CASES))
+@pytest.mark.parametrize("seed", SEEDS)
 def test_reordering_demonstrations_changes_nothing(seed):
     rng = np.random.default_rng(5000 + seed)
     if seed % 2:

@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 sys.path.insert(0, str(Path(__file__).parent))
 
 import bagfactory as bf  # noqa: E402
+from marks import fast_first  # noqa: E402
 
 from imitrec.cli import main  # noqa: E402
 from imitrec.errors import InputError  # noqa: E402
@@ -164,7 +165,7 @@ def test_old_tf_message_type_and_held_mug(tmp_path, capsys):
         assert position <= MM and angle <= DEG, (entity, position, angle)
 
 
-@pytest.mark.parametrize("which", ["ar_track_alvar_msgs/msg/AlvarMarkers", None])
+@pytest.mark.parametrize("which", fast_first([None, "ar_track_alvar_msgs/msg/AlvarMarkers"]))
 def test_bags_without_type_definitions(tmp_path, capsys, scenario, which):
     """Older ROS 2 bags carry no definitions: AlvarMarkers is registered from its .msg text."""
     bags = [record(tmp_path, n, "sqlite3", scenario) for n in ("a", "b")]

@@ -6,6 +6,8 @@ error contract of a batch (the first bad scene's error, its index).
 
 from __future__ import annotations
 
+import copy
+import functools
 from dataclasses import replace
 
 import numpy as np
@@ -155,6 +157,12 @@ def test_a_task_s_batch_error_names_the_step_and_the_scene():
 
 
 def scenario_problem(name: str, scenes: int):
+    """Six demonstrations of scenario ``name`` and ``scenes`` test scenes (a copy of each)."""
+    return copy.deepcopy(_scenario_problem(name, scenes))
+
+
+@functools.cache  # drawn once for both methods (a distractors pool and its cases take 2 s)
+def _scenario_problem(name: str, scenes: int):
     from imitrec.evaluation.trials import subset
     from imitrec.sim import get_scenario
 
@@ -164,6 +172,7 @@ def scenario_problem(name: str, scenes: int):
     return subset(pool, range(min(6, len(pool.demonstrations)))), [c.scene for c in cases]
 
 
+# both methods of a scenario one after the other: one worker draws its problem once
 @pytest.mark.parametrize("method", ["paper", "robust"])
 @pytest.mark.parametrize("name", list(SCENARIOS))
 def test_a_batch_of_every_scenario_decides_to_the_last_bit_as_scene_by_scene(name, method):

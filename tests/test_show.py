@@ -108,7 +108,10 @@ def test_the_picture_marks_the_demonstrations_combined_into_the_goal():
         assert (combined in labels) if combined else not any("combined" in x for x in labels)
 
 
-@pytest.mark.parametrize("suffix, magic", [(".pdf", b"%PDF"), (".svg", b"<?xml"), (".PNG", PNG)])
+@pytest.mark.parametrize(
+    "suffix, magic",
+    [pytest.param(".pdf", b"%PDF", marks=pytest.mark.slow), (".svg", b"<?xml"), (".PNG", PNG)],
+)
 def test_the_format_follows_the_suffix(tmp_path, suffix, magic):
     out = tmp_path / f"picture{suffix}"
     assert main(["show", DEMOS, SCENE, "-o", str(out)]) == 0
