@@ -237,3 +237,15 @@ def test_grasp_statistics_with_missing_samples_are_those_of_each_demonstration(r
     np.testing.assert_allclose(prior.between[:3], means.var(axis=0), rtol=1e-12)
     mean_rotation = Rotation.from_quat(np.array([r.mean().as_quat() for r in rotations])).mean()
     assert (mean_rotation.inv() * Rotation.from_quat(prior.mean[3:])).magnitude() < 1e-12
+
+
+def test_grasp_statistics_in_small_batches_are_the_same(rng, monkeypatch):
+    """Segments padded in one batch or in many (a bound on the padding) give the same."""
+    from imitrec.method import held
+
+    demos = occluded(carrying(rng, n=6), rng)
+    whole = HeldDetection().rigidity(demos, "gripper")
+    monkeypatch.setattr(held, "PADDED_QUATERNIONS", 40)
+    batches = HeldDetection().rigidity(demos, "gripper")
+    np.testing.assert_array_equal(whole.length, batches.length)
+    np.testing.assert_array_equal(whole.angle, batches.angle)

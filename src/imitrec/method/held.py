@@ -109,6 +109,16 @@ class Segments:
             np.concatenate(travels),
         )
 
+    @classmethod
+    def of_rows(cls, rows: np.ndarray) -> Segments:
+        """One segment of ``rows`` ``(N, 7)`` (demonstration 0, object 0)."""
+        one = np.zeros(1, dtype=int)
+        return cls([""], rows, one, one, one, np.array([len(rows)]), np.full(1, np.nan))
+
+    def index(self, segments: np.ndarray, n: int) -> np.ndarray:
+        """Rows ``(G, n)`` of ``segments`` (each of ``n`` rows)."""
+        return self.start[segments, None] + np.arange(n)
+
     def groups(self, min_count: int = 1):
         """Segments with at least ``min_count`` rows, those of equal length together.
 
@@ -121,34 +131,59 @@ class Segments:
         """
         for n in np.unique(self.count[self.count >= min_count]).tolist():
             segments = np.flatnonzero(self.count == n)
-            yield segments, self.rows[self.start[segments, None] + np.arange(n)]
+            yield segments, self.rows[self.index(segments, n)]
 
 
-def grasp_statistics(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean grasp and the scatter about it of ``G`` segments of ``N`` relative poses.
+#: Quaternions a batch of :func:`grasp_statistics` may pad its segments to (segments
+#: times the longest one's samples); beyond it the segments go in several batches.
+PADDED_QUATERNIONS = 2_000_000
 
-    Parameters
-    ----------
-    rows : ndarray, shape (G, N, 7)
-        Each segment's poses of an object in the end effector's frame.
+
+def grasp_statistics(samples: Segments) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean grasp and the scatter about it for every segment of ``samples`` at once.
+
+    One scipy call of each kind for every segment: the rows' rotations, their angles
+    from the means, and the chordal means (:func:`~imitrec.poses.rotation_means` over
+    the segments' quaternions padded with zeros to the longest, which adds nothing
+    to :math:`Q^T Q`); the positions are averaged per length of segment.
 
     Returns
     -------
-    mean : ndarray, shape (G, 7)
-        Mean position and chordal mean rotation (:func:`~imitrec.poses.rotation_means`).
-    residual : ndarray, shape (G, N, 3)
-        Positions minus their mean.
-    angles : ndarray, shape (G, N)
-        Angle (radians) of every rotation from the mean rotation.
+    mean : ndarray, shape (S, 7)
+        Each segment's mean position and chordal mean rotation (meaningless for a
+        segment of no rows).
+    residual : ndarray, shape (M, 3)
+        Every row's position minus its segment's mean.
+    angles : ndarray, shape (M,)
+        Angle (radians) of every row's rotation from its segment's mean rotation.
     """
-    g, n = rows.shape[:2]
-    position = rows[..., :3].mean(axis=1)
-    residual = rows[..., :3] - position[:, None]
-    rotations = Rotation.from_quat(rows[..., 3:].reshape(-1, 4))
-    mean = rotation_means(rotations.as_quat().reshape(g, n, 4))
-    turns = Rotation(np.repeat(mean, n, axis=0), normalize=False).inv()
-    angles = (turns * rotations).magnitude()
-    return np.concatenate([position, mean], axis=-1), residual, angles.reshape(g, n)
+    count = samples.count
+    position = np.zeros((len(count), 3))
+    for segments, rows in samples.groups(min_count=1):
+        position[segments] = rows[..., :3].mean(axis=1)
+    rows = samples.rows
+    rotations = Rotation.from_quat(rows[:, 3:]) if len(rows) else None
+    mean = np.zeros((len(count), 4))
+    if rotations is not None:
+        unit = rotations.as_quat()
+        order = np.argsort(count, kind="stable")
+        chunks, first = [], 0
+        for last in range(1, len(order) + 1):  # segments by length, in batches of bounded size
+            if last == len(order) or (last - first + 1) * count[order[last]] > PADDED_QUATERNIONS:
+                chunks.append(order[first:last])
+                first = last
+        for chunk in chunks:
+            n = int(count[chunk].max())
+            padded = np.zeros((len(chunk), n, 4))
+            within = np.arange(n) < count[chunk, None]
+            padded[within] = unit[(samples.start[chunk, None] + np.arange(n))[within]]
+            mean[chunk] = rotation_means(padded)
+    residual = rows[:, :3] - np.repeat(position, count, axis=0)
+    angles = np.zeros(len(rows))
+    if rotations is not None:
+        turns = Rotation(np.repeat(mean, count, axis=0), normalize=False).inv()
+        angles = (turns * rotations).magnitude()
+    return np.concatenate([position, mean], axis=-1), residual, angles
 
 
 @dataclass(frozen=True)
@@ -202,7 +237,7 @@ class HeldDetection:
         seen = ~pose_is_missing(track) & ~pose_is_missing(gripper)
         if seen.sum() < 2:
             return np.inf, np.inf
-        length, angle = _deviations(relative_pose(track[seen], gripper[seen])[None])
+        length, angle = _deviations(Segments.of_rows(relative_pose(track[seen], gripper[seen])))
         return float(length[0]), float(angle[0])
 
     def rigidity(self, demos: DemonstrationSet, gripper: str) -> Rigidity:
@@ -213,9 +248,10 @@ class HeldDetection:
         travel = np.full(shape, np.nan)
         samples = Segments.collect(demos, objects, gripper)
         travel[samples.demo, samples.obj] = samples.travel
-        for segments, rows in samples.groups(min_count=2):
-            where = samples.demo[segments], samples.obj[segments]
-            length[where], angle[where] = _deviations(rows)
+        some = samples.count >= 2
+        lengths, angles = _deviations(samples)
+        length[samples.demo[some], samples.obj[some]] = lengths[some]
+        angle[samples.demo[some], samples.obj[some]] = angles[some]
         return Rigidity(objects, length, angle, travel)
 
     def _rigidities(self, demos: DemonstrationSet, rigidity) -> dict[str, Rigidity]:
@@ -268,11 +304,16 @@ class HeldDetection:
         return [found.objects[o] if held[d, o] else None for d, o in enumerate(best.tolist())]
 
 
-def _deviations(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """RMS position (m) and angle (deg) deviations ``(G,)`` of segments ``(G, N, 7)``."""
-    _, residual, angles = grasp_statistics(rows)
-    length = np.sqrt((residual**2).sum(axis=-1).mean(axis=-1))
-    return length, np.degrees(np.sqrt((angles**2).mean(axis=-1)))
+def _deviations(samples: Segments) -> tuple[np.ndarray, np.ndarray]:
+    """RMS position (m) and angle (deg) deviations ``(S,)`` of every segment (NaN if empty)."""
+    _, residual, angles = grasp_statistics(samples)
+    length, angle = np.full(len(samples.count), np.nan), np.full(len(samples.count), np.nan)
+    for n in np.unique(samples.count[samples.count > 0]).tolist():
+        segments = np.flatnonzero(samples.count == n)
+        rows = samples.index(segments, n)
+        length[segments] = np.sqrt((residual[rows] ** 2).sum(axis=-1).mean(axis=-1))
+        angle[segments] = np.degrees(np.sqrt((angles[rows] ** 2).mean(axis=-1)))
+    return length, angle
 
 
 @dataclass(frozen=True)
@@ -319,23 +360,18 @@ def grasp_prior(demos: DemonstrationSet, gripper: str, held: str) -> GraspPrior 
     ``None`` with fewer than two demonstrations that show both for two samples.
     """
     samples = Segments.collect(demos, [held], gripper)
-    means: list = [None] * len(samples.count)
-    positions, angles = list(means), list(means)
-    for segments, rows in samples.groups(min_count=2):
-        mean, residual, scatter = grasp_statistics(rows)
-        for i, s in enumerate(segments.tolist()):
-            means[s], positions[s], angles[s] = mean[i], residual[i], scatter[i]
-    kept = [s for s, mean in enumerate(means) if mean is not None]  # in demonstration order
+    mean, residual, scatter = grasp_statistics(samples)
+    kept = np.flatnonzero(samples.count >= 2)  # in demonstration order
     if len(kept) < 2:
         return None
-    means = np.array([means[s] for s in kept])
+    rows = np.concatenate([samples.index(s, int(samples.count[s])) for s in kept])
+    means = mean[kept]
     rotations = Rotation.from_quat(means[:, 3:])
     mean_rotation = rotations.mean()
     between = np.concatenate(
         [means[:, :3].var(axis=0), [((mean_rotation.inv() * rotations).magnitude() ** 2).mean()]]
     )
-    residual = np.concatenate([positions[s] for s in kept])
-    scatter = np.concatenate([angles[s] for s in kept])
+    residual, scatter = residual[rows], scatter[rows]
     noise = np.concatenate([(residual**2).mean(axis=0), [(scatter**2).mean() / 3.0]])
     # a rotation's angle error spreads over three axes; compare like with like
     between[3] = between[3] / 3.0
