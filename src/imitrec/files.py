@@ -93,11 +93,13 @@ class PoseModel(_Model):
 def unit_quaternion(q: list[float]) -> list[float]:
     """``q`` divided by its norm; ``ValueError`` unless the norm is 1 within
     :data:`UNIT_TOLERANCE` (the norm is computed without overflow: ``math.hypot``)."""
-    if not all(isinstance(c, int | float) and not isinstance(c, bool) for c in q):
+    if set(map(type, q)) - {float} and not all(
+        isinstance(c, int | float) and not isinstance(c, bool) for c in q
+    ):
         raise ValueError("expected four numbers")
-    if not all(math.isfinite(c) for c in q):
-        raise ValueError("not a finite number (NaN or infinity)")
     norm = math.hypot(*q)
+    if not math.isfinite(norm):  # hypot is finite exactly when every component is
+        raise ValueError("not a finite number (NaN or infinity)")
     if norm < 1e-9:
         raise ValueError("zero quaternion")
     if abs(norm - 1.0) > UNIT_TOLERANCE:

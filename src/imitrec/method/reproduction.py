@@ -216,23 +216,31 @@ def _smoothstep(s: np.ndarray) -> np.ndarray:
 def warp_matrix(
     track: np.ndarray, times: np.ndarray, begin: np.ndarray, end: np.ndarray
 ) -> np.ndarray:
-    """:func:`warp` on matrices: ``track`` ``(T, 4, 4)``, ``begin`` and ``end`` ``(4, 4)``."""
+    """:func:`warp` on matrices: ``track`` ``(..., T, 4, 4)``, ``begin`` and ``end``
+    ``(..., 4, 4)`` (leading axes: several tracks of the same times at once)."""
     s = (times - times[0]) / max(times[-1] - times[0], 1e-12)
     w = _smoothstep(s)[:, None]
     out = np.empty_like(track)
-    out[:, :3, 3] = (
-        track[:, :3, 3]
-        + (1 - w) * (begin[:3, 3] - track[0, :3, 3])
-        + w * (end[:3, 3] - track[-1, :3, 3])
+    out[..., :3, 3] = (
+        track[..., :3, 3]
+        + (1 - w) * (begin[..., None, :3, 3] - track[..., :1, :3, 3])
+        + w * (end[..., None, :3, 3] - track[..., -1:, :3, 3])
     )
-    rotations = track[:, :3, :3]
+    rotations = track[..., :3, :3]
     # log(R_b R_0^-1) and log(R_e R_T^-1), then their fading shares at every sample
     fixes = rotvec_from_matrix(
-        np.stack([begin[:3, :3] @ rotations[0].T, end[:3, :3] @ rotations[-1].T])
+        np.stack(
+            [
+                begin[..., :3, :3] @ np.swapaxes(rotations[..., 0, :, :], -1, -2),
+                end[..., :3, :3] @ np.swapaxes(rotations[..., -1, :, :], -1, -2),
+            ]
+        )
     )
-    fade_out, fade_in = matrix_from_rotvec(np.stack([(1 - w) * fixes[0], w * fixes[1]]))
-    out[:, :3, :3] = fade_out @ fade_in @ rotations
-    out[:, 3] = (0.0, 0.0, 0.0, 1.0)
+    fade_out, fade_in = matrix_from_rotvec(
+        np.stack([(1 - w) * fixes[0][..., None, :], w * fixes[1][..., None, :]])
+    )
+    out[..., :3, :3] = fade_out @ fade_in @ rotations
+    out[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
     return out
 
 
@@ -372,6 +380,38 @@ def map_trajectory_matrix(
     if smoothing > 0:
         track = smooth_track_matrix(track, times, smoothing)
     return times - times[0], track
+
+
+def map_trajectories_matrix(
+    mappings: np.ndarray,
+    weights: np.ndarray,
+    times: np.ndarray,
+    gripper_track: np.ndarray,
+    current_gripper: np.ndarray,
+    gripper_goal: np.ndarray,
+    smoothing: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`map_trajectory_matrix` for ``G`` scenes mapping the same demonstration's track.
+
+    ``mappings`` ``(K, G, 4, 4)``, ``weights`` ``(G, K)``, ``current_gripper`` and
+    ``gripper_goal`` ``(G, 4, 4)``; returns the times ``(T',)`` and the tracks
+    ``(G, T', 4, 4)``, each the one :func:`map_trajectory_matrix` gives its scene.
+    """
+    seen = seen_samples(gripper_track)
+    times, gripper_track = times[seen], gripper_track[seen]
+    if len(mappings) == 1:  # one frame: its mapping of every sample, for every scene at once
+        fused = mappings[0][:, None] @ gripper_track[None]
+    else:
+        fused = np.stack(
+            [
+                weighted_mean_matrix(mappings[:, g, None] @ gripper_track[None], weights[g])
+                for g in range(mappings.shape[1])
+            ]
+        )
+    tracks = warp_matrix(fused, times, current_gripper, gripper_goal)
+    if smoothing > 0:
+        tracks = np.stack([smooth_track_matrix(track, times, smoothing) for track in tracks])
+    return times - times[0], tracks
 
 
 def seen_samples(track: np.ndarray) -> np.ndarray:

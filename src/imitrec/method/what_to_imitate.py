@@ -52,7 +52,7 @@ from .reproduction import (
     demonstration_distances,
     frame_mappings_matrix,
     map_goal_matrix,
-    map_trajectory_matrix,
+    map_trajectories_matrix,
     nearest_demonstration,
     seen_samples,
     start_spread,
@@ -952,6 +952,16 @@ class WhatToImitate(Estimator):
                     held_goal = gripper_goal @ grasp
         gripper_poses = pose_from_matrix(gripper_goal)
         held_poses = None if held_goal is None else pose_from_matrix(held_goal)
+        trajectories = GroupTrajectories(
+            self,
+            gripper_name,
+            nearest,
+            mappings[:, :, 0],
+            weights,
+            matrices[:, idx[gripper_name]],
+            gripper_goal,
+            None if held_goal is None else grasp,
+        )
         out = []
         scores = batch["beta"][rows, c].tolist()
         for s, (row, k) in enumerate(zip(rows.tolist(), nearest.tolist(), strict=True)):
@@ -971,18 +981,7 @@ class WhatToImitate(Estimator):
                     demonstration=self.demo_names_[k],
                     goal=goal,
                     times=self._track_times(gripper_name, k),
-                    trajectory=LazyTrajectory(
-                        self._trajectory(
-                            k,
-                            gripper_name,
-                            held_object,
-                            mappings[:, s, 0],
-                            weights[s],
-                            matrices[s, idx[gripper_name]],
-                            gripper_goal[s],
-                            None if held_goal is None else grasp[s],
-                        )
-                    ),
+                    trajectory=LazyTrajectory(partial(trajectories.get, s, held_object)),
                     candidates=LazyCandidates(partial(self._row_scores, batch, row)),
                     goal_sources=[self.demo_names_[j] for j in sources[s]],
                     goal_penalty=None if penalties[s] is None else float(penalties[s]),
@@ -1003,30 +1002,6 @@ class WhatToImitate(Estimator):
             times = self.demonstrations_.demonstrations[k].times[seen_samples(track)]
             self._times[key] = times - times[0]
         return self._times[key].copy()
-
-    def _trajectory(self, k, gripper, held_object, mappings, weights, current, goal, grasp):
-        """The builder of a decision's trajectory (built when it is read: the evaluation
-        only judges goals): demonstration ``k``'s track mapped by ``mappings`` ``(K, 4, 4)``
-        and warped from ``current`` to ``goal`` ``(4, 4)``; the held object follows by
-        ``grasp`` ``(4, 4)`` (None: no held object in the goal)."""
-        demo = self.demonstrations_.demonstrations[k]
-
-        def build():
-            _, track = map_trajectory_matrix(
-                mappings,
-                weights,
-                demo.times,
-                self.tracks_[gripper][k],
-                current,
-                goal,
-                float(self.trajectory_smoothing or 0.0),
-            )
-            if grasp is None:
-                return {gripper: pose_from_matrix(track)}
-            both = pose_from_matrix(np.stack([track, track @ grasp]))  # one conversion
-            return {gripper: both[0], held_object: both[1]}
-
-        return build
 
     def _neighbour_goals(self, c, batch, rows, js, finite, goals):
         """The goal from up to ``neighbours`` nearest demonstrations (``robust``), ``(G, 4, 4)``.
@@ -1095,6 +1070,62 @@ class WhatToImitate(Estimator):
                 for a, s in enumerate(alike.tolist()):
                     penalties[s] = float(penalty[a])
         return mean, sources, penalties
+
+
+class GroupTrajectories:
+    """The trajectories of a group of decisions (one candidate, ``G`` scenes), built
+    together when the first is read (the evaluation only judges goals).
+
+    Scene ``s`` replays demonstration ``nearest[s]``'s track of ``gripper`` mapped by
+    ``mappings[:, s]`` ``(K, 4, 4)`` with the frames' ``weights[s]`` ``(K,)``, warped
+    from ``current[s]`` to ``goal[s]`` ``(4, 4)``; the held object follows by
+    ``grasps[s]`` ``(4, 4)`` (None: no held object in the goals).  The scenes replaying
+    the same demonstration are mapped at once
+    (:func:`~imitrec.method.reproduction.map_trajectories_matrix`) and converted to
+    poses in one call.
+    """
+
+    def __init__(self, model, gripper, nearest, mappings, weights, current, goal, grasps):
+        self.model, self.gripper = model, gripper
+        self.nearest, self.mappings, self.weights = nearest, mappings, weights
+        self.current, self.goal, self.grasps = current, goal, grasps
+        self._tracks: list | None = None
+
+    def get(self, s: int, held_object: str) -> dict[str, np.ndarray]:
+        """Scene ``s``'s trajectory: entity -> poses ``(T, 7)`` (the held one named
+        ``held_object``)."""
+        if self._tracks is None:
+            self._tracks = self._build()
+        gripper, held = self._tracks[s]
+        return (
+            {self.gripper: gripper} if held is None else {self.gripper: gripper, held_object: held}
+        )
+
+    def _build(self) -> list:
+        model = self.model
+        out: list = [None] * len(self.nearest)
+        for k in np.unique(self.nearest).tolist():
+            members = np.flatnonzero(self.nearest == k)
+            demo = model.demonstrations_.demonstrations[k]
+            _, tracks = map_trajectories_matrix(
+                self.mappings[:, members],
+                self.weights[members],
+                demo.times,
+                model.tracks_[self.gripper][k],
+                self.current[members],
+                self.goal[members],
+                float(model.trajectory_smoothing or 0.0),
+            )
+            if self.grasps is None:
+                poses = pose_from_matrix(tracks)
+                for g, s in enumerate(members.tolist()):
+                    out[s] = (poses[g], None)
+            else:  # the held object's track too, in the same conversion
+                held = tracks @ self.grasps[members][:, None]
+                poses = pose_from_matrix(np.stack([tracks, held]))
+                for g, s in enumerate(members.tolist()):
+                    out[s] = (poses[0, g], poses[1, g])
+        return out
 
 
 #: Numbers a chunk of ``reproduce_many`` may hold per array of its entropies
