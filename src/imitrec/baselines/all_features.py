@@ -17,15 +17,15 @@ reports for this method when start states differ much from the demonstrations.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
-from scipy.optimize import least_squares
 
 from ..method.features import ANGLE, Feature, FeatureTable
 from ..method.histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH, Quantisation
-from ..method.reproduction import demonstration_distances, start_spread
+from ..method.reproduction import demonstration_distances, nearest_demonstration, start_spread
 from ..methods import register
-from ..poses import matrix_from_pose, pose_from_matrix, pose_is_missing, wrap_angle
-from ..scene import Scene
+from ..poses import invert_matrix, matrix_from_pose, pose_from_matrix, pose_is_missing, wrap_angle
 from .common import Baseline
 
 POSE_COMPONENTS = ("x", "y", "z", "yaw")
@@ -87,74 +87,165 @@ class AllFeatures(Baseline):
             [self.features_[i] for i in self.goal_columns_], names, properties
         )
 
-    def reproduce(self, scene: Scene):
-        poses = self.scene_poses(scene)
-        query = self.table_.values(poses)
+    def goals(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The nearest demonstrations ``(M,)`` under the constraint features and the goals
+        ``(M, 7)`` that best satisfy the constraints, for ``M`` scenes at once."""
+        query = self.table_.values(poses)  # (M, F)
         usable = ~np.isnan(query)
-        if usable.any():
+        nearest = self.nearest_in_robot_frame_many(poses)  # where no constraint is seen
+        names = [d.name for d in self.demonstrations_.demonstrations]
+        patterns: dict[bytes, list[int]] = {}
+        for i, mask in enumerate(usable):
+            if mask.any():
+                patterns.setdefault(mask.tobytes(), []).append(i)
+        for members in patterns.values():
+            mask = usable[members[0]]
             distances = demonstration_distances(
-                self.start_values_[:, usable],
-                query[usable],
-                self.kinds_[usable],
-                np.zeros(usable.sum()),
-                self.spread_[usable],
+                self.start_values_[:, mask],
+                query[members][:, mask],
+                self.kinds_[mask],
+                np.zeros(mask.sum()),
+                self.spread_[mask],
             )
-            names = [d.name for d in self.demonstrations_.demonstrations]
-            from ..method.reproduction import nearest_demonstration
+            for i, row in zip(members, distances, strict=True):
+                nearest[i] = nearest_demonstration(row, names)
+        initial = self.end_poses_[nearest, self.entity_index_[self.gripper_]]
+        return nearest, self._constrained_goals(poses, initial, usable)
 
-            k = nearest_demonstration(distances, names)
-        else:
-            k = self.nearest_in_robot_frame(poses)
+    def _constrained_goals(self, poses, initial, usable) -> np.ndarray:
+        """The gripper goals ``(M, 7)`` minimising the constraints' squared residuals
+        (in bin widths) over the gripper's position and a turn about z, from ``initial``
+        ``(M, 7)``; every scene's least squares solved in one batch
+        (:func:`least_squares_many`)."""
+        goals = np.array(initial, dtype=float)
+        keep = usable[:, self.goal_columns_]  # (M, K): the constraints each scene shows
+        todo = np.flatnonzero(keep.any(axis=1))
+        if not len(todo):
+            return goals
+        keep = keep[todo]
         g = self.entity_index_[self.gripper_]
-        initial = self.end_poses_[k, g]
-        goal = self._constrained_goal(poses, initial, usable)
-        return self.decide(scene, poses, k, goal)
-
-    def _constrained_goal(self, poses, initial, usable) -> np.ndarray:
-        keep = usable[self.goal_columns_]
-        columns = self.goal_columns_[keep]
-        if len(columns) == 0:
-            return initial
-        g = self.entity_index_[self.gripper_]
-        held, grasp = self.held_grasp(poses)
-        h = None if held is None else self.entity_index_[held]
-        # the residuals run many times per goal: on matrices, converted once, and for
-        # every finite-difference step of the Jacobian in one batch (``workers``)
-        scene = matrix_from_pose(poses)
-        base = matrix_from_pose(initial)[:3, :3]
-        grasp = None if grasp is None else matrix_from_pose(grasp)
+        held = self.held_.get(self.gripper_)
+        scene = matrix_from_pose(poses[todo])  # (N, E, 4, 4)
+        base = matrix_from_pose(initial[todo])[:, :3, :3]
+        h, carries = None, np.zeros(len(todo), dtype=bool)
+        if held is not None:
+            h = self.entity_index_[held]
+            carries = ~np.isnan(scene[:, h, 0, 3])
+            # the held object's pose in the gripper frame, as the scene shows it
+            grasp = invert_matrix(scene[:, g]) @ scene[:, h]
+        columns = self.goal_columns_
         angle = self.kinds_[columns] == ANGLE
+        target, widths = self.target_[columns], self.widths_[columns]
 
-        def gripper_of(params):
-            """Grippers ``(N, 4, 4)`` at ``params[:, :3]``, turned by ``params[:, 3]`` about z."""
+        def gripper_of(params, rows):
+            """Grippers ``(P, 4, 4)`` at ``params[:, :3]``, turned by ``params[:, 3]`` about z."""
             c, s = np.cos(params[:, 3]), np.sin(params[:, 3])
             turn = np.zeros((len(params), 3, 3))
             turn[:, 0, 0], turn[:, 0, 1], turn[:, 1, 0], turn[:, 1, 1] = c, -s, s, c
             turn[:, 2, 2] = 1.0
             out = np.zeros((len(params), 4, 4))
-            out[:, :3, :3] = turn @ base
+            out[:, :3, :3] = turn @ base[rows]
             out[:, :3, 3] = params[:, :3]
             out[:, 3, 3] = 1.0
             return out
 
-        def residuals_of(params):
-            """Residuals ``(N, K)`` of parameter vectors ``(N, 4)``."""
-            trial = np.repeat(scene[None], len(params), axis=0)
-            trial[:, g] = gripper_of(params)
+        def residuals_of(params, rows):
+            """Residuals ``(P, K)`` of parameter vectors ``(P, 4)`` of scenes ``rows``."""
+            trial = scene[rows]
+            trial[:, g] = gripper_of(params, rows)
             if h is not None:
-                trial[:, h] = trial[:, g] @ grasp
-            values = self.goal_table_.values_from_matrices(trial)[:, keep]
-            diff = values - self.target_[columns]
+                moved = carries[rows]
+                trial[moved, h] = trial[moved, g] @ grasp[rows[moved]]
+            diff = self.goal_table_.values_from_matrices(trial) - target
             diff[:, angle] = wrap_angle(diff[:, angle])
-            diff /= self.widths_[columns]
-            diff[np.isnan(diff)] = 0.0
+            diff /= widths
+            diff[np.isnan(diff) | ~keep[rows]] = 0.0
             return diff
 
-        fit = least_squares(
-            lambda params: residuals_of(params[None])[0],
-            np.concatenate([initial[:3], [0.0]]),
-            x_scale="jac",
-            workers=lambda _, steps: list(residuals_of(np.array(list(steps)))),
+        start = np.concatenate([initial[todo, :3], np.zeros((len(todo), 1))], axis=1)
+        solved = gripper_of(least_squares_many(residuals_of, start), np.arange(len(todo)))
+        found = pose_from_matrix(solved)
+        missing = pose_is_missing(found)
+        goals[todo] = np.where(missing[:, None], goals[todo], found)
+        return goals
+
+
+def least_squares_many(
+    residuals: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    start: np.ndarray,
+    tolerance: float = 1e-12,
+    max_iterations: int = 200,
+) -> np.ndarray:
+    """Minimise ``0.5 |r_i(x_i)|^2`` for ``N`` problems at once (Levenberg-Marquardt).
+
+    Every problem's iteration is Marquardt's: the step solves
+    ``(J^T J + lambda diag(J^T J)) dx = -J^T r`` with ``J`` by central differences;
+    a step that lowers the cost is taken and ``lambda`` shrinks tenfold, one that
+    does not is refused and ``lambda`` grows tenfold.  A problem is done when a taken
+    step changes its cost by at most ``tolerance`` times the cost or its parameters
+    by at most ``tolerance`` times their size, when its gradient vanishes, or when no
+    step lowers its cost.  The residuals of all unfinished problems are evaluated in
+    one call per step (and one for the Jacobian's ``2 n`` points).
+
+    Parameters
+    ----------
+    residuals : callable
+        ``residuals(x, rows)``: residuals ``(P, K)`` of parameter vectors ``x``
+        ``(P, n)`` of problems ``rows`` ``(P,)`` (indices into ``start``).
+    start : ndarray, shape (N, n)
+        Every problem's initial parameters.
+
+    Returns
+    -------
+    ndarray, shape (N, n)
+        The parameters found.
+    """
+    x = np.array(start, dtype=float)
+    count, n = x.shape
+    every = np.arange(count)
+    r = residuals(x, every)
+    cost = 0.5 * (r**2).sum(axis=1)
+    damping = np.full(count, 1e-3)
+    active = cost > 0
+    fresh = np.ones(count, dtype=bool)  # the Jacobian must be evaluated at x
+    jacobian = np.zeros((count, r.shape[1], n))
+    offsets = np.concatenate([np.eye(n), -np.eye(n)])  # (2n, n)
+    for _ in range(max_iterations):
+        if not active.any():
+            break
+        new = np.flatnonzero(active & fresh)
+        if len(new):
+            step = np.finfo(float).eps ** (1 / 3) * np.maximum(1.0, np.abs(x[new]))  # (A, n)
+            points = x[new, None, :] + step[:, None, :] * offsets[None]  # (A, 2n, n)
+            values = residuals(points.reshape(-1, n), np.repeat(new, 2 * n))
+            values = values.reshape(len(new), 2 * n, -1)
+            jacobian[new] = np.swapaxes(values[:, :n] - values[:, n:], 1, 2) / (2 * step[:, None])
+            fresh[new] = False
+        rows = np.flatnonzero(active)
+        J = jacobian[rows]
+        normal = np.swapaxes(J, 1, 2) @ J  # (A, n, n)
+        gradient = (np.swapaxes(J, 1, 2) @ r[rows][..., None])[..., 0]  # (A, n)
+        flat = np.abs(gradient).max(axis=1) <= tolerance * np.maximum(1.0, cost[rows])
+        diagonal = np.maximum(np.diagonal(normal, axis1=1, axis2=2), 1e-12)
+        system = normal + damping[rows, None, None] * (diagonal[:, :, None] * np.eye(n))
+        dx = -np.linalg.solve(system, gradient[..., None])[..., 0]
+        trial = x[rows] + dx
+        r_trial = residuals(trial, rows)
+        cost_trial = 0.5 * (r_trial**2).sum(axis=1)
+        better = cost_trial < cost[rows]
+        taken = rows[better]
+        change = cost[taken] - cost_trial[better]
+        small = (change <= tolerance * cost[taken]) | (
+            np.linalg.norm(dx[better], axis=1)
+            <= tolerance * (tolerance + np.linalg.norm(x[taken], axis=1))
         )
-        goal = pose_from_matrix(gripper_of(fit.x[None])[0])
-        return initial if pose_is_missing(goal) else goal
+        x[taken], r[taken], cost[taken] = trial[better], r_trial[better], cost_trial[better]
+        fresh[taken] = True
+        damping[taken] = np.maximum(damping[taken] / 10.0, 1e-15)
+        refused = rows[~better]
+        damping[refused] *= 10.0
+        active[taken[small]] = False
+        active[refused[damping[refused] > 1e12]] = False
+        active[rows[flat & ~better]] = False
+        active &= cost > 0
+    return x

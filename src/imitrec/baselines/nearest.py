@@ -8,8 +8,9 @@ current end-effector pose.
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..methods import register
-from ..scene import Scene
 from .common import Baseline
 
 
@@ -20,7 +21,7 @@ class NearestDemonstration(Baseline):
     def __init__(self):
         pass
 
-    def reproduce(self, scene: Scene):
-        poses = self.scene_poses(scene)
-        k = self.nearest_in_robot_frame(poses)
-        return self.decide(scene, poses, k, self.end_poses_[k, self.entity_index_[self.gripper_]])
+    def goals(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The nearest demonstrations ``(M,)`` and their gripper end poses ``(M, 7)``."""
+        nearest = self.nearest_in_robot_frame_many(poses)
+        return nearest, self.end_poses_[nearest, self.entity_index_[self.gripper_]]

@@ -19,6 +19,7 @@ from __future__ import annotations
 from ..errors import InputError, place
 from ..method.decision import Decision
 from ..method.robust import RobustWhatToImitate
+from ..method.what_to_imitate import BATCH_ELEMENTS
 from ..scene import DemonstrationSet, Scene
 
 
@@ -71,9 +72,40 @@ class Oracle(RobustWhatToImitate):
         """The true candidate's decision (``robust``'s reproduction) for ``scene``."""
         scored = self.score(scene)
         if self.true_candidate_ not in set(int(c) for c in scored["ranking"]):
-            raise InputError(
-                scene.source,
-                place(scene.where, "poses"),
-                f"the oracle's candidate {self.template} cannot explain this scene",
-            )
+            raise self._cannot_explain(scene)
         return self.reproduce_candidate(scene, scored, self.true_candidate_)
+
+    def _cannot_explain(self, scene: Scene) -> InputError:
+        return InputError(
+            scene.source,
+            place(scene.where, "poses"),
+            f"the oracle's candidate {self.template} cannot explain this scene",
+        )
+
+    def _reproduce_each(self, scenes: list[Scene]) -> list:
+        """:meth:`reproduce` of every scene, in chunks scored at once (``score_many``)
+        and the true candidate reproduced for the whole chunk (``_reproduce_group``):
+        the same decisions and errors as scene by scene."""
+        size = max(1, BATCH_ELEMENTS // max(1, self.start_values_.size))
+        c = self.true_candidate_
+        out: list = []
+        for start in range(0, len(scenes), size):
+            chunk = scenes[start : start + size]
+            batch, rows = self.score_many(chunk)
+            results: list = list(rows)
+            members = []
+            for i, row in enumerate(rows):
+                if isinstance(row, InputError):
+                    continue
+                if batch["valid"][row, c]:
+                    members.append(i)
+                else:
+                    results[i] = self._cannot_explain(chunk[i])
+            if members:
+                decided = self._reproduce_group(
+                    c, [chunk[i] for i in members], batch, [rows[i] for i in members]
+                )
+                for i, decision in zip(members, decided, strict=True):
+                    results[i] = decision
+            out += results
+        return out

@@ -25,17 +25,34 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..method.reproduction import grasp_in_scene
 from ..methods import register
-from ..poses import compose, inverse, pose_is_missing, relative_pose, wrap_angle, yaw_of
-from ..scene import Scene
+from ..poses import (
+    compose,
+    inverse,
+    matrix_from_quat,
+    pose_is_missing,
+    relative_pose,
+    wrap_angle,
+    yaw_of,
+)
 from .common import Baseline
 
 
-def gaussian_product(means: np.ndarray, covariances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Product of ``K`` Gaussians ``(K, n)``, ``(K, n, n)``: its mean ``(n,)`` and covariance."""
+def gaussian_product(
+    means: np.ndarray, covariances: np.ndarray, shown: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Product of ``K`` Gaussians ``(..., K, n)``, ``(..., K, n, n)``: its mean ``(..., n)``
+    and covariance ``(..., n, n)``.
+
+    ``shown`` ``(..., K)``, if given, keeps only those Gaussians (each batch needs one).
+    """
     precisions = np.linalg.inv(covariances)
-    covariance = np.linalg.inv(precisions.sum(axis=0))
-    mean = covariance @ np.einsum("kij,kj->i", precisions, means)
+    if shown is not None:
+        precisions = np.where(shown[..., None, None], precisions, 0.0)
+    covariance = np.linalg.inv(precisions.sum(axis=-3))
+    weighted = (precisions @ means[..., None]).sum(axis=-3)  # (..., n, 1)
+    mean = (covariance @ weighted)[..., 0]
     return mean, covariance
 
 
@@ -77,36 +94,48 @@ class TaskParameterizedGaussian(Baseline):
             self.covariances_.append(covariance)
             self.usable_.append(True)
 
-    def reproduce(self, scene: Scene):
-        poses = self.scene_poses(scene)
-        means, covariances = [], []
-        reference = None
-        for j, mean, covariance, usable in zip(
-            self.frames_, self.means_, self.covariances_, self.usable_, strict=True
-        ):
-            if not usable or pose_is_missing(poses[j]):
-                continue
-            A = np.eye(4)
-            A[:3, :3] = Rotation.from_quat(poses[j, 3:]).as_matrix()
-            frame_yaw = yaw_of(poses[j, 3:])
-            mu = A @ mean + np.concatenate([poses[j, :3], [frame_yaw]])
-            reference = mu[3] if reference is None else reference
-            mu[3] = reference + wrap_angle(mu[3] - reference)
-            means.append(mu)
-            covariances.append(A @ covariance @ A.T)
-        k = self.nearest_in_robot_frame(poses, among=self.moving_seen_)
-        g = self.entity_index_[self.gripper_]
-        if not means:
-            return self.decide(scene, poses, k, self.end_poses_[k, g])
-        mean, _ = gaussian_product(np.array(means), np.array(covariances))
-        m = self.entity_index_[self.moving_]
-        demo_end = self.end_poses_[k, m]
-        tilt = Rotation.from_euler("z", -yaw_of(demo_end[3:])) * Rotation.from_quat(demo_end[3:])
-        rotation = Rotation.from_euler("z", mean[3]) * tilt
-        moving_goal = np.concatenate([mean[:3], rotation.as_quat()])
+    def goals(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The nearest demonstrations ``(M,)`` and the gripper goals ``(M, 7)`` of ``M``
+        scenes: the mean of the product of every frame's Gaussian the scene shows
+        (one batch per frame), the tilt of the nearest demonstration's end."""
+        m_scenes = len(poses)
+        g, m = self.entity_index_[self.gripper_], self.entity_index_[self.moving_]
+        nearest = self.nearest_in_robot_frame_many(poses, among=self.moving_seen_)
+        fallback = self.end_poses_[nearest, g]
+        frames = [j for j, usable in zip(self.frames_, self.usable_, strict=True) if usable]
+        if not frames:
+            return nearest, fallback
+        chosen = [self.frames_.index(j) for j in frames]
+        shown = ~pose_is_missing(poses[:, frames])  # (M, K)
+        frame_poses = np.where(shown[..., None], poses[:, frames], [0, 0, 0, 0, 0, 0, 1.0])
+        A = np.zeros((m_scenes, len(frames), 4, 4))
+        A[..., :3, :3] = matrix_from_quat(frame_poses[..., 3:])
+        A[..., 3, 3] = 1.0
+        means = np.array([self.means_[c] for c in chosen])  # (K, 4)
+        covariances = np.array([self.covariances_[c] for c in chosen])  # (K, 4, 4)
+        origin = np.concatenate([frame_poses[..., :3], yaw_of(frame_poses[..., 3:])[..., None]], -1)
+        mu = (A @ means[None, :, :, None])[..., 0] + origin  # (M, K, 4)
+        # yaws on the branch of the first frame shown
+        first = shown.argmax(axis=1)
+        reference = mu[np.arange(m_scenes), first, 3][:, None]
+        mu[..., 3] = reference + wrap_angle(mu[..., 3] - reference)
+        carried = A @ covariances[None] @ np.swapaxes(A, -1, -2)  # (M, K, 4, 4)
+        carried[~shown] = np.eye(4)
+        any_shown = shown.any(axis=1)  # the others keep the fallback (their product unused)
+        mean, _ = gaussian_product(mu, carried, shown | ~any_shown[:, None])
+        demo_end = self.end_poses_[nearest, m]
+        tilt = Rotation.from_euler("z", -yaw_of(demo_end[:, 3:])[:, None]) * Rotation.from_quat(
+            demo_end[:, 3:]
+        )
+        rotation = Rotation.from_euler("z", mean[:, 3:4]) * tilt
+        moving_goal = np.concatenate([mean[:, :3], rotation.as_quat()], axis=-1)
         if self.moving_ == self.gripper_:
-            return self.decide(scene, poses, k, moving_goal)
-        _, grasp = self.held_grasp(poses)
-        if grasp is None:
-            return self.decide(scene, poses, k, self.end_poses_[k, g])
-        return self.decide(scene, poses, k, compose(moving_goal, inverse(grasp)))
+            goals = moving_goal
+        else:
+            # the gripper's goal from the held object's, through its grasp in the scene
+            seen = ~pose_is_missing(poses[:, m])
+            goals = fallback.copy()
+            if seen.any():
+                grasp = grasp_in_scene(poses[seen, g], poses[seen, m])
+                goals[seen] = compose(moving_goal[seen], inverse(grasp))
+        return nearest, np.where(any_shown[:, None], goals, fallback)
