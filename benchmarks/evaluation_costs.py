@@ -3,8 +3,9 @@
 For every built-in single-motion scenario (or those named), CPU time
 (``time.process_time``) of drawing its pool and a test case, and per method of the
 report: one fit on the first subset at the largest demo count, ``reproduce_many`` on
-``N`` test cases (per scene) and judging each goal.  Then the sums at 500 trials, 10
-subsets and every demo count -- what ``imitrec paper`` spends on each part.
+``N`` test cases (per scene) and judging their goals (``success_many``, per goal).
+Then the sums at 500 trials, 10 subsets and every demo count -- what ``imitrec paper``
+spends on each part.
 
     python benchmarks/evaluation_costs.py [N] [scenario,scenario,...]
 """
@@ -50,9 +51,8 @@ def main(n: int = 20, names: list[str] | None = None) -> None:
             decisions = estimator.reproduce_many([c.scene for c in cases], errors="return")
             decide_s = (cpu() - started) / n
             started = cpu()
-            for case, decision in zip(cases, decisions, strict=True):
-                if not isinstance(decision, InputError):
-                    scenario.success(case, decision.goal)
+            decided = [i for i, d in enumerate(decisions) if not isinstance(d, InputError)]
+            scenario.success_many([cases[i] for i in decided], [decisions[i].goal for i in decided])
             judge_s = (cpu() - started) / n
             row.append(f"{method}: fit {1e3 * fit_s:.0f}, decide {1e3 * decide_s:.2f}, "
                        f"judge {1e3 * judge_s:.2f}")  # fmt: skip

@@ -63,3 +63,50 @@ def test_reproduce_many_is_reproduce_scene_by_scene(method, name):
         except InputError as error:
             single = error
         assert_same_decision(decision, single)
+
+
+def test_least_squares_many_solves_each_problem_alone():
+    """Linear problems (the exact answer known) and a curved one, in one batch."""
+    from imitrec.baselines.all_features import least_squares_many
+
+    rng = np.random.default_rng(3)
+    design = rng.normal(size=(5, 9, 3))
+    truth = rng.normal(size=(5, 3))
+    observed = np.einsum("nkj,nj->nk", design, truth) + 0.1 * rng.normal(size=(5, 9))
+
+    def linear(x, rows):
+        return np.einsum("pkj,pj->pk", design[rows], x) - observed[rows]
+
+    found = least_squares_many(linear, np.zeros((5, 3)))
+    for n in range(5):
+        exact = np.linalg.lstsq(design[n], observed[n], rcond=None)[0]
+        np.testing.assert_allclose(found[n], exact, atol=1e-7)
+
+    def rosenbrock(x, rows):  # minimum at (a, a^2), a per problem
+        a = 1.0 + rows[:, None] * np.array([[0.5]])
+        return np.column_stack([a[:, 0] - x[:, 0], 10.0 * (x[:, 1] - x[:, 0] ** 2)])
+
+    found = least_squares_many(rosenbrock, np.array([[-1.2, 1.0], [0.0, 0.0], [3.0, -2.0]]))
+    a = 1.0 + 0.5 * np.arange(3)
+    np.testing.assert_allclose(found, np.column_stack([a, a**2]), atol=1e-7)
+
+
+@pytest.mark.parametrize("name", ["place_on_coaster", "set_table"])
+def test_oracle_from_a_fitted_robust_decides_as_an_oracle_fitted_alone(name):
+    from imitrec.baselines.oracle import Oracle
+
+    scenario, pool, cases = _drawn(name)
+    demos = subset(pool, subset_indices(0, scenario.pool_size, scenario.demo_counts[-1], 0))
+    scenes = [case.scene for case in cases]
+    robust = make_estimator("robust", scenario, {}).fit(demos)
+    before = robust.reproduce_many(scenes, errors="return")
+    derived = Oracle.from_fitted(robust, *scenario.oracle)
+    alone = make_estimator("oracle", scenario, {}).fit(demos)
+    for a, b in zip(
+        derived.reproduce_many(scenes, errors="return"),
+        alone.reproduce_many(scenes, errors="return"),
+        strict=True,
+    ):
+        assert_same_decision(a, b)
+    for a, b in zip(robust.reproduce_many(scenes, errors="return"), before, strict=True):
+        assert_same_decision(a, b)  # robust is not changed by its oracle

@@ -79,6 +79,30 @@ def test_many_specs_at_once_equal_one_at_a_time():
     assert [r.demos for r in together[1].results] == list(get_scenario("set_table").demo_counts)
 
 
+@pytest.mark.parametrize("n_jobs", fast_first([1, 2]))
+def test_oracle_sharing_robust_fit_and_reused_jobs_change_no_result(monkeypatch, n_jobs):
+    """robust and oracle on one subset share a fit; a second call with the same
+    ``decided`` runs nothing again: the same numbers as each evaluated alone."""
+    import imitrec.evaluation.trials as trials
+
+    counts = [5, 10]
+    specs = [Spec("place_on_coaster", m, demo_counts=counts) for m in ("robust", "oracle")]
+    decided: dict = {}
+    together = evaluate_many(specs, trials=10, seed=2, n_jobs=n_jobs, decided=decided)
+    alone = [
+        evaluate("place_on_coaster", m, counts, trials=10, seed=2) for m in ("robust", "oracle")
+    ]
+    assert [numbers(e) for e in together] == [numbers(e) for e in alone]
+    assert len(decided) == 2 * 2 * 10  # every job of both methods
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a job was run again")
+
+    monkeypatch.setattr(trials, "run_chunk", refuse)
+    again = evaluate_many(specs[:1], trials=10, seed=2, decided=decided)
+    assert numbers(again[0]) == numbers(together[0])
+
+
 def test_draws_are_kept_and_the_same_in_chunks_and_workers(monkeypatch):
     """draw_many: test case t from its own generator, so chunks, workers and a longer
     draw give the same cases; a second call draws nothing new."""

@@ -443,6 +443,27 @@ def test_success_rule_accepts_right_goals_and_rejects_wrong_ones(name, cases):
             assert scenario.success(case, goal) is False, ("wrong", k)
 
 
+@pytest.mark.parametrize("name", PAPER + EXTRA)
+def test_success_many_judges_as_case_by_case(name):
+    """A batch of right, wrong, shifted and broken goals (cases with and without
+    every object mixed) is judged as ``success`` judges each alone."""
+    scenario = get_scenario(name)
+    rng = np.random.default_rng(15)
+    cases, goals = [], []
+    for case in scenario.test_cases(np.random.default_rng(10), 40):
+        right, wrong = GOALS[name](case)
+        for goal in [*right, *wrong]:
+            shifted = dict(goal, gripper=goal["gripper"] + np.r_[rng.normal(0, 0.02, 3), np.zeros(4)])
+            cases += [case, case]
+            goals += [goal, shifted]
+    cases += cases[:2]
+    goals += [{"gripper": np.full(7, np.nan)}, {"gripper": np.array([0.6, 0, 0, 0, 0, 0, 0.0])}]
+    alone = [scenario.success(case, goal) for case, goal in zip(cases, goals, strict=True)]
+    batch = scenario.success_many(cases, goals)
+    assert batch.dtype == bool and batch.tolist() == alone
+    assert 0 < sum(alone) < len(alone)
+
+
 def test_success_uses_the_true_grasp_and_ignores_the_held_estimate():
     scenario = get_scenario("place_on_coaster")
     case = scenario.test_case(np.random.default_rng(11))

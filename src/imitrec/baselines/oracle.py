@@ -16,6 +16,8 @@ For evaluation only -- a real user has no oracle.
 
 from __future__ import annotations
 
+import copy
+
 from ..errors import InputError, place
 from ..method.decision import Decision
 from ..method.robust import RobustWhatToImitate
@@ -45,6 +47,33 @@ class Oracle(RobustWhatToImitate):
 
     def fit(self, demonstrations: DemonstrationSet) -> Oracle:
         super().fit(demonstrations)
+        if self._add_true_candidate(demonstrations.source):
+            self._fit_features()
+        return self
+
+    @classmethod
+    def from_fitted(
+        cls, robust: RobustWhatToImitate, template: str, binding: dict[str, str]
+    ) -> Oracle:
+        """The oracle of the demonstrations ``robust`` was fitted on, without fitting again.
+
+        The same as ``Oracle(template, binding, **params).fit(demonstrations)`` for
+        ``robust = RobustWhatToImitate(**params).fit(demonstrations)``: everything
+        ``fit`` learns before the features (held objects, denoising, roles, ``Theta``
+        and the experts' ratings) is ``robust``'s, shared, not copied; the features
+        and the context (which holds the true candidate's frames here) are fitted
+        anew.  ``robust`` is not changed.
+        """
+        oracle = copy.copy(robust)
+        oracle.__class__ = cls
+        oracle.template, oracle.binding = template, binding
+        oracle._add_true_candidate(robust.demonstrations_.source)
+        oracle._fit_features()
+        return oracle
+
+    def _add_true_candidate(self, source: str) -> bool:
+        """Find the true candidate in ``Theta`` (``true_candidate_``), adding it to the
+        recommended ones if no expert recommends it; True if it was added."""
         wanted = {k: v for k, v in self.binding.items() if k != "robot"}
         for candidate in self.all_candidates_:
             bound = {k: v for k, v in candidate.binding.items() if k != "robot"}
@@ -52,16 +81,14 @@ class Oracle(RobustWhatToImitate):
                 break
         else:
             raise InputError(
-                demonstrations.source,
-                "",
-                f"the oracle's candidate {self.template}{wanted} does not exist",
+                source, "", f"the oracle's candidate {self.template}{wanted} does not exist"
             )
-        if candidate not in self.candidates_:  # no expert recommends it: add it
+        added = candidate not in self.candidates_
+        if added:  # no expert recommends it: add it
             self.candidates_ = [*self.candidates_, candidate]
             self.candidate_experts_ = [*self.candidate_experts_, ["oracle"]]
-            self._fit_features()
         self.true_candidate_ = self.candidates_.index(candidate)
-        return self
+        return added
 
     def _context_exclusions(self, candidate) -> list[str]:
         """Only the entities that are not frames (the gripper, the held object): the

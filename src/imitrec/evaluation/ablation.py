@@ -62,9 +62,11 @@ def run_ablation(
     n_jobs: int = 1,
     progress: Callable[[int], None] | None = None,
     finished: Callable[[str], None] | None = None,
+    decided: dict | None = None,
 ) -> list[tuple[str, list[Evaluation]]]:
     """Every variant on the smallest and the largest demo count of every scenario
-    (``progress`` and ``finished`` as for :func:`~imitrec.evaluation.trials.evaluate_many`).
+    (``progress``, ``finished`` and ``decided`` -- what an earlier evaluation of the
+    report already ran -- as for :func:`~imitrec.evaluation.trials.evaluate_many`).
 
     Returns
     -------
@@ -77,7 +79,13 @@ def run_ablation(
         for s in scenarios
     ]
     evaluations = evaluate_many(
-        specs, trials, seed, n_jobs=n_jobs, progress=progress, finished=finished
+        specs,
+        trials,
+        seed,
+        n_jobs=n_jobs,
+        progress=progress,
+        finished=finished,
+        decided=decided,
     )
     n = len(scenarios)
     return [(label, evaluations[i * n : (i + 1) * n]) for i, (label, _) in enumerate(variants)]

@@ -214,13 +214,19 @@ def fig2_start(model, scenario, seed: int) -> tuple[int, object, dict]:
     concentrated against the irrelevant one's (the largest
     ``H(irrelevant) - H(relevant)``).
     """
+    from ..errors import InputError
     from ..method.histograms import conditional_column
+    from ..method.what_to_imitate import scored_row
 
     columns = [model.feature_names_.index(name) for name in FIG2_FEATURES]
     best = None
-    for t in range(FIG2_SEARCH):
-        case = scenario.test_case(np.random.default_rng([seed, 1, t]))
-        scored = model.score(case.scene)
+    # scored at once (a case's score is the same alone or in a batch)
+    cases = [scenario.test_case(np.random.default_rng([seed, 1, t])) for t in range(FIG2_SEARCH)]
+    batch, rows = model.score_many([case.scene for case in cases])
+    for t, (case, row) in enumerate(zip(cases, rows, strict=True)):
+        if isinstance(row, InputError):
+            raise row
+        scored = scored_row(batch, row)
         query = model.quantisation_.bins(scored["query"][None, :], model.kinds_)[0, columns]
         members, fallback = conditional_column(
             model.start_bins_[:, columns], model.end_bins_[:, columns], query
@@ -536,6 +542,7 @@ def _write_report_in(
         f"{trials} trials per demo count"
     )
     done: list[str] = []
+    decided: dict = {}  # every job's rows: the ablation's robust is section V's
 
     def finished(name: str) -> None:
         done.append(name)
@@ -543,7 +550,14 @@ def _write_report_in(
 
     with progress_bar(total, "imitrec paper: section V, reproductions", lines=True) as advance:
         evaluations = evaluate_many(
-            specs, trials, seed, n_jobs=n_jobs, physics=physics, progress=advance, finished=finished
+            specs,
+            trials,
+            seed,
+            n_jobs=n_jobs,
+            physics=physics,
+            progress=advance,
+            finished=finished,
+            decided=decided,
         )
     elapsed = time.perf_counter() - started
 
@@ -581,6 +595,7 @@ def _write_report_in(
         "",
         *how_to_read(chosen, by_scenario, physics),
     ]
+    figures: list[tuple] = []  # (function, arguments): drawn at once, on the workers
     for scenario in chosen:
         group = by_scenario[scenario.name]
         say(f"{scenario.name}: tables and figures")
@@ -588,18 +603,25 @@ def _write_report_in(
         lines += scenario_table(scenario, group)
         lines.append("")
         success_png = f"success_{scenario.name}.png"
-        plot_success(scenario, group, output / success_png)
+        figures.append((plot_success, (scenario, group, output / success_png)))
         lines += [f"![success rate: {scenario.name}]({success_png})", ""]
         for evaluation in group:
             if evaluation.method in RECOMMENDERS and evaluation.method != "oracle":
                 png = f"templates_{scenario.name}_{evaluation.method}.png"
-                plot_templates(evaluation, output / png)
+                figures.append((plot_templates, (evaluation, output / png)))
                 lines += [f"Templates chosen by `{evaluation.method}` (% of trials):", ""]
                 lines += template_table(evaluation)
                 lines += ["", f"![templates: {scenario.name}, {evaluation.method}]({png})", ""]
     if "place_on_coaster" in names:
+        figures.append(
+            (plot_feature_distributions, (output / "fig2_feature_distributions.png", seed))
+        )
+    if "place_on_coaster" in names:
         say("Fig. 2, two features for one new start")
-        caption = plot_feature_distributions(output / "fig2_feature_distributions.png", seed)
+    say(f"drawing {len(figures)} figure(s)")
+    drawn = draw_figures(figures, n_jobs)
+    if "place_on_coaster" in names:
+        caption = drawn[-1]
         lines += [
             "## Two features for one new start (after the paper's Fig. 2)",
             "",
@@ -691,6 +713,7 @@ def _write_report_in(
             pbdlib,
             drawings,
             finished=lambda name: say(f"ablation: {name} done"),
+            decided=decided,
         )
         lines += section
     say(f"writing {output / 'report.md'}")
@@ -721,6 +744,22 @@ def _pictures(scenario: str, output: Path, seed: int, method: str) -> list[tuple
     except Exception as error:  # noqa: BLE001 - no offscreen OpenGL here (OSMesa or EGL)
         return str(error)
     return [(start.name, settled.name) for start, settled in shots]
+
+
+def _draw(function, args):
+    return function(*args)
+
+
+def draw_figures(figures: list[tuple], n_jobs: int = 1) -> list:
+    """Call every ``(function, arguments)`` of ``figures`` (plots that write their file),
+    on ``n_jobs`` worker processes; their results in order."""
+    if n_jobs == 1 or len(figures) < 2:
+        return [function(*args) for function, args in figures]
+    from joblib import delayed
+
+    from ..workers import parallel
+
+    return list(parallel(n_jobs)(delayed(_draw)(function, args) for function, args in figures))
 
 
 def physics_pictures(
@@ -798,11 +837,12 @@ def ablation_section(
     pbdlib: str | Path | None,
     drawings,
     finished=None,
+    decided: dict | None = None,
 ) -> tuple[list[str], dict]:
     """``robust`` with each option off alone: a Markdown section and its numbers
     (with ``drawings``, pbdlib's demonstrations imported from ``pbdlib``, their
-    leave-one-out too); ``finished(scenario)`` as for
-    :func:`~imitrec.evaluation.trials.evaluate_many`."""
+    leave-one-out too); ``finished(scenario)`` and ``decided`` (the jobs section V
+    already ran) as for :func:`~imitrec.evaluation.trials.evaluate_many`."""
     from ..progress import progress_bar
     from .ablation import (
         ablation_document,
@@ -814,7 +854,7 @@ def ablation_section(
 
     total = ablation_trials(scenarios, trials)
     with progress_bar(total, "imitrec paper: ablation, reproductions", lines=True) as advance:
-        results = run_ablation(scenarios, trials, seed, n_jobs, advance, finished)
+        results = run_ablation(scenarios, trials, seed, n_jobs, advance, finished, decided)
     loo = None if drawings is None else ablation_leave_one_out(drawings)
     lines = [
         "## Ablation: what each option of `robust` is worth",

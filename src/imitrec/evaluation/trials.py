@@ -109,9 +109,23 @@ def make_estimator(method: str, scenario, params: dict[str, Any]):
         from ..baselines.oracle import Oracle
 
         template, binding = scenario.oracle
-        accepted = {"alpha", "bin_length", "bin_angle", "library"}
-        return Oracle(template, binding, **{k: v for k, v in params.items() if k in accepted})
+        return Oracle(template, binding, **_oracle_params(params))
     return make_method(method, **params)
+
+
+#: The parameters an oracle takes (of those given for the evaluation).
+ORACLE_PARAMS = ("alpha", "bin_length", "bin_angle", "library")
+
+
+def _oracle_params(params: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in params.items() if k in ORACLE_PARAMS}
+
+
+def _plain(params: dict[str, Any]) -> tuple | None:
+    """``params`` as a sorted tuple, or None if a value is not a plain number or string."""
+    if not all(isinstance(v, int | float | str | bool | None) for v in params.values()):
+        return None
+    return tuple(sorted(params.items()))
 
 
 def run_chunk(
@@ -122,26 +136,36 @@ def run_chunk(
     indices: np.ndarray,
     cases: list,
     physics: bool | list[bool] = False,
+    fitted=None,
 ) -> list[tuple[bool, str, bool | None, str]]:
-    """Fit once on ``pool[indices]`` and decide every case at once
-    (``reproduce_many``): ``(success, template, physical, binding)`` per case.
+    """Fit once on ``pool[indices]``, decide every case at once (``reproduce_many``) and
+    judge every goal at once (``success_many``): ``(success, template, physical,
+    binding)`` per case.
 
     ``physics`` (one flag, or one per case) says which cases are also executed in
     MuJoCo; ``physical`` is ``None`` for the others.  ``binding`` names the objects
     the template's free roles were bound to (``"X=coaster"``; empty if none).
+    ``fitted``, if given, is the estimator already fitted on ``pool[indices]``.
     """
     from ..sim import get_scenario
 
     scenario = get_scenario(scenario_name)
-    estimator = make_estimator(method, scenario, params).fit(subset(pool, indices))
+    estimator = fitted
+    if estimator is None:
+        estimator = make_estimator(method, scenario, params).fit(subset(pool, indices))
     flags = physics if isinstance(physics, list) else [physics] * len(cases)
     decisions = estimator.reproduce_many([case.scene for case in cases], errors="return")
+    decided = [i for i, d in enumerate(decisions) if not isinstance(d, InputError)]
+    judged = scenario.success_many(
+        [cases[i] for i in decided], [decisions[i].goal for i in decided]
+    )
+    success = dict(zip(decided, judged.tolist(), strict=True))
     out = []
-    for case, decision, execute in zip(cases, decisions, flags, strict=True):
+    for i, (case, decision, execute) in enumerate(zip(cases, decisions, flags, strict=True)):
         if isinstance(decision, InputError):
             out.append((False, NO_DECISION, False if execute else None, ""))
             continue
-        ok = bool(scenario.success(case, decision.goal))
+        ok = success[i]
         physical = None
         if execute:
             from ..physics import physical_success
@@ -159,6 +183,55 @@ def timed_chunk(*args) -> tuple[float, list[tuple[bool, str, bool | None, str]]]
     started = time.perf_counter()
     rows = run_chunk(*args)
     return time.perf_counter() - started, rows
+
+
+def timed_chunks(chunks: list[tuple]) -> list[tuple[float, list]]:
+    """:func:`timed_chunk` of several chunks of one subset's trials, in one worker.
+
+    An ``oracle`` chunk after a ``robust`` one (the same subset and parameters, as
+    :func:`shared_tasks` groups them) is not fitted again: its estimator is derived
+    from robust's (:meth:`~imitrec.baselines.oracle.Oracle.from_fitted`, the same
+    decisions as fitting it), so the seconds of robust's chunk hold the shared fit.
+    """
+    from ..sim import get_scenario
+
+    out = []
+    robust = None
+    for args in chunks:
+        started = time.perf_counter()
+        scenario_name, method, params, pool, indices = args[:5]
+        fitted = None
+        if method == "robust" and len(chunks) > 1:
+            scenario = get_scenario(scenario_name)
+            fitted = robust = make_estimator(method, scenario, params).fit(subset(pool, indices))
+        elif method == "oracle" and robust is not None:
+            from ..baselines.oracle import Oracle
+
+            fitted = Oracle.from_fitted(robust, *get_scenario(scenario_name).oracle)
+        rows = run_chunk(*args, fitted=fitted)
+        out.append((time.perf_counter() - started, rows))
+    return out
+
+
+def shared_tasks(jobs: list[tuple], todo: list[int]) -> list[list[int]]:
+    """The jobs ``todo`` (indices into ``jobs``, each ``(spec, n, chunk, j)``) as tasks for
+    :func:`timed_chunks`, in order of their first job: an ``oracle`` job joins the
+    ``robust`` job before it of the same scenario, demo count, subset and parameters
+    (those an oracle takes); every other job is a task alone."""
+    tasks: list[list[int]] = []
+    robust_task: dict[tuple, int] = {}
+    for k in todo:
+        _, n, chunk, j = jobs[k]
+        scenario, method, params = chunk[:3]
+        if method == "oracle":
+            key = (scenario, n, j, _plain(_oracle_params(params)))
+            if key[-1] is not None and key in robust_task:
+                tasks[robust_task.pop(key)].append(k)
+                continue
+        tasks.append([k])
+        if method == "robust" and _plain(params) is not None:
+            robust_task[(scenario, n, j, _plain(params))] = len(tasks) - 1
+    return tasks
 
 
 @dataclass
@@ -241,6 +314,30 @@ def draw_many(scenarios: list, trials: int, seed: int, n_jobs: int = 1) -> dict[
     return out
 
 
+def _job_key(args: tuple, j: int, trials: int, seed: int, subsets: int) -> tuple | None:
+    """What decides a job's rows: its scenario, method, parameters and subset ``j`` (its
+    demonstrations and its trials ``j, j + subsets, ...``); None if a parameter is not a
+    plain value (a library)."""
+    scenario, method, params, _, indices, _, _ = args
+    plain = _plain(params)
+    if plain is None:
+        return None
+    return (scenario, method, plain, tuple(indices.tolist()), j, trials, seed, subsets)
+
+
+def _decided(decided: dict, key: tuple | None, flags: list[bool]) -> tuple[float, list] | None:
+    """A job's ``(seconds, rows)`` from ``decided`` if it was run with the same cases
+    executed in MuJoCo, or with some where this one executes none."""
+    if key is None or key not in decided:
+        return None
+    ran, (seconds, rows) = decided[key]
+    if ran == flags:
+        return seconds, rows
+    if not any(flags):
+        return seconds, [(ok, template, None, free) for ok, template, _, free in rows]
+    return None
+
+
 def evaluate_many(
     specs: list[Spec],
     trials: int = 500,
@@ -250,11 +347,15 @@ def evaluate_many(
     physics: bool = False,
     progress: Callable[[int], None] | None = None,
     finished: Callable[[str], None] | None = None,
+    decided: dict | None = None,
 ) -> list[Evaluation]:
     """Run several evaluations in one pool of workers (see :func:`evaluate`).
 
     ``finished(scenario)`` is called once every trial of a scenario is done (all its
-    specs); jobs run scenario after scenario in the order of ``specs``.
+    specs); jobs run scenario after scenario in the order of ``specs``.  ``decided``, a
+    dict shared by several calls (the report's sections), keeps every job's rows: a job
+    that an earlier call ran (the same scenario, method, parameters, subset and trials)
+    is not run again -- the ablation's ``robust`` is section V's.
     """
     from ..sim import get_scenario
 
@@ -290,22 +391,40 @@ def evaluate_many(
                 flags = [executed and t < limit for t in chosen]
                 indices = subset_indices(seed, scenario.pool_size, n, j)
                 jobs.append(
-                    (s, n, (spec.scenario, spec.method, spec.params, pool, indices, members, flags))
+                    (
+                        s,
+                        n,
+                        (spec.scenario, spec.method, spec.params, pool, indices, members, flags),
+                        j,
+                    )
                 )
 
     jobs.sort(key=lambda job: names.index(specs[job[0]].scenario))  # scenario by scenario
     left = Counter(specs[job[0]].scenario for job in jobs)
-    timed: list = []  # (seconds, rows) per job
+    keys = [_job_key(job[2], job[3], trials, seed, n_subsets) for job in jobs]
+    decided = {} if decided is None else decided
+    known = {k: _decided(decided, key, jobs[k][2][6]) for k, key in enumerate(keys)}
+    todo = [k for k, rows in known.items() if rows is None]
+    tasks = shared_tasks(jobs, todo)
+    timed: list = [known[k] for k in range(len(jobs))]  # (seconds, rows) per job
     if n_jobs == 1:
-        results = (timed_chunk(*job[2]) for job in jobs)
+        results = (timed_chunks([jobs[k][2] for k in task]) for task in tasks)
     else:
         from joblib import delayed
 
         from ..workers import parallel
 
-        results = parallel(n_jobs)(delayed(timed_chunk)(*job[2]) for job in jobs)
-    for job, result in zip(jobs, results, strict=True):
-        timed.append(result)
+        results = parallel(n_jobs)(
+            delayed(timed_chunks)([jobs[k][2] for k in task]) for task in tasks
+        )
+    done = iter(zip(tasks, results, strict=True))
+    for k, job in enumerate(jobs):
+        while timed[k] is None:  # a task's first job comes first: it holds k or one before
+            task, result = next(done)
+            for member, member_result in zip(task, result, strict=True):
+                timed[member] = member_result
+                if keys[member] is not None:
+                    decided[keys[member]] = (jobs[member][2][6], member_result)
         if progress:
             progress(len(job[2][5]))
         name = specs[job[0]].scenario

@@ -88,11 +88,12 @@ class HeldPlacement(Scenario):
         return gripper_holding_at(target, self.teacher.choose_yaw(rng), state.grasp)
 
     def _cup_on(self, cup: np.ndarray, xy: np.ndarray, surface_z: float) -> bool:
-        """The cup at ``cup`` ``(7,)`` stands upright on a surface at ``surface_z`` near ``xy``."""
+        """The cup at ``cup`` ``(7,)`` stands upright on a surface at ``surface_z`` near ``xy``
+        (``(N,)`` for a batch: cups ``(N, 7)``, ``xy`` ``(N, 2)``, ``surface_z`` ``(N,)``)."""
         return (
-            horizontal_distance(cup, np.asarray(xy)) <= self.horizontal_tolerance
-            and abs(CUP.bottom_z(cup) - surface_z) <= self.vertical_tolerance
-            and tilt_deg(cup) <= self.max_tilt
+            (horizontal_distance(cup, np.asarray(xy)) <= self.horizontal_tolerance)
+            & (abs(CUP.bottom_z(cup) - surface_z) <= self.vertical_tolerance)
+            & (tilt_deg(cup) <= self.max_tilt)
         )
 
 
@@ -111,6 +112,8 @@ def _place_one(
 @dataclass(frozen=True, kw_only=True, eq=False)
 class PlaceOnCoaster(HeldPlacement):
     """Place the grasped cup on the coaster (paper section V-A)."""
+
+    batch_judge: ClassVar[bool] = True
 
     name: str = "place_on_coaster"
     description: str = "place the grasped cup on the coaster"
@@ -148,7 +151,7 @@ class PlaceOnCoaster(HeldPlacement):
 
     def judge(self, truth: WorldState, final: dict[str, np.ndarray]) -> bool:
         coaster = truth.poses["coaster"]
-        return self._cup_on(final["cup"], coaster[:2], COASTER.top_z(coaster))
+        return self._cup_on(final["cup"], coaster[..., :2], COASTER.top_z(coaster))
 
 
 HEAVY_NOISE = MarkerNoise().scaled(3.0)
@@ -157,6 +160,8 @@ HEAVY_NOISE = MarkerNoise().scaled(3.0)
 @dataclass(frozen=True, kw_only=True, eq=False)
 class PlaceInRobotFrame(HeldPlacement):
     """Hand the cup over at a point fixed in the robot frame, among moving objects."""
+
+    batch_judge: ClassVar[bool] = True
 
     name: str = "place_in_robot_frame"
     description: str = (
@@ -215,13 +220,15 @@ class PlaceInRobotFrame(HeldPlacement):
 
     def judge(self, truth: WorldState, final: dict[str, np.ndarray]) -> bool:
         cup = final["cup"]
-        distance = np.linalg.norm(cup[:3] - np.asarray(self.dropoff))
-        return bool(distance <= self.tolerance and tilt_deg(cup) <= self.max_tilt)
+        distance = np.linalg.norm(cup[..., :3] - np.asarray(self.dropoff), axis=-1)
+        return (distance <= self.tolerance) & (tilt_deg(cup) <= self.max_tilt)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class AlignWithBox(HeldPlacement):
     """Put the cup on the table 15 cm along the box's own x axis."""
+
+    batch_judge: ClassVar[bool] = True
 
     name: str = "align_with_box"
     description: str = "place the grasped cup on the table 15 cm along the box's own x axis"
@@ -247,7 +254,7 @@ class AlignWithBox(HeldPlacement):
 
     def spot(self, box: np.ndarray) -> np.ndarray:
         """Where the cup belongs, ``(2,)``, for the box at ``box`` ``(7,)``."""
-        return point_in(box, [self.offset, 0.0, 0.0])[:2]
+        return point_in(box, [self.offset, 0.0, 0.0])[..., :2]
 
     def _box(self, rng, region, table_z):
         def feasible(box):

@@ -27,6 +27,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -93,6 +94,8 @@ def scatter(
 class ReachRedCup(Scenario):
     """Reach for the red cup; the green and blue cups stay put in the demonstrations."""
 
+    batch_judge: ClassVar[bool] = True
+
     name: str = "reach_red_cup"
     description: str = "reach for the red cup (green and blue cups fixed in the demonstrations)"
     oracle: tuple[str, dict[str, str]] = field(
@@ -156,9 +159,8 @@ class ReachRedCup(Scenario):
 
     def judge(self, truth: WorldState, final: dict[str, np.ndarray]) -> bool:
         gripper, cup = final[GRIPPER], truth.poses[self.target]
-        return (
-            horizontal_distance(gripper, cup) <= self.horizontal_tolerance
-            and abs(gripper[2] - cup[2] - self.approach_height) <= self.vertical_tolerance
+        return (horizontal_distance(gripper, cup) <= self.horizontal_tolerance) & (
+            abs(gripper[..., 2] - cup[..., 2] - self.approach_height) <= self.vertical_tolerance
         )
 
 

@@ -22,6 +22,7 @@ and a pool and test cases drawn from one generator are independent streams.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -157,6 +158,10 @@ class Scenario(ABC):
     """The object held by the gripper throughout, if any."""
     lifted: ClassVar[bool] = False
     """True for place actions (the path is lifted over a via-point), False for reaches."""
+    batch_judge: ClassVar[bool] = False
+    """True if :meth:`judge` also takes many states at once (:func:`stacked_states`, final
+    poses ``(N, 7)``) and returns ``(N,)`` bools: then :meth:`success_many` judges a
+    batch in one call."""
 
     # ------------------------------------------------------------------ to define
 
@@ -300,17 +305,61 @@ class Scenario(ABC):
         InputError
             If the goal has no pose for the gripper.
         """
-        if GRIPPER not in goal:
-            raise InputError("<goal>", GRIPPER, "the goal has no pose for the end effector")
-        gripper = np.asarray(goal[GRIPPER], dtype=float).reshape(7)
-        if not np.isfinite(gripper).all() or np.linalg.norm(gripper[3:]) < 1e-9:
-            return False
-        gripper = np.concatenate([gripper[:3], gripper[3:] / np.linalg.norm(gripper[3:])])
-        truth = case.truth
-        final = {GRIPPER: gripper}
-        if truth.held is not None:
-            final[truth.held] = carried(gripper, truth.grasp)
-        return bool(self.judge(truth, final))
+        return bool(self.success_many([case], [goal])[0])
+
+    def success_many(
+        self, cases: Sequence[TestCase], goals: Sequence[dict[str, np.ndarray]]
+    ) -> np.ndarray:
+        """:meth:`success` of every case and its goal: ``(N,)`` bools.
+
+        With :attr:`batch_judge` the cases whose true states hold the same entities
+        are judged in one call of :meth:`judge` (poses ``(N, 7)``, ``table_z``
+        ``(N,)``); else case by case.  The held objects' final poses are composed in
+        one batch either way.
+        """
+        for goal in goals:
+            if GRIPPER not in goal:
+                raise InputError("<goal>", GRIPPER, "the goal has no pose for the end effector")
+        out = np.zeros(len(cases), dtype=bool)
+        if not len(cases):
+            return out
+        gripper = np.array([np.asarray(g[GRIPPER], dtype=float).reshape(7) for g in goals])
+        norm = np.linalg.norm(gripper[:, 3:], axis=1)
+        ok = np.isfinite(gripper).all(axis=1) & (norm >= 1e-9)
+        groups: dict = {}
+        for i in np.flatnonzero(ok).tolist():
+            truth = cases[i].truth
+            key = (tuple(sorted(truth.poses)), truth.held) if self.batch_judge else i
+            groups.setdefault(key, []).append(i)
+        for members in groups.values():
+            unit = gripper[members]
+            unit = np.concatenate([unit[:, :3], unit[:, 3:] / norm[members, None]], axis=1)
+            truths = [cases[i].truth for i in members]
+            held = truths[0].held
+            if self.batch_judge:
+                truth = stacked_states(truths)
+                final = {GRIPPER: unit}
+                if held is not None:
+                    final[held] = carried(unit, truth.grasp)
+                out[members] = self.judge(truth, final)
+            else:
+                final = {GRIPPER: unit[0]}
+                if held is not None:
+                    final[held] = carried(unit[0], truths[0].grasp)
+                out[members] = bool(self.judge(truths[0], final))
+        return out
+
+
+def stacked_states(states: Sequence[WorldState]) -> WorldState:
+    """Many true states holding the same entities as one: every pose ``(N, 7)``,
+    ``table_z`` and ``grasp`` stacked (for a :attr:`Scenario.batch_judge` judge)."""
+    first = states[0]
+    return WorldState(
+        {name: np.stack([s.poses[name] for s in states]) for name in first.poses},
+        np.array([s.table_z for s in states]),
+        first.held,
+        None if first.grasp is None else np.stack([s.grasp for s in states]),
+    )
 
 
 def gripper_holding_at(target: np.ndarray, yaw: float, grasp: np.ndarray) -> np.ndarray:

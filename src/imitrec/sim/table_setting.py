@@ -38,6 +38,7 @@ side along its own x axis, ``category=fork``).  "Left" is the plate's +y side.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -66,6 +67,8 @@ LEFT, RIGHT = 1.0, -1.0
 @dataclass(frozen=True, kw_only=True, eq=False)
 class SetTable(HeldPlacement):
     """Put the cup beside the plate, opposite the fork (the fork on the left at test)."""
+
+    batch_judge: ClassVar[bool] = True
 
     name: str = "set_table"
     description: str = "place the grasped cup beside the plate, on the side opposite the fork"
@@ -152,22 +155,24 @@ class SetTable(HeldPlacement):
 
     def beside_plate(self, cup: np.ndarray, plate: np.ndarray, fork: np.ndarray | None) -> bool:
         """The cup ``(7,)`` in the band beside the plate: opposite the fork, or either side
-        without one (``fork`` None); ``|x| < along_tolerance`` in the plate frame."""
-        x, y = relative_pose(cup, plate)[:2]
+        without one (``fork`` None); ``|x| < along_tolerance`` in the plate frame.  Also
+        for a batch (poses ``(N, 7)``, every one with a fork or none): ``(N,)``."""
+        relative = relative_pose(cup, plate)
+        x, y = relative[..., 0], relative[..., 1]
         low, high = self.side_band
         if fork is not None:
-            fork_side = np.sign(relative_pose(fork, plate)[1])
-            beside = low <= -fork_side * y <= high
+            y = -np.sign(relative_pose(fork, plate)[..., 1]) * y
         else:
-            beside = low <= abs(y) <= high
-        return bool(beside and abs(x) < self.along_tolerance)
+            y = abs(y)
+        beside = (low <= y) & (y <= high) & (abs(x) < self.along_tolerance)
+        return bool(beside) if np.ndim(beside) == 0 else beside
 
     def judge(self, truth: WorldState, final: dict[str, np.ndarray]) -> bool:
         cup = final["cup"]
-        return bool(
+        return (
             self.beside_plate(cup, truth.poses["plate"], truth.poses.get("fork"))
-            and abs(CUP.bottom_z(cup) - truth.table_z) <= self.vertical_tolerance
-            and tilt_deg(cup) <= self.max_tilt
+            & (abs(CUP.bottom_z(cup) - truth.table_z) <= self.vertical_tolerance)
+            & (tilt_deg(cup) <= self.max_tilt)
         )
 
 

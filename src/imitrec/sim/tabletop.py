@@ -57,8 +57,14 @@ T = TypeVar("T")
 
 
 def point_in(pose: np.ndarray, local) -> np.ndarray:
-    """The point ``(3,)`` with coordinates ``local`` ``(3,)`` in the frame of ``pose`` ``(7,)``."""
-    return pose[:3] + Rotation.from_quat(pose[3:]).apply(np.asarray(local, dtype=float))
+    """The point ``(3,)`` with coordinates ``local`` ``(3,)`` in the frame of ``pose`` ``(7,)``
+    (points ``(N, 3)`` for poses ``(N, 7)``)."""
+    return pose[..., :3] + Rotation.from_quat(pose[..., 3:]).apply(np.asarray(local, dtype=float))
+
+
+def _number(value):
+    """A float for one pose's value, the array ``(N,)`` for a batch's."""
+    return float(value) if np.ndim(value) == 0 else value
 
 
 @dataclass(frozen=True)
@@ -87,12 +93,13 @@ class Shape:
         return (rotation.apply(local) + pose[:3])[:, :2]
 
     def bottom_z(self, pose: np.ndarray) -> float:
-        """Height of the centre of the object's bottom face at ``pose`` ``(7,)``."""
-        return float(point_in(pose, [0.0, 0.0, -self.height / 2])[2])
+        """Height of the centre of the object's bottom face at ``pose`` ``(7,)`` (or
+        ``(N,)`` at poses ``(N, 7)``)."""
+        return _number(point_in(pose, [0.0, 0.0, -self.height / 2])[..., 2])
 
     def top_z(self, pose: np.ndarray) -> float:
-        """Height of the centre of the object's top face at ``pose`` ``(7,)``."""
-        return float(point_in(pose, [0.0, 0.0, self.height / 2])[2])
+        """Height of the centre of the object's top face at ``pose`` ``(7,)`` (or ``(N,)``)."""
+        return _number(point_in(pose, [0.0, 0.0, self.height / 2])[..., 2])
 
 
 COASTER = Shape(height=0.005, radius=0.05)
@@ -210,11 +217,13 @@ def sample_table_height(rng: np.random.Generator, height: float, jitter: float) 
 
 
 def horizontal_distance(a: np.ndarray, b: np.ndarray) -> float:
-    """Distance in the table plane between the positions of poses ``a`` and ``b`` ``(7,)``."""
-    return float(np.hypot(a[0] - b[0], a[1] - b[1]))
+    """Distance in the table plane between the positions of poses ``a`` and ``b`` ``(7,)``
+    (or ``(N,)`` between batches ``(N, 7)``)."""
+    return _number(np.hypot(a[..., 0] - b[..., 0], a[..., 1] - b[..., 1]))
 
 
 def tilt_deg(pose: np.ndarray) -> float:
-    """Angle in degrees between the pose's own z axis and the torso's z axis."""
-    up = Rotation.from_quat(pose[3:]).apply([0.0, 0.0, 1.0])
-    return float(np.rad2deg(np.arccos(np.clip(up[2], -1.0, 1.0))))
+    """Angle in degrees between the pose's own z axis and the torso's z axis (``(N,)`` for
+    poses ``(N, 7)``)."""
+    up = Rotation.from_quat(pose[..., 3:]).apply([0.0, 0.0, 1.0])
+    return _number(np.rad2deg(np.arccos(np.clip(up[..., 2], -1.0, 1.0))))

@@ -71,6 +71,8 @@ BIN = Shape(height=0.02, length=0.18, width=0.12)  # a shallow bin: its floor, a
 class MugOnSaucer(HeldPlacement):
     """Put the grasped mug on the saucer; a plate comes and goes."""
 
+    batch_judge: ClassVar[bool] = True
+
     name: str = "mug_on_saucer"
     description: str = (
         "place the grasped mug on the saucer; a plate lies in a third of the "
@@ -128,7 +130,7 @@ class MugOnSaucer(HeldPlacement):
 
     def judge(self, truth: WorldState, final: dict[str, np.ndarray]) -> bool:
         saucer = truth.poses["saucer"]
-        return self._cup_on(final["mug"], saucer[:2], SAUCER.top_z(saucer))
+        return self._cup_on(final["mug"], saucer[..., :2], SAUCER.top_z(saucer))
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -160,9 +162,8 @@ class NewRedCup(ReachRedCup):
     def judge(self, truth: WorldState, final: dict[str, np.ndarray]) -> bool:
         target = self.target_in(truth)
         gripper, cup = final[GRIPPER], truth.poses[target]
-        return (
-            horizontal_distance(gripper, cup) <= self.horizontal_tolerance
-            and abs(gripper[2] - cup[2] - self.approach_height) <= self.vertical_tolerance
+        return (horizontal_distance(gripper, cup) <= self.horizontal_tolerance) & (
+            abs(gripper[..., 2] - cup[..., 2] - self.approach_height) <= self.vertical_tolerance
         )
 
 
