@@ -23,6 +23,13 @@ from contextlib import contextmanager
 #: ``PR_SET_PDEATHSIG`` of ``<linux/prctl.h>``: the signal a process gets when its parent dies.
 PR_SET_PDEATHSIG = 1
 
+# loky replaces a worker whose memory grew by more than 300 MB since it started (matplotlib's
+# figures and MuJoCo's offscreen rendering of the report's pictures do) and says so; the
+# jobs it was given run on the new worker, so nothing is lost and nothing is to be done
+warnings.filterwarnings(
+    "ignore", message="A worker stopped while some jobs were given", category=UserWarning
+)
+
 
 def parallel(n_jobs: int):
     """A ``joblib.Parallel`` over ``n_jobs`` workers yielding results in order, as they come.
