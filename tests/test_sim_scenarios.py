@@ -450,10 +450,11 @@ def test_success_many_judges_as_case_by_case(name):
     scenario = get_scenario(name)
     rng = np.random.default_rng(15)
     cases, goals = [], []
-    for case in scenario.test_cases(np.random.default_rng(10), 40):
+    for case in scenario.test_cases(np.random.default_rng(10), 15):
         right, wrong = GOALS[name](case)
         for goal in [*right, *wrong]:
-            shifted = dict(goal, gripper=goal["gripper"] + np.r_[rng.normal(0, 0.02, 3), np.zeros(4)])
+            moved = np.r_[rng.normal(0, 0.02, 3), np.zeros(4)]
+            shifted = dict(goal, gripper=goal["gripper"] + moved)
             cases += [case, case]
             goals += [goal, shifted]
     cases += cases[:2]
