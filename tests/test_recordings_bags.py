@@ -305,11 +305,16 @@ def test_split_ranges(tmp_path, capsys):
 # --------------------------------------------------------------------------- bad input
 
 
-def _bad(tmp_path, scenario, what):
-    """A good bag (with a gap warned about) and a bad one; returns (bags, bad bag, map)."""
-    good = record(
-        tmp_path, "good", "ros1", bf.Scenario(gripper=scenario.gripper, marker_gaps=[(2.0, 2.6)])
-    )
+@pytest.fixture(scope="module")
+def gapped(tmp_path_factory, scenario) -> Path:
+    """A good bag with a gap warned about (recorded once: the bad cases only read it)."""
+    gripper = scenario.gripper
+    directory = tmp_path_factory.mktemp("gapped")
+    return record(directory, "good", "ros1", bf.Scenario(gripper=gripper, marker_gaps=[(2.0, 2.6)]))
+
+
+def _bad(tmp_path, scenario, what, good):
+    """The good bag ``good`` and a bad one; returns (bags, bad bag, map)."""
     data = copy.deepcopy(bf.MAP)
     if what == "no topic":
         bad = record(
@@ -379,8 +384,8 @@ def _bad(tmp_path, scenario, what):
         ("not a bag", "not a ROS 2 bag"),
     ],
 )
-def test_bad_recordings_exit_2_with_one_line(tmp_path, capsys, scenario, what, message):
-    bags, bad, map_file = _bad(tmp_path, scenario, what)
+def test_bad_recordings_exit_2_with_one_line(tmp_path, capsys, scenario, gapped, what, message):
+    bags, bad, map_file = _bad(tmp_path, scenario, what, gapped)
     out = tmp_path / "out" / "demos.json"
     out.parent.mkdir()
     code, stdout, err = run(capsys, "import-bag", *bags, "-m", map_file, "-o", out)

@@ -332,15 +332,16 @@ def test_demonstrations_vary_less_than_tests(name, entity, pools, cases):
     assert (np.ptp(demo[:, :2], axis=0) < np.ptp(tests[:, :2], axis=0)).all()
 
 
-def test_demonstration_ranges_and_table_height():
-    coaster, tests = _true_starts(get_scenario("place_on_coaster"), "coaster")
+@pytest.mark.parametrize(("pools", "cases"), fast_first([(4, 100), (10, 300)]))
+def test_demonstration_ranges_and_table_height(pools, cases):
+    coaster, tests = _true_starts(get_scenario("place_on_coaster"), "coaster", pools, cases)
     assert coaster[:, 0].min() >= 0.55 and coaster[:, 0].max() <= 0.75
     assert np.abs(coaster[:, 1]).max() <= 0.20
     assert coaster[:, 2] == pytest.approx(-0.25 + 0.0025)
     table = np.array(
         [
             c.truth.table_z
-            for c in get_scenario("reach_red_cup").test_cases(np.random.default_rng(3), 300)
+            for c in get_scenario("reach_red_cup").test_cases(np.random.default_rng(3), cases)
         ]
     )
     assert table.min() >= -0.30 and table.max() <= -0.20 and table.std() > 0.02
