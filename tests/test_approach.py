@@ -100,3 +100,31 @@ def test_the_decision_keeps_its_goal_and_times():
     assert shaped.goal is decision.goal and shaped.times is decision.times
     assert not np.allclose(shaped.trajectory["gripper"], track)
     np.testing.assert_array_equal(shaped.trajectory["gripper"][-1], goal)
+
+
+def test_the_transit_is_the_methods_warp_to_the_pre_grasp_to_the_bit():
+    """reshaped converts the quaternions once, yet its transit is exactly
+    :func:`imitrec.method.reproduction.warp` from the start to the pre-grasp (the goal's
+    orientation), raised to its floor: the same bits as the warp of the poses."""
+    from imitrec.method.reproduction import warp
+    from imitrec.task.approach import _rotation
+
+    rng = np.random.default_rng(5)
+    approach = Approach("gripper", np.array([0.01, -0.02, 0.07]), 0.3)
+    times = np.sort(rng.uniform(0.0, 4.0, 37))
+    track = np.array([pose_from_xyz_yaw(rng.uniform(-0.3, 0.3, 3), rng.uniform(-3, 3))
+                      for _ in times])  # fmt: skip
+    track[:, 3:] = rng.normal(size=(len(times), 4))
+    track[:, 3:] /= np.linalg.norm(track[:, 3:], axis=1, keepdims=True)
+    goal = track[-1].copy()
+    out = approach.reshaped(track, times, goal)
+    a = int(np.searchsorted(times, times[-1] - 0.3 * (times[-1] - times[0])))
+    pre = goal.copy()
+    pre[:3] = goal[:3] + _rotation(goal[3:]) @ approach.offset
+    transit = warp(track[: a + 1], times[: a + 1], track[0], pre)
+    np.testing.assert_array_equal(out[1:a, 3:], transit[1:a, 3:])
+    np.testing.assert_array_equal(out[1:a, :2], transit[1:a, :2])
+    assert np.all(out[1:a, 2] >= transit[1:a, 2])
+    raised = out[1:a, 2] > transit[1:a, 2]
+    assert not raised.all()
+    np.testing.assert_array_equal(out[1:a, 2][~raised], transit[1:a, 2][~raised])

@@ -123,3 +123,32 @@ def test_the_fork_is_grasped_in_every_case_with_its_height_fused():
         misses[fused] = missed
     assert misses[True] == 0
     assert misses[False] > 0
+
+
+def test_fused_heights_are_the_weighted_level_plus_each_offset_to_the_bit():
+    """fuse (arrays of the members seen at once) sets each member to the level of the
+    module docstring, weighted by 1 / (sigma^2 + s^2), plus its offset."""
+    rest = RestingHeights(
+        ("plate", "fork", "cup"),
+        np.array([0.01, -0.004, 0.04]),
+        np.array([0.0005, 0.001, 0.0008]),
+        np.array([0.003, 0.002, 0.004]),
+    )
+    heights = {"plate": -0.24, "fork": -0.255, "cup": -0.21}
+    poses = {
+        name: np.array([0.5, 0.1 * i, z, 0.0, 0.0, 0.0, 1.0])
+        for i, (name, z) in enumerate(heights.items())
+    }
+    poses["gripper"] = np.array([0.4, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0])
+    scene = Scene("torso", poses)
+    after = rest.fuse(scene)
+    variance = rest.noise**2 + rest.spread**2
+    levels = np.array([poses[n][2] for n in rest.names]) - rest.offsets
+    weights = 1.0 / variance
+    level = float((weights * levels).sum() / weights.sum())
+    for i, name in enumerate(rest.names):
+        assert after.poses[name][2] == level + rest.offsets[i]
+        np.testing.assert_array_equal(after.poses[name][[0, 1, 3, 4, 5, 6]],
+                                      poses[name][[0, 1, 3, 4, 5, 6]])  # fmt: skip
+    assert after.poses["gripper"] is poses["gripper"]
+    assert scene.poses["plate"][2] == -0.24  # the scene given is left as it was

@@ -40,7 +40,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..method.decision import Decision, LazyTrajectory
-from ..method.reproduction import warp
+from ..method.reproduction import warp_matrix
+from ..poses import matrix_from_quat, pose_from_matrix
 from ..scene import DemonstrationSet
 
 STRAIGHT = 20.0
@@ -151,9 +152,21 @@ class Approach:
         duration = times[-1] - times[0]
         a = int(np.searchsorted(times, times[-1] - self.share * duration))
         a = min(max(a, 1), len(track) - 2)
+        # one conversion of the transit's and the goal's quaternions: the transit's
+        # matrices (its first one is where the warp begins), the goal's rotation (the
+        # pre-grasp's, the frame its offset is in); :func:`~imitrec.method.reproduction.warp`
+        # on them, without converting its begin and end poses again
+        rotations = matrix_from_quat(np.concatenate([track[: a + 1, 3:], goal[None, 3:]]))
         pre = goal.copy()
-        pre[:3] = goal[:3] + _rotation(goal[3:]) @ self.offset
-        transit = warp(track[: a + 1], times[: a + 1], track[0], pre)
+        pre[:3] = goal[:3] + rotations[-1] @ self.offset
+        matrices = np.zeros((a + 2, 4, 4))
+        matrices[:, :3, :3] = rotations
+        matrices[: a + 1, :3, 3] = track[: a + 1, :3]
+        matrices[-1, :3, 3] = pre[:3]
+        matrices[:, 3, 3] = 1.0
+        transit = pose_from_matrix(
+            warp_matrix(matrices[: a + 1], times[: a + 1], matrices[0], matrices[-1])
+        )
         s = (times[: a + 1] - times[0]) / max(times[a] - times[0], 1e-12)
         climb = np.clip(s / CLIMB, 0.0, 1.0)
         climb = climb**3 * (10 - 15 * climb + 6 * climb**2)

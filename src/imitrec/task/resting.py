@@ -122,16 +122,13 @@ class RestingHeights:
     def fuse(self, scene: Scene) -> Scene:
         """``scene`` with the heights of the members it shows fused (see the module
         docstring); the same scene if fewer than two of them agree."""
-        seen = [
-            i
-            for i, name in enumerate(self.names)
-            if name in scene.poses and np.isfinite(scene.poses[name][2])
-        ]
+        poses = scene.poses
+        heights = np.array([poses[name][2] if name in poses else np.nan for name in self.names])
+        seen = np.flatnonzero(np.isfinite(heights))
         if len(seen) < 2:
             return scene
-        seen_arr = np.array(seen)
-        levels = np.array([scene.poses[self.names[i]][2] for i in seen]) - self.offsets[seen_arr]
-        variance = self.noise[seen_arr] ** 2 + self.spread[seen_arr] ** 2
+        levels = heights[seen] - self.offsets[seen]
+        variance = self.noise[seen] ** 2 + self.spread[seen] ** 2
         keep = np.ones(len(seen), dtype=bool)
         while keep.sum() >= 2:
             weights = np.where(keep, 1.0 / np.fmax(variance, 1e-300), 0.0)
@@ -139,12 +136,11 @@ class RestingHeights:
             distance = np.where(keep, np.abs(levels - level) / np.sqrt(variance), -np.inf)
             worst = int(np.argmax(distance))
             if distance[worst] <= OUTLIER:
-                poses = dict(scene.poses)
-                for j in np.flatnonzero(keep).tolist():
-                    name = self.names[seen[j]]
-                    pose = np.array(poses[name], dtype=float)
-                    pose[2] = level + self.offsets[seen[j]]
-                    poses[name] = pose
-                return replace(scene, poses=poses)
+                fused = dict(poses)
+                for j in seen[keep].tolist():
+                    pose = np.array(fused[self.names[j]], dtype=float)
+                    pose[2] = level + self.offsets[j]
+                    fused[self.names[j]] = pose
+                return replace(scene, poses=fused)
             keep[worst] = False
         return scene
