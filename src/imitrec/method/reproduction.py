@@ -268,29 +268,36 @@ def warp(track: np.ndarray, times: np.ndarray, begin: np.ndarray, end: np.ndarra
 
 
 def smooth_track_matrix(track: np.ndarray, times: np.ndarray, sigma: float) -> np.ndarray:
-    """:func:`smooth_track` on matrices ``(T, 4, 4)``."""
+    """:func:`smooth_track` on matrices ``(..., T, 4, 4)`` (leading axes: several tracks of
+    the same times at once, each filtered on its own)."""
     from scipy.ndimage import gaussian_filter1d
     from scipy.spatial.transform import Rotation
 
     track = np.asarray(track, dtype=float)
     times = np.asarray(times, dtype=float)
-    if sigma <= 0 or len(track) < 3:
+    if sigma <= 0 or track.shape[-3] < 3:
         return track.copy()
     step = float(np.median(np.diff(times)))
     samples = sigma / step if step > 0 else 0.0
     if not samples > 0:
         return track.copy()
     out = np.empty_like(track)
-    out[:, :3, 3] = gaussian_filter1d(track[:, :3, 3], samples, axis=0, mode="nearest")
-    quats = Rotation.from_matrix(track[:, :3, :3]).as_quat()
-    flips = np.cumsum(np.einsum("ij,ij->i", quats[1:], quats[:-1]) < 0) % 2 == 1
-    quats[1:] *= np.where(flips, -1.0, 1.0)[:, None]  # sign-continuous: q and -q are one
-    filtered = gaussian_filter1d(quats, samples, axis=0, mode="nearest")
-    out[:, :3, :3] = Rotation.from_quat(filtered).as_matrix()  # normalised by Rotation
-    out[:, 3] = (0.0, 0.0, 0.0, 1.0)
+    out[..., :3, 3] = gaussian_filter1d(track[..., :3, 3], samples, axis=-2, mode="nearest")
+    rotations = track[..., :3, :3]
+    quats = Rotation.from_matrix(rotations.reshape(-1, 3, 3)).as_quat()
+    quats = quats.reshape(rotations.shape[:-2] + (4,))
+    turns = np.einsum("...ij,...ij->...i", quats[..., 1:, :], quats[..., :-1, :]) < 0
+    flips = np.cumsum(turns, axis=-1) % 2 == 1
+    quats[..., 1:, :] *= np.where(flips, -1.0, 1.0)[..., None]  # sign-continuous: q and -q are one
+    filtered = gaussian_filter1d(quats, samples, axis=-2, mode="nearest")
+    # normalised by Rotation
+    matrices = Rotation.from_quat(filtered.reshape(-1, 4)).as_matrix()
+    out[..., :3, :3] = matrices.reshape(rotations.shape)
+    out[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
     # the filter moved the ends: fade the corrections in and out (Eq. of :func:`warp`)
-    out = warp_matrix(out, times, track[0], track[-1])
-    out[0], out[-1] = track[0], track[-1]  # exactly, not to rounding
+    first, last = track[..., 0, :, :], track[..., -1, :, :]
+    out = warp_matrix(out, times, first, last)
+    out[..., 0, :, :], out[..., -1, :, :] = first, last  # exactly, not to rounding
     return out
 
 
@@ -410,7 +417,7 @@ def map_trajectories_matrix(
         )
     tracks = warp_matrix(fused, times, current_gripper, gripper_goal)
     if smoothing > 0:
-        tracks = np.stack([smooth_track_matrix(track, times, smoothing) for track in tracks])
+        tracks = smooth_track_matrix(tracks, times, smoothing)
     return times - times[0], tracks
 
 
