@@ -950,8 +950,10 @@ class WhatToImitate(Estimator):
                 gripper_goal = mean
                 if grasp is not None:
                     held_goal = gripper_goal @ grasp
-        gripper_poses = pose_from_matrix(gripper_goal)
-        held_poses = None if held_goal is None else pose_from_matrix(held_goal)
+        if held_goal is None:
+            gripper_poses, held_poses = pose_from_matrix(gripper_goal), None
+        else:  # both goals in one conversion
+            gripper_poses, held_poses = pose_from_matrix(np.stack([gripper_goal, held_goal]))
         trajectories = GroupTrajectories(
             self,
             gripper_name,
