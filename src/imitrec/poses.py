@@ -280,9 +280,17 @@ def continuous_quaternions(track: np.ndarray) -> np.ndarray:
     quaternions wants neighbours on the same side.  Each quaternion's sign is chosen
     so that its dot product with the previous one is not negative; the first keeps
     its own.  Missing (NaN) samples are left as they are and do not break the chain
-    of signs across them.
+    of signs across them.  ``track`` may have leading axes (``(..., T, 7)``: several
+    tracks, each on its own).
     """
     track = np.array(track, dtype=float, copy=True)
+    if track.ndim > 2:
+        if np.isnan(track).any():
+            return np.stack([continuous_quaternions(t) for t in track])
+        quats = track[..., 3:]  # every sample seen: every track at once
+        flips = (quats[..., 1:, :] * quats[..., :-1, :]).sum(axis=-1) < 0
+        track[..., 1:, 3:] *= np.where(np.cumsum(flips, axis=-1) % 2 == 1, -1.0, 1.0)[..., None]
+        return track
     seen = np.flatnonzero(~np.isnan(track).any(axis=1))
     if len(seen) < 2:
         return track

@@ -98,18 +98,22 @@ class LazyTrajectory(Mapping):
 
     The evaluation judges the goal only; the trajectory is built when someone reads
     it.  ``build`` is called at most once.  Every track's quaternions are made
-    sign-continuous (:func:`~imitrec.poses.continuous_quaternions`).  Pickles as a
-    plain dict.
+    sign-continuous (:func:`~imitrec.poses.continuous_quaternions`; ``continuous``:
+    ``build`` gives them so already).  Pickles as a plain dict.
     """
 
-    def __init__(self, build: Callable[[], dict[str, np.ndarray]]):
+    def __init__(self, build: Callable[[], dict[str, np.ndarray]], continuous: bool = False):
         self._build: Callable[[], dict[str, np.ndarray]] | None = build
         self._items: dict[str, np.ndarray] | None = None
+        self._continuous = continuous
 
     def _dict(self) -> dict[str, np.ndarray]:
         if self._items is None:
             # q and -q are one rotation: hand out sign-continuous tracks
-            self._items = {k: continuous_quaternions(v) for k, v in self._build().items()}
+            built = self._build()
+            if not self._continuous:
+                built = {k: continuous_quaternions(v) for k, v in built.items()}
+            self._items = built
             self._build = None
         return self._items
 

@@ -19,6 +19,7 @@ import numpy as np
 from ..errors import InputError, place
 from ..estimator import Estimator
 from ..poses import (
+    continuous_quaternions,
     invert_matrix,
     matrix_from_pose,
     pose_from_matrix,
@@ -983,7 +984,9 @@ class WhatToImitate(Estimator):
                     demonstration=self.demo_names_[k],
                     goal=goal,
                     times=self._track_times(gripper_name, k),
-                    trajectory=LazyTrajectory(partial(trajectories.get, s, held_object)),
+                    trajectory=LazyTrajectory(
+                        partial(trajectories.get, s, held_object), continuous=True
+                    ),
                     candidates=LazyCandidates(partial(self._row_scores, batch, row)),
                     goal_sources=[self.demo_names_[j] for j in sources[s]],
                     goal_penalty=None if penalties[s] is None else float(penalties[s]),
@@ -1084,7 +1087,7 @@ class GroupTrajectories:
     ``grasps[s]`` ``(4, 4)`` (None: no held object in the goals).  The scenes replaying
     the same demonstration are mapped at once
     (:func:`~imitrec.method.reproduction.map_trajectories_matrix`) and converted to
-    poses in one call.
+    sign-continuous poses (:func:`~imitrec.poses.continuous_quaternions`) in one call.
     """
 
     def __init__(self, model, gripper, nearest, mappings, weights, current, goal, grasps):
@@ -1098,10 +1101,10 @@ class GroupTrajectories:
         ``held_object``)."""
         if self._tracks is None:
             self._tracks = self._build()
-        gripper, held = self._tracks[s]
-        return (
-            {self.gripper: gripper} if held is None else {self.gripper: gripper, held_object: held}
-        )
+        gripper, held = self._tracks[s]  # copies: no decision shares its arrays with another
+        if held is None:
+            return {self.gripper: gripper.copy()}
+        return {self.gripper: gripper.copy(), held_object: held.copy()}
 
     def _build(self) -> list:
         model = self.model
@@ -1119,12 +1122,12 @@ class GroupTrajectories:
                 float(model.trajectory_smoothing or 0.0),
             )
             if self.grasps is None:
-                poses = pose_from_matrix(tracks)
+                poses = continuous_quaternions(pose_from_matrix(tracks))
                 for g, s in enumerate(members.tolist()):
                     out[s] = (poses[g], None)
             else:  # the held object's track too, in the same conversion
                 held = tracks @ self.grasps[members][:, None]
-                poses = pose_from_matrix(np.stack([tracks, held]))
+                poses = continuous_quaternions(pose_from_matrix(np.stack([tracks, held])))
                 for g, s in enumerate(members.tolist()):
                     out[s] = (poses[0, g], poses[1, g])
         return out
