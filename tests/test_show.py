@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from marks import fast_first
 
 from imitrec.cli import main
 from imitrec.commands.show import mapped_goals
@@ -27,7 +28,7 @@ def test_show_the_shipped_example(tmp_path, capsys):
     assert capsys.readouterr().out.strip() == f"wrote {out}"
 
 
-@pytest.mark.parametrize("method", ["nearest", "all-features"])
+@pytest.mark.parametrize("method", fast_first(["nearest", "all-features"]))
 def test_show_a_baseline(tmp_path, method):
     out = tmp_path / f"{method}.png"
     assert main(["show", DEMOS, SCENE, "-o", str(out), "--method", method, "--alpha", "1"]) == 0
