@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from imitrec.poses import pose_from_xyz_yaw
+from imitrec.poses import continuous_quaternions, pose_from_xyz_yaw
 from imitrec.scene import Demonstration, DemonstrationSet, Entity
 from imitrec.task.approach import CLIMB, Approach, approach_start
 
@@ -128,3 +128,33 @@ def test_the_transit_is_the_methods_warp_to_the_pre_grasp_to_the_bit():
     raised = out[1:a, 2] > transit[1:a, 2]
     assert not raised.all()
     np.testing.assert_array_equal(out[1:a, 2][~raised], transit[1:a, 2][~raised])
+
+
+def test_a_batch_is_shaped_as_each_decision_alone_and_only_when_read():
+    from imitrec.method.decision import Decision, LazyTrajectory
+
+    rng = np.random.default_rng(7)
+    approach = Approach("gripper", np.array([0.0, 0.01, 0.07]), 0.3)
+    reads = []
+
+    def decision(n):
+        times = np.arange(n) * 0.1
+        goal = pose_from_xyz_yaw([0.6, rng.uniform(-0.1, 0.1), -0.18], rng.uniform(-1, 1))
+        track = np.array([pose_from_xyz_yaw(rng.uniform(-0.3, 0.3, 3), rng.uniform(-3, 3))
+                          for _ in times])  # fmt: skip
+        track[-1] = goal
+
+        def build():
+            reads.append(n)
+            return {"gripper": track}
+
+        return Decision("robust", "t", {"gripper": "gripper"}, 1.0, "d0", {"gripper": goal},
+                        times, LazyTrajectory(build), [])  # fmt: skip
+
+    batch = [decision(n) for n in (11, 25, 4, 40)]
+    shaped = approach.shape_many(batch)
+    assert reads == []  # nothing is built before a trajectory is read
+    alone = [approach.reshaped(np.asarray(d.trajectory["gripper"]), d.times, d.goal["gripper"])
+             for d in batch]  # fmt: skip
+    for d, expected in zip(shaped, alone, strict=True):
+        np.testing.assert_array_equal(d.trajectory["gripper"], continuous_quaternions(expected))

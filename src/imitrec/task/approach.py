@@ -35,6 +35,7 @@ Applied to the step's decision (:meth:`Approach.shape`; the goal is not changed)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -131,42 +132,97 @@ class Approach:
         """``decision`` whose gripper trajectory ends with this approach (see the module
         docstring); the goal, the times and everything else as they were.  The new
         trajectory is built when it is read."""
-        if self.gripper not in decision.goal:
-            return decision
-        original = decision.trajectory
-        times = np.asarray(decision.times, dtype=float)
-        goal = np.asarray(decision.goal[self.gripper], dtype=float)
+        return self.shape_many([decision])[0]
 
-        def build() -> dict[str, np.ndarray]:
-            out = dict(original)
-            track = out.get(self.gripper)
-            if track is None or len(track) < 3 or len(track) != len(times):
-                return out
-            out[self.gripper] = self.reshaped(np.asarray(track, dtype=float), times, goal)
-            return out
+    def shape_many(self, decisions: Sequence[Decision]) -> list[Decision]:
+        """:meth:`shape` of every decision.  Their trajectories are built together when
+        the first of them is read (every transit's quaternions converted in one call,
+        and back in one): reading one plan's trajectory of a batch builds the batch's."""
+        out = list(decisions)
+        shaped = [i for i, decision in enumerate(decisions) if self.gripper in decision.goal]
+        built: dict[int, dict[str, np.ndarray]] = {}
+        done: list[bool] = []
 
-        return replace(decision, trajectory=LazyTrajectory(build))
+        def build_all() -> None:
+            jobs = []
+            for i in shaped:
+                decision = decisions[i]
+                built[i] = dict(decision.trajectory)
+                track = built[i].get(self.gripper)
+                times = np.asarray(decision.times, dtype=float)
+                if track is None or len(track) < 3 or len(track) != len(times):
+                    continue
+                goal = np.asarray(decision.goal[self.gripper], dtype=float)
+                jobs.append((i, np.asarray(track, dtype=float), times, goal))
+            for (i, *_), track in zip(jobs, self.reshaped_many([j[1:] for j in jobs]), strict=True):
+                built[i][self.gripper] = track
+            done.append(True)
+
+        def builder(i: int):
+            def build() -> dict[str, np.ndarray]:
+                if not done:
+                    build_all()
+                return built.pop(i)
+
+            return build
+
+        for i in shaped:
+            out[i] = replace(decisions[i], trajectory=LazyTrajectory(builder(i)))
+        return out
 
     def reshaped(self, track: np.ndarray, times: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """The gripper's poses ``(T, 7)``: ``track``'s transit, then the approach to ``goal``."""
-        duration = times[-1] - times[0]
-        a = int(np.searchsorted(times, times[-1] - self.share * duration))
-        a = min(max(a, 1), len(track) - 2)
-        # one conversion of the transit's and the goal's quaternions: the transit's
+        return self.reshaped_many([(track, times, goal)])[0]
+
+    def reshaped_many(
+        self, jobs: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]]
+    ) -> list[np.ndarray]:
+        """:meth:`reshaped` of every ``(track, times, goal)``: each ``track`` ``(T, 7)``
+        with its ``times`` ``(T,)`` and ``goal`` ``(7,)``."""
+        if not jobs:
+            return []
+        cuts = []
+        for track, times, _ in jobs:
+            duration = times[-1] - times[0]
+            a = int(np.searchsorted(times, times[-1] - self.share * duration))
+            cuts.append(min(max(a, 1), len(track) - 2))
+        # one conversion of every transit's and goal's quaternions: the transit's
         # matrices (its first one is where the warp begins), the goal's rotation (the
         # pre-grasp's, the frame its offset is in); :func:`~imitrec.method.reproduction.warp`
-        # on them, without converting its begin and end poses again
-        rotations = matrix_from_quat(np.concatenate([track[: a + 1, 3:], goal[None, 3:]]))
-        pre = goal.copy()
-        pre[:3] = goal[:3] + rotations[-1] @ self.offset
-        matrices = np.zeros((a + 2, 4, 4))
-        matrices[:, :3, :3] = rotations
-        matrices[: a + 1, :3, 3] = track[: a + 1, :3]
-        matrices[-1, :3, 3] = pre[:3]
-        matrices[:, 3, 3] = 1.0
-        transit = pose_from_matrix(
-            warp_matrix(matrices[: a + 1], times[: a + 1], matrices[0], matrices[-1])
+        # on them, without converting its begin and end poses again, then one back
+        rotations = matrix_from_quat(
+            np.concatenate(
+                [
+                    np.concatenate([track[: a + 1, 3:], goal[None, 3:]])
+                    for (track, _, goal), a in zip(jobs, cuts, strict=True)
+                ]
+            )
         )
+        pres, warped, first = [], [], 0
+        for (track, times, goal), a in zip(jobs, cuts, strict=True):
+            pre = goal.copy()
+            pre[:3] = goal[:3] + rotations[first + a + 1] @ self.offset
+            matrices = np.zeros((a + 2, 4, 4))
+            matrices[:, :3, :3] = rotations[first : first + a + 2]
+            matrices[: a + 1, :3, 3] = track[: a + 1, :3]
+            matrices[-1, :3, 3] = pre[:3]
+            matrices[:, 3, 3] = 1.0
+            warped.append(warp_matrix(matrices[: a + 1], times[: a + 1], matrices[0], matrices[-1]))
+            pres.append(pre)
+            first += a + 2
+        # transit j has cuts[j] + 1 samples
+        bounds = np.cumsum(cuts)[:-1] + np.arange(1, len(cuts))
+        transits = np.split(pose_from_matrix(np.concatenate(warped)), bounds)
+        return [
+            self._ends(track, times, goal, a, pre, transit)
+            for (track, times, goal), a, pre, transit in zip(
+                jobs, cuts, pres, transits, strict=True
+            )
+        ]
+
+    @staticmethod
+    def _ends(track, times, goal, a, pre, transit) -> np.ndarray:
+        """The transit ``(a + 1, 7)`` raised to its floor, then the approach to ``goal``."""
         s = (times[: a + 1] - times[0]) / max(times[a] - times[0], 1e-12)
         climb = np.clip(s / CLIMB, 0.0, 1.0)
         climb = climb**3 * (10 - 15 * climb + 6 * climb**2)

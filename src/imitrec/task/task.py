@@ -175,7 +175,7 @@ class Task:
                 decision = self.steps_[k].reproduce(self._perceived(k, current))
             except InputError as error:
                 raise _at_step(error, k + 1, count) from None
-            current = self._take_step(plan, k, current, decision)
+            current = self._take_step(plan, k, current, self._shaped(k, [decision])[0])
         return plan
 
     def reproduce_many(
@@ -223,13 +223,15 @@ class Task:
             decisions = _decide_each(
                 self.steps_[k], [self._perceived(k, current[i]) for i in alive]
             )
-            still = []
+            still, decided = [], []
             for i, decision in zip(alive, decisions, strict=True):
                 if isinstance(decision, InputError):
                     results[i] = _at_step(decision, k + 1, count)
                     continue
-                current[i] = self._take_step(results[i], k, current[i], decision)
                 still.append(i)
+                decided.append(decision)
+            for i, decision in zip(still, self._shaped(k, decided), strict=True):
+                current[i] = self._take_step(results[i], k, current[i], decision)
             alive = still
         return batch_results(results, errors)
 
@@ -255,12 +257,15 @@ class Task:
             raise ValueError(f"step must be between 1 and {count}, got {step}")
         return count
 
+    def _shaped(self, k: int, decisions: list[Decision]) -> list[Decision]:
+        """Step ``k``'s (0-based) decisions with the approach the step learnt
+        (:mod:`imitrec.task.approach`; their trajectories built together), or as they are."""
+        approach = self.approaches_[k]
+        return decisions if approach is None else approach.shape_many(decisions)
+
     def _take_step(self, plan: Plan, k: int, current: Scene, decision: Decision) -> Scene:
         """Append step ``k`` (0-based), decided from ``current``, to ``plan``; the scene
         the next step starts from (``current`` after the last step)."""
-        approach = self.approaches_[k]
-        if approach is not None:
-            decision = approach.shape(decision)
         gripper = decision.binding.get("gripper") or next(iter(decision.goal))
         held = self.held_[k].get(gripper)
         plan.steps.append(Step(k + 1, decision, held, self.grips_[k], current))
