@@ -110,3 +110,14 @@ def test_oracle_from_a_fitted_robust_decides_as_an_oracle_fitted_alone(name):
         assert_same_decision(a, b)
     for a, b in zip(robust.reproduce_many(scenes, errors="return"), before, strict=True):
         assert_same_decision(a, b)  # robust is not changed by its oracle
+
+
+def test_the_oracle_of_a_rule_bound_object_finds_its_candidate():
+    """new_red_cup's true binding names the rule (``X`` = "color=red"): the oracle finds
+    the candidate bound to the demonstrated red cup by that rule, and decides."""
+    scenario, pool, cases = _drawn("new_red_cup", trials=4)
+    demos = subset(pool, subset_indices(0, scenario.pool_size, scenario.demo_counts[0], 0))
+    oracle = make_estimator("oracle", scenario, {}).fit(demos)
+    decision = oracle.reproduce(cases[0].scene)
+    assert decision.rules == {"X": "color=red"}
+    assert scenario.success(cases[0], decision.goal)

@@ -103,6 +103,20 @@ def test_oracle_sharing_robust_fit_and_reused_jobs_change_no_result(monkeypatch,
     assert numbers(again[0]) == numbers(together[0])
 
 
+def test_a_method_that_cannot_learn_from_a_subset_decides_nothing(monkeypatch):
+    """An InputError of ``fit`` (on a worker too) fails that subset's trials as (none)."""
+    import imitrec.evaluation.trials as trials
+    from imitrec.errors import InputError
+
+    class Unfit:
+        def fit(self, demos):
+            raise InputError(demos.source, "", "no expert recommends any template")
+
+    monkeypatch.setattr(trials, "make_estimator", lambda *args: Unfit())
+    result = evaluate("place_on_coaster", "paper", [5], trials=4, seed=0)
+    assert numbers(result) == [(5, 4, 0, {"(none)": 4})]
+
+
 def test_draws_are_kept_and_the_same_in_chunks_and_workers(monkeypatch):
     """draw_many: test case t from its own generator, so chunks, workers and a longer
     draw give the same cases; a second call draws nothing new."""

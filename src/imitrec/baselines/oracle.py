@@ -75,9 +75,13 @@ class Oracle(RobustWhatToImitate):
         """Find the true candidate in ``Theta`` (``true_candidate_``), adding it to the
         recommended ones if no expert recommends it; True if it was added."""
         wanted = {k: v for k, v in self.binding.items() if k != "robot"}
+        aliases = getattr(self, "aliases_", {})
         for candidate in self.all_candidates_:
             bound = {k: v for k, v in candidate.binding.items() if k != "robot"}
-            if candidate.template.name == self.template and bound == wanted:
+            # an object bound by a rule of its properties (``X`` = "color=red") is named by
+            # the rule, as the scenario names the true binding
+            ruled = {k: aliases[v].name if v in aliases else v for k, v in bound.items()}
+            if candidate.template.name == self.template and wanted in (bound, ruled):
                 break
         else:
             raise InputError(

@@ -145,15 +145,21 @@ def run_chunk(
     ``physics`` (one flag, or one per case) says which cases are also executed in
     MuJoCo; ``physical`` is ``None`` for the others.  ``binding`` names the objects
     the template's free roles were bound to (``"X=coaster"``; empty if none).
-    ``fitted``, if given, is the estimator already fitted on ``pool[indices]``.
+    ``fitted``, if given, is the estimator already fitted on ``pool[indices]``.  A method
+    that cannot be fitted on the subset (an :class:`~imitrec.errors.InputError`: the
+    oracle's true candidate does not exist in it, no expert recommends a template)
+    decides none of its cases: each is ``(False, "(none)", ...)``.
     """
     from ..sim import get_scenario
 
     scenario = get_scenario(scenario_name)
+    flags = physics if isinstance(physics, list) else [physics] * len(cases)
     estimator = fitted
     if estimator is None:
-        estimator = make_estimator(method, scenario, params).fit(subset(pool, indices))
-    flags = physics if isinstance(physics, list) else [physics] * len(cases)
+        try:
+            estimator = make_estimator(method, scenario, params).fit(subset(pool, indices))
+        except InputError:  # the method cannot learn from this subset: it decides nothing
+            return [(False, NO_DECISION, False if execute else None, "") for execute in flags]
     decisions = estimator.reproduce_many([case.scene for case in cases], errors="return")
     decided = [i for i, d in enumerate(decisions) if not isinstance(d, InputError)]
     judged = scenario.success_many(
@@ -201,13 +207,17 @@ def timed_chunks(chunks: list[tuple]) -> list[tuple[float, list]]:
         started = time.perf_counter()
         scenario_name, method, params, pool, indices = args[:5]
         fitted = None
-        if method == "robust" and len(chunks) > 1:
-            scenario = get_scenario(scenario_name)
-            fitted = robust = make_estimator(method, scenario, params).fit(subset(pool, indices))
-        elif method == "oracle" and robust is not None:
-            from ..baselines.oracle import Oracle
+        try:
+            if method == "robust" and len(chunks) > 1:
+                scenario = get_scenario(scenario_name)
+                estimator = make_estimator(method, scenario, params)
+                fitted = robust = estimator.fit(subset(pool, indices))
+            elif method == "oracle" and robust is not None:
+                from ..baselines.oracle import Oracle
 
-            fitted = Oracle.from_fitted(robust, *get_scenario(scenario_name).oracle)
+                fitted = Oracle.from_fitted(robust, *get_scenario(scenario_name).oracle)
+        except InputError:  # run_chunk finds it again: no decisions
+            fitted = None
         rows = run_chunk(*args, fitted=fitted)
         out.append((time.perf_counter() - started, rows))
     return out
