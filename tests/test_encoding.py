@@ -56,6 +56,12 @@ def test_every_number_reads_back_to_the_same_double():
         ({"a": np.float64("nan")}, "a"),
         ({"a": np.array([[1.0, 2.0], [3.0, np.nan]])}, r"a\[1\]\[1\]"),
         ([float("nan")], r"\[0\]"),
+        (float("nan"), "the document"),
+        (
+            {"held": None, "steps": [{"t": (0.5, [1.0, np.float32("inf")])}]},
+            r"steps\[0\]\.t\[1\]\[1\]",
+        ),
+        ({"grip": None, "a": [{"b": np.array([1.0, np.nan])}]}, r"a\[0\]\.b\[1\]"),
     ],
 )
 def test_numbers_that_are_not_finite_are_refused_naming_the_place(document, place):
@@ -68,6 +74,11 @@ def test_numbers_that_are_not_finite_are_refused_naming_the_place(document, plac
 def test_nulls_numpy_scalars_and_arrays():
     document = {"held": None, "n": np.int64(3), "x": np.float32(0.5), "a": np.arange(3.0)}
     assert json.loads(dumps_line(document)) == {"held": None, "n": 3, "x": 0.5, "a": [0, 1, 2]}
+
+
+def test_a_plans_own_nulls_are_not_taken_for_numbers_that_are_not_finite():
+    document = {"held": None, "grip": None, "steps": [{"goal": [0.5, np.float64(1.5)], "a": ()}]}
+    assert json.loads(dumps_line(document))["steps"][0]["goal"] == [0.5, 1.5]
 
 
 def test_text_that_is_not_ascii_is_utf8():

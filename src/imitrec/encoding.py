@@ -53,11 +53,44 @@ def dumps_line(document: Any) -> str:
     """
     text = orjson.dumps(document, option=_OPTIONS)
     # orjson writes NaN and infinities as null: only a document with a null can hold one
-    if b"null" in text:
+    if b"null" in text and not _all_finite(document):
         place = _not_finite(document, "")
-        if place is not None:
-            raise ValueError(f"{place or 'the document'}: a number that is not finite")
+        raise ValueError(f"{place or 'the document'}: a number that is not finite")
     return text.decode("utf-8")
+
+
+_CONTAINERS = (dict, list, tuple)
+
+
+def _all_finite(document: Any) -> bool:
+    """Whether every number in ``document`` is finite.
+
+    The quick question :func:`_not_finite` answers with a place: a plan holds nulls of
+    its own (``held``, ``grip``), so every plan is asked, and this walk builds no place
+    and calls nothing per number (a loop over a stack, the numbers tested inline).
+    """
+    isfinite = math.isfinite
+    stack = [document]
+    while stack:
+        node = stack.pop()
+        kind = type(node)
+        if kind is dict:
+            node = node.values()
+        elif kind is not list and kind is not tuple:
+            if isinstance(node, np.ndarray):
+                if node.dtype.kind in "fc" and not np.isfinite(node).all():
+                    return False
+            elif (kind is float or isinstance(node, np.floating)) and not isfinite(node):
+                return False
+            continue
+        for value in node:
+            kind = type(value)
+            if kind is float:
+                if not isfinite(value):
+                    return False
+            elif kind in _CONTAINERS or isinstance(value, (np.ndarray, np.floating)):
+                stack.append(value)
+    return True
 
 
 def _not_finite(node: Any, place: str) -> str | None:
