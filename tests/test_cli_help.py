@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 
 import pytest
 
@@ -44,3 +46,16 @@ def test_docstring_paragraphs_are_not_broken_at_the_source_lines(capsys):
     assert re.search(r"per line\. With SCENE", re.sub(r"\s+", " ", out))
     for line in out.splitlines():
         assert not re.match(r"^\s*so one process can serve", line)
+
+
+def test_help_loads_neither_numpy_nor_matplotlib():
+    """``imitrec --help`` stays quick: the method, the drawing and their libraries load
+    only when a command runs (a fresh interpreter, so nothing is imported already)."""
+    code = (
+        "import sys\n"
+        "from imitrec.cli import main\n"
+        "main(['--help'])\n"
+        "print(sorted({'numpy', 'scipy', 'matplotlib'} & set(sys.modules)))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout[-300:] + done.stderr

@@ -9,7 +9,7 @@ import pytest
 from marks import fast_first
 
 from imitrec.cli import main
-from imitrec.commands.show import mapped_goals
+from imitrec.drawing import mapped_goals
 from imitrec.method.what_to_imitate import WhatToImitate
 from imitrec.sim import get_scenario
 
@@ -92,7 +92,7 @@ def test_the_picture_marks_the_demonstrations_combined_into_the_goal():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from imitrec.commands.show import _draw
+    from imitrec.drawing import _draw
     from imitrec.files import load_demonstrations, load_scene
     from imitrec.methods import make_method
 
@@ -144,7 +144,7 @@ def test_the_side_view_draws_heights_and_the_top_view_the_heading():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from imitrec.commands.show import _draw
+    from imitrec.drawing import _draw
 
     model, scene, decision, (names, goals, what) = _decision()
     figure, (top, side) = plt.subplots(1, 2)
@@ -178,7 +178,7 @@ def test_the_zoom_keeps_objects_as_outlines():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from imitrec.commands.show import _draw
+    from imitrec.drawing import _draw
 
     model, scene, decision, (names, goals, what) = _decision("paper")
     figure, (whole, zoom) = plt.subplots(1, 2)
@@ -190,7 +190,7 @@ def test_the_zoom_keeps_objects_as_outlines():
 
 
 def test_a_size_property_sets_the_shape_drawn():
-    from imitrec.commands.show import shape_of
+    from imitrec.drawing import shape_of
     from imitrec.physics import SHAPES
 
     assert shape_of({"category": "box"}) == SHAPES["box"]

@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
 import orjson
 
 _OPTIONS = orjson.OPT_SERIALIZE_NUMPY
@@ -69,6 +68,8 @@ def _all_finite(document: Any) -> bool:
     its own (``held``, ``grip``), so every plan is asked, and this walk builds no place
     and calls nothing per number (a loop over a stack, the numbers tested inline).
     """
+    import numpy as np  # here, not at the top: `imitrec --help` does not load numpy
+
     isfinite = math.isfinite
     stack = [document]
     while stack:
@@ -95,6 +96,8 @@ def _all_finite(document: Any) -> bool:
 
 def _not_finite(node: Any, place: str) -> str | None:
     """The place of the first number in ``node`` that is not finite, or None."""
+    import numpy as np
+
     kind = type(node)
     if kind is float or isinstance(node, np.floating):
         return None if math.isfinite(node) else place
