@@ -12,6 +12,12 @@ from imitrec.evaluation.trials import make_estimator, subset, subset_indices
 from imitrec.sim import get_scenario
 
 SCENARIOS = ["place_on_coaster", "reach_red_cup", "set_table_no_fork", "new_red_cup"]
+#: make test checks the batches on the coaster and the table (the other objects' context);
+#: CI on every scenario (slow)
+BATCH_SCENARIOS = [
+    s if s in ("place_on_coaster", "set_table_no_fork") else pytest.param(s, marks=pytest.mark.slow)
+    for s in SCENARIOS
+]
 
 
 def _drawn(name: str, trials: int = 12):
@@ -41,7 +47,7 @@ def assert_same_decision(batched, single) -> None:
 
 
 @pytest.mark.parametrize("method", ["nearest", "all-features", "tpgmm", "oracle"])
-@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("name", BATCH_SCENARIOS)
 def test_reproduce_many_is_reproduce_scene_by_scene(method, name):
     scenario, pool, cases = _drawn(name)
     demos = subset(pool, subset_indices(0, scenario.pool_size, scenario.demo_counts[0], 0))

@@ -369,8 +369,21 @@ BAD_INPUTS = {
 }
 
 
-@pytest.mark.parametrize("with_output", [False, True], ids=["stdout", "output-file"])
-@pytest.mark.parametrize("case", list(BAD_INPUTS), ids=list(BAD_INPUTS))
+def _bad_input_cases() -> list:
+    """Every bad input, decided to an output file and to standard output.  ``make test``
+    keeps standard output only where decisions are written before the bad line (the
+    JSON Lines cases); elsewhere the output-file case checks the same line and more."""
+    cases = []
+    for case in BAD_INPUTS:
+        for with_output in (False, True):
+            slow = not with_output and "line" not in case.split()
+            marks = pytest.mark.slow if slow else ()
+            name = f"{case}-{'output-file' if with_output else 'stdout'}"
+            cases.append(pytest.param(case, with_output, marks=marks, id=name))
+    return cases
+
+
+@pytest.mark.parametrize(("case", "with_output"), _bad_input_cases())
 def test_bad_input_exits_2_with_one_line_naming_the_file_and_place(
     capsys, tmp_path, case, with_output
 ):

@@ -79,7 +79,8 @@ def test_many_specs_at_once_equal_one_at_a_time():
     assert [r.demos for r in together[1].results] == list(get_scenario("set_table").demo_counts)
 
 
-@pytest.mark.parametrize("n_jobs", fast_first([1, 2]))
+@pytest.mark.slow  # a whole report twice; make test checks the derived oracle (test_baselines)
+@pytest.mark.parametrize("n_jobs", [1, 2])
 def test_oracle_sharing_robust_fit_and_reused_jobs_change_no_result(monkeypatch, n_jobs):
     """robust and oracle on one subset share a fit; a second call with the same
     ``decided`` runs nothing again: the same numbers as each evaluated alone."""

@@ -138,6 +138,7 @@ def test_paper_command_writes_the_whole_task_section(tmp_path):
     assert document["evaluations"] == []  # no single-motion scenario asked for
 
 
+@pytest.mark.slow  # make test pictures a plan in MuJoCo in test_physics_task, the report without it
 def test_with_physics_the_report_pictures_a_whole_plan_in_mujoco(tmp_path):
     from imitrec.physics._backend import configure_gl
 

@@ -111,7 +111,11 @@ def test_the_picture_marks_the_demonstrations_combined_into_the_goal():
 
 @pytest.mark.parametrize(
     "suffix, magic",
-    [pytest.param(".pdf", b"%PDF", marks=pytest.mark.slow), (".svg", b"<?xml"), (".PNG", PNG)],
+    [
+        pytest.param(".pdf", b"%PDF", marks=pytest.mark.slow),
+        pytest.param(".svg", b"<?xml", marks=pytest.mark.slow),
+        (".PNG", PNG),
+    ],
 )
 def test_the_format_follows_the_suffix(tmp_path, suffix, magic):
     out = tmp_path / f"picture{suffix}"

@@ -24,6 +24,11 @@ EXTRA = [
 ]
 #: Scenarios whose objects vary between demonstrations (tests in test_sim_varying.py).
 VARYING = ["mug_on_saucer", "new_red_cup", "sort_red_block"]
+#: every scenario, `distractors` (a second of drawing per pool) only in CI (slow): make test
+#: checks its layouts and rules in tests of their own
+WITHOUT_THE_DISTRACTORS = [
+    n if n != "distractors" else pytest.param(n, marks=pytest.mark.slow) for n in PAPER + EXTRA
+]
 TEMPLATES = {
     "gripper_relative_to_X",
     "gripper_and_held_relative_to_X",
@@ -237,7 +242,7 @@ def test_paper_figures():
 # ---------------------------------------------------------------- demonstrations
 
 
-@pytest.mark.parametrize("name", PAPER + EXTRA)
+@pytest.mark.parametrize("name", WITHOUT_THE_DISTRACTORS)
 def test_pool_structure(name):
     scenario = get_scenario(name)
     pool, truths = scenario.demonstration_pool(np.random.default_rng(1), return_truth=True)
@@ -444,7 +449,7 @@ def test_success_rule_accepts_right_goals_and_rejects_wrong_ones(name, cases):
             assert scenario.success(case, goal) is False, ("wrong", k)
 
 
-@pytest.mark.parametrize("name", PAPER + EXTRA)
+@pytest.mark.parametrize("name", WITHOUT_THE_DISTRACTORS)
 def test_success_many_judges_as_case_by_case(name):
     """A batch of right, wrong, shifted and broken goals (cases with and without
     every object mixed) is judged as ``success`` judges each alone."""
