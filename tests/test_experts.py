@@ -18,11 +18,12 @@ from imitrec.method.experts import (
     features_change,
     gripper_moves,
     held_object,
+    no_held_object,
     rating_matrix,
 )
 from imitrec.method.held import HeldDetection
 from imitrec.method.library import Library
-from imitrec.method.templates import default_templates, instantiate
+from imitrec.method.templates import default_templates, instantiate, instantiate_all
 from imitrec.method.what_to_imitate import WhatToImitate
 from imitrec.poses import pose_from_xyz_yaw
 from imitrec.scene import Demonstration, DemonstrationSet, Entity
@@ -37,14 +38,17 @@ PAPERS_RULE = {
 EVERYTHING = Expert("everything", (Rule(None, ()),))
 
 
-def candidates_of(demos):
+def arrays_of(demos):
     held = HeldDetection().detect(demos)
     effectors = [n for n, e in demos.entities.items() if e.kind == "end_effector"]
     objects = [n for n, e in demos.entities.items() if e.kind == "object"]
-    out = []
-    for t in default_templates():
-        out += instantiate(t, effectors, objects, held, demos.frame)
-    return out, ExpertContext(demos, held)
+    arrays = instantiate_all(default_templates(), effectors, objects, held, demos.frame)
+    return arrays, ExpertContext(demos, held)
+
+
+def candidates_of(demos):
+    arrays, context = arrays_of(demos)
+    return arrays.candidates(), context
 
 
 def by_label(candidates, label):
@@ -75,12 +79,43 @@ def test_the_papers_rule_rejects_a_static_object_however_certain_it_looks(place_
 
 
 def test_the_papers_rule_needs_a_moved_object(reaching_demos):
-    candidates, context = candidates_of(reaching_demos)
+    candidates, context = arrays_of(reaching_demos)
     paper = expert_from_dict(PAPERS_RULE)
     assert context.held == {"gripper": None}
     matrix = rating_matrix(candidates, [paper, EVERYTHING], context)
     assert matrix.shape == (len(candidates), 2)
     assert not matrix[:, 0].any() and matrix[:, 1].all()
+
+
+def test_the_rating_matrix_at_once_is_every_experts_recommendation(place_demos_with_plate):
+    """Eq. (9) decided for every candidate at once (the shipped conditions' ``many``
+    form) is what each expert recommends of each candidate, one at a time; with a
+    Python condition among them, that condition is called as ``recommends`` calls it."""
+    demos = place_demos_with_plate
+    arrays, context = arrays_of(demos)
+    candidates = arrays.candidates()
+    calls = []
+
+    def python(candidate, context):
+        calls.append(candidate.row)
+        return candidate.binding.get("X") == "plate"
+
+    experts = [
+        *default_experts(),
+        Expert("moves", (Rule(None, (gripper_moves(0.05), no_held_object)),)),
+        Expert("small", (Rule(None, (features_change(0.001, 1.0),)),)),
+        Expert("mine", (Rule(None, (no_held_object,)), Rule(None, (features_change(), python)))),
+    ]
+    for chosen in (experts[:-1], experts):
+        expected = [[e.recommends(c, context) for e in chosen] for c in candidates]
+        calls.clear()
+        matrix = rating_matrix(arrays, chosen, context)
+        np.testing.assert_array_equal(matrix, np.array(expected, dtype=bool))
+        assert matrix.any(axis=0).sum() >= 2 and not matrix.all()
+    # called once per candidate, in order, where the first rule does not recommend it
+    # (the gripper holds the cup) and the condition before it holds
+    changing = [c.row for c in candidates if context.changes(c, 0.03, 15.0)]
+    assert calls == changing and 0 < len(changing) < len(candidates)
 
 
 def two_demos(first_end, second_end, start_yaw=0.0, end_yaw=0.0):

@@ -16,7 +16,7 @@ from imitrec.method.round_objects import (
     round_objects,
     swing_matrix,
 )
-from imitrec.method.templates import default_templates, instantiate, with_tilt
+from imitrec.method.templates import default_templates, instantiate_all, with_tilt
 from imitrec.method.what_to_imitate import WhatToImitate
 from imitrec.poses import matrix_from_pose
 from imitrec.scene import Demonstration, DemonstrationSet, Entity, Scene
@@ -178,8 +178,9 @@ def test_roll_and_pitch_by_hand():
 
 def test_with_tilt_adds_roll_and_pitch_beside_every_yaw():
     template = next(t for t in default_templates() if t.name == "gripper_and_held_relative_to_X")
-    (candidate,) = instantiate(template, ["gripper"], ["cup", "bowl"], {"gripper": "cup"}, "torso")
-    (tilted,) = with_tilt([candidate])
+    arrays = instantiate_all([template], ["gripper"], ["cup", "bowl"], {"gripper": "cup"}, "torso")
+    (candidate,) = arrays.candidates()
+    (tilted,) = with_tilt(arrays).candidates()
     added = set(tilted.features) - set(candidate.features)
     assert added == {Feature(f, e, "bowl") for f in ("roll", "pitch") for e in ("gripper", "cup")}
     assert tilted.dimensions == candidate.dimensions + 4

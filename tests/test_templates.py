@@ -2,17 +2,23 @@
 
 from __future__ import annotations
 
+import itertools
+
+import numpy as np
 import pytest
 
-from imitrec.method.features import Feature
+from imitrec.method.features import Feature, FeatureIndex
 from imitrec.method.templates import (
+    Candidate,
     FeatureSpec,
     default_templates,
     expand_braces,
     in_grasped_frames,
     instantiate,
+    instantiate_all,
     parse_feature,
     template_from_dict,
+    with_tilt,
 )
 
 
@@ -147,16 +153,104 @@ def test_robot_role_and_several_end_effectors():
 def test_a_grasp_at_the_end_keeps_only_the_grasped_objects_frame():
     library = {t.name: t for t in default_templates()}
     nothing = {"left": None, "right": None}
-    candidates = []
-    for name in ("gripper_relative_to_X", "gripper_relative_to_X_and_Y",
-                 "gripper_relative_to_robot", "object_relative_to_robot"):  # fmt: skip
-        candidates += instantiate(library[name], ["left", "right"], OBJECTS, nothing, "torso")
-    kept = in_grasped_frames(candidates, {"left": "fork"})
+    names = ("gripper_relative_to_X", "gripper_relative_to_X_and_Y",
+             "gripper_relative_to_robot", "object_relative_to_robot")  # fmt: skip
+    arrays = instantiate_all(
+        [library[n] for n in names], ["left", "right"], OBJECTS, nothing, "torso"
+    )
+    candidates = arrays.candidates()
+    kept = in_grasped_frames(arrays, {"left": "fork"}).candidates()
     left = [c for c in kept if c.binding["gripper"] == "left"]
     assert [c.label() for c in left] == ["gripper_relative_to_X(X=fork)"]
     # the other end effector keeps every candidate
     right = [c for c in candidates if c.binding["gripper"] == "right"]
     assert [c for c in kept if c.binding["gripper"] == "right"] == right
     # an object no candidate is framed in (a rule the action's roles do not know) keeps all
-    assert in_grasped_frames(candidates, {"left": "red-thing"}) == candidates
-    assert in_grasped_frames(candidates, {}) == candidates
+    assert in_grasped_frames(arrays, {"left": "red-thing"}).candidates() == candidates
+    assert in_grasped_frames(arrays, {}).candidates() == candidates
+
+
+# ---------------------------------------------------- candidates as index arrays
+
+
+def instantiate_one_by_one(template, end_effectors, objects, held, robot_frame):
+    """Instantiation written candidate by candidate, with Feature objects (the reference)."""
+    out, seen = [], set()
+    for gripper in end_effectors:
+        held_object = held.get(gripper)
+        if template.uses_held and held_object is None:
+            continue
+        pool = [o for o in objects if o != held_object]
+        for chosen in itertools.permutations(pool, len(template.free_roles)):
+            binding = {"gripper": gripper, "robot": robot_frame, "held": held_object}
+            binding.update(zip(template.free_roles, chosen, strict=True))
+            features = tuple(spec.bind(binding) for spec in template.features)
+            key = (frozenset(features), frozenset(binding[r] for r in template.frames))
+            if key not in seen:
+                seen.add(key)
+                used = {role: binding[role] for role in template.roles}
+                frames = tuple(binding[r] for r in template.frames)
+                out.append(Candidate(template, used, features, frames))
+    return out
+
+
+def tilted_one_by_one(candidate):
+    features = list(candidate.features)
+    for f in candidate.features:
+        if f.function == "yaw":
+            for function in ("roll", "pitch"):
+                if Feature(function, f.entity, f.reference) not in features:
+                    features.append(Feature(function, f.entity, f.reference))
+    return tuple(features)
+
+
+WRITTEN = [  # symmetric, repeated, tilted already, several frames, properties
+    (["rel_{x,y,yaw}(held|X)", "rel_{x,y,yaw}(held|Y)"], ["X", "Y"]),
+    (["rel_yaw(gripper|X)", "rel_roll(gripper|X)", "rel_yaw(gripper|X)", "dist(X|Y)"], ["X"]),
+    (["prop_color(X)", "pos_{z,yaw}(X)", "rel_pitch(Y|X)", "rel_yaw(Y|X)"], ["robot"]),
+    (["rel_{x,yaw}(X|Y)", "rel_{x,yaw}(Y|X)", "rel_yaw(Z|X)"], ["X", "Y"]),
+    (["pos_{x,yaw}(gripper)"], ["robot"]),
+]
+
+
+@pytest.mark.parametrize("held", [{"left": "cup", "right": None}, {}])
+def test_candidates_at_once_are_those_bound_one_by_one(held):
+    """Every template's candidates, built as index arrays, are those bound one at a time
+    with Feature objects -- the same candidates, features and frames, in the same order,
+    the symmetric bindings once -- and their tilt too."""
+    templates = [template(f, fr, name=f"t{i}") for i, (f, fr) in enumerate(WRITTEN)]
+    templates += default_templates()
+    objects = ["cup", "plate", "fork", "knife"]
+    arrays = instantiate_all(templates, ["left", "right"], objects, held, "torso")
+    expected = [
+        c
+        for t in templates
+        for c in instantiate_one_by_one(t, ["left", "right"], objects, held, "torso")
+    ]
+    candidates = arrays.candidates()
+    assert [(c.label(), c.binding, c.features, c.frames) for c in candidates] == [
+        (c.label(), c.binding, c.features, c.frames) for c in expected
+    ]
+    assert [c.row for c in candidates] == list(range(len(candidates)))
+    tilted = with_tilt(arrays).candidates()
+    assert [c.features for c in tilted] == [tilted_one_by_one(c) for c in expected]
+    assert len({c.features for c in tilted}) > 1
+
+
+def test_a_feature_is_one_object_per_id_and_ids_sort_as_features():
+    index = FeatureIndex(["torso", "gripper", "cup", "a", "B"], ["property:color"])
+    rng = np.random.default_rng(0)
+    function = rng.integers(0, len(index.functions), 200)
+    entity = rng.integers(0, 5, 200)
+    reference = np.where(function == index.function["property:color"], -1, rng.integers(0, 5, 200))
+    ids = index.ids(function, entity, reference)
+    features = index.features(ids)
+    assert index.features(ids[::-1]) == features[::-1]
+    assert all(a is b for a, b in zip(index.features(ids), features, strict=True))
+    assert features[0] == Feature(
+        index.functions[function[0]],
+        index.entity_names[entity[0]],
+        None if reference[0] < 0 else index.entity_names[reference[0]],
+    )
+    np.testing.assert_array_equal(np.stack(index.parts(ids)), [function, entity, reference])
+    assert index.features(index.in_order(np.unique(ids))) == sorted(set(features))

@@ -94,10 +94,10 @@ class Oracle(RobustWhatToImitate):
         self.true_candidate_ = self.candidates_.index(candidate)
         return added
 
-    def _context_exclusions(self, candidate) -> list[str]:
+    def _context_exclusions(self, candidates):
         """Only the entities that are not frames (the gripper, the held object): the
         frames' arrangement relative to each other is context too."""
-        return [n for n in candidate.entities if n not in candidate.frames]
+        return candidates.bound() & ~candidates.framed()
 
     def reproduce(self, scene: Scene) -> Decision:
         """The true candidate's decision (``robust``'s reproduction) for ``scene``."""

@@ -39,8 +39,8 @@ import numpy as np
 
 from ..poses import pose_is_missing, wrap_angle
 from ..scene import DemonstrationSet
-from .features import ANGLE, FeatureTable
-from .templates import Candidate
+from .features import ANGLE, FeatureTable, feature_order
+from .templates import Candidate, CandidateArrays
 
 
 @dataclass
@@ -75,10 +75,15 @@ class ExpertContext:
             self._cache[key] = (start[:, cols], end[:, cols], kinds[cols])
         return self._cache[key]
 
-    def prepare(self, candidates: list[Candidate]) -> None:
+    def prepare(self, candidates: CandidateArrays | list[Candidate]) -> None:
         """Evaluate every feature of ``candidates`` in one go; :meth:`start_end` slices them."""
         demos = self.demonstrations
-        features = sorted({f for c in candidates for f in c.features})
+        ids = None
+        if isinstance(candidates, CandidateArrays):
+            ids = candidates.feature_ids()
+            features = candidates.index.features(ids)
+        else:
+            features = sorted({f for c in candidates for f in c.features}, key=feature_order)
         properties = {n: dict(e.properties) for n, e in demos.entities.items()}
         table = FeatureTable(features, demos.entity_names, properties)
         start = table.values(demos.stacked(0))
@@ -86,26 +91,63 @@ class ExpertContext:
         column = {f: i for i, f in enumerate(features)}
         self._cache.clear()  # slices and changes of the columns before
         self._cache["columns"] = (column, start, end, table.kind_array)
+        self._cache["ids"] = ids
 
-    def changes(self, candidate: Candidate, sigma_length: float, sigma_angle: float) -> bool:
-        """Whether some feature of the candidate changes by more than sigma between start
-        and end in some demonstration (:func:`features_change`).
-
-        Decided per feature once for every feature :meth:`prepare` evaluated (the
-        changes of a candidate are those of its features), not per candidate.
-        """
-        if not all(f in self._cache.get("columns", ({},))[0] for f in candidate.features):
-            self.prepare([candidate])
-        column, start, end, kinds = self._cache["columns"]
+    def _changed(self, sigma_length: float, sigma_angle: float) -> np.ndarray:
+        """Per prepared feature ``(F,)``: whether it changes by more than sigma between
+        start and end in some demonstration."""
+        _, start, end, kinds = self._cache["columns"]
         key = ("changes", sigma_length, sigma_angle)
         if key not in self._cache:
             change = end - start
             angle = kinds == ANGLE
             change[:, angle] = wrap_angle(change[:, angle])
             sigma = np.where(angle, np.radians(sigma_angle), sigma_length)
-            self._cache[key] = np.any(np.abs(np.nan_to_num(change)) > sigma, axis=0).tolist()
-        changed = self._cache[key]
-        return any(changed[column[f]] for f in candidate.features)
+            self._cache[key] = np.any(np.abs(np.nan_to_num(change)) > sigma, axis=0)
+        return self._cache[key]
+
+    def changes(self, candidate: Candidate, sigma_length: float, sigma_angle: float) -> bool:
+        """Whether some feature of the candidate changes by more than sigma between
+        start and end in some demonstration (:func:`features_change`).
+
+        Decided per feature once for every feature :meth:`prepare` evaluated (the
+        changes of a candidate are those of its features), not per candidate.
+        """
+        if not all(f in self._cache.get("columns", ({},))[0] for f in candidate.features):
+            self.prepare([candidate])
+        column = self._cache["columns"][0]
+        changed = self._changed(sigma_length, sigma_angle)
+        return bool(changed[[column[f] for f in candidate.features]].any())
+
+    def changes_many(
+        self, candidates: CandidateArrays, sigma_length: float, sigma_angle: float
+    ) -> np.ndarray:
+        """:meth:`changes` of every candidate ``(N,)`` (prepared with :meth:`prepare`)."""
+        if self._cache.get("ids") is None:
+            self.prepare(candidates)
+        ids = self._cache["ids"]
+        changed = self._changed(sigma_length, sigma_angle)
+        found = np.flatnonzero(np.isin(ids, candidates.features[candidates.present]))
+        if len(found) < len(np.unique(candidates.features[candidates.present])):
+            self.prepare(candidates)  # features not prepared: these candidates' own
+            return self.changes_many(candidates, sigma_length, sigma_angle)
+        column = np.searchsorted(np.sort(ids), candidates.features)
+        column = np.argsort(ids)[np.clip(column, 0, len(ids) - 1)]
+        return (changed[column] & candidates.present).any(axis=1)
+
+    def gripper_moves(self, gripper: str, sigma_length: float) -> bool:
+        """Whether ``gripper`` travels more than sigma (start to end) in some
+        demonstration (:func:`gripper_moves`; one that does not show it: not there)."""
+        key = ("moves", gripper, sigma_length)
+        if key not in self._cache:
+            self._cache[key] = False
+            for demo in self.demonstrations.demonstrations:
+                track = demo.poses.get(gripper)
+                seen = track[~pose_is_missing(track)] if track is not None else ()
+                if len(seen) >= 2 and np.linalg.norm(seen[-1, :3] - seen[0, :3]) > sigma_length:
+                    self._cache[key] = True
+                    break
+        return self._cache[key]
 
 
 Condition = Callable[[Candidate, ExpertContext], bool]
@@ -121,6 +163,24 @@ def no_held_object(candidate: Candidate, context: ExpertContext) -> bool:
     return not held_object(candidate, context)
 
 
+def _per_gripper(answer: Callable[[str], bool]):
+    """The vectorised form of a condition on the gripper alone: ``answer(gripper name)``
+    for every candidate ``(N,)``."""
+
+    def many(candidates: CandidateArrays, context: ExpertContext) -> np.ndarray:
+        names = candidates.index.entity_names
+        grippers = np.unique(candidates.gripper)
+        value = np.zeros(len(names), dtype=bool)
+        value[grippers] = [answer(names[g], context) for g in grippers.tolist()]
+        return value[candidates.gripper]
+
+    return many
+
+
+held_object.many = _per_gripper(lambda gripper, context: context.held.get(gripper) is not None)
+no_held_object.many = _per_gripper(lambda gripper, context: context.held.get(gripper) is None)
+
+
 def features_change(sigma_length: float = 0.03, sigma_angle: float = 15.0) -> Condition:
     """Some feature of the candidate changes by more than sigma between start and end
     in some demonstration (angles on the circle; properties never change)."""
@@ -130,6 +190,10 @@ def features_change(sigma_length: float = 0.03, sigma_angle: float = 15.0) -> Co
     def condition(candidate: Candidate, context: ExpertContext) -> bool:
         return context.changes(candidate, sigma_length, sigma_angle)
 
+    def many(candidates: CandidateArrays, context: ExpertContext) -> np.ndarray:
+        return context.changes_many(candidates, sigma_length, sigma_angle)
+
+    condition.many = many
     condition.__name__ = f"features_change(sigma_length={sigma_length}, sigma_angle={sigma_angle})"
     return condition
 
@@ -139,14 +203,11 @@ def gripper_moves(sigma_length: float = 0.05) -> Condition:
     _check_sigma("sigma_length", sigma_length)
 
     def condition(candidate: Candidate, context: ExpertContext) -> bool:
-        gripper = candidate.binding["gripper"]
-        for demo in context.demonstrations.demonstrations:
-            track = demo.poses[gripper]
-            seen = track[~pose_is_missing(track)]
-            if len(seen) >= 2 and np.linalg.norm(seen[-1, :3] - seen[0, :3]) > sigma_length:
-                return True
-        return False
+        return context.gripper_moves(candidate.binding["gripper"], sigma_length)
 
+    condition.many = _per_gripper(
+        lambda gripper, context: context.gripper_moves(gripper, sigma_length)
+    )
     condition.__name__ = f"gripper_moves(sigma_length={sigma_length})"
     return condition
 
@@ -361,12 +422,51 @@ def default_experts() -> list[Expert]:
 
 
 def rating_matrix(
-    candidates: list[Candidate], experts: list[Expert], context: ExpertContext
+    candidates: CandidateArrays, experts: list[Expert], context: ExpertContext
 ) -> np.ndarray:
-    """The binary rating matrix ``E`` of Eq. (9), shape ``(candidates, experts)``."""
-    out = np.zeros((len(candidates), len(experts)), dtype=bool)
+    """The binary rating matrix ``E`` of Eq. (9), shape ``(candidates, experts)``.
+
+    The shipped conditions are decided for every candidate at once (their ``many``
+    form); a Python relevance function (``module:function``) is called on the
+    :class:`Candidate` objects, candidate by candidate, expert by expert, where the
+    conditions before it in its rule hold and no rule before it recommended the
+    candidate -- as ``Expert.recommends`` would call it.
+    """
     context.prepare(candidates)
-    for c, candidate in enumerate(candidates):
+    names = [t.name for t in candidates.templates]
+    values: dict[int, np.ndarray] = {}  # id(condition) -> its answer for every candidate
+    for expert in experts:
+        for rule in expert.rules:
+            applies = np.ones(len(names), dtype=bool)
+            if rule.templates is not None:
+                applies = np.array([n in rule.templates for n in names], dtype=bool)
+            values[id(rule)] = applies[candidates.template]
+            for condition in rule.conditions:
+                if hasattr(condition, "many") and id(condition) not in values:
+                    values[id(condition)] = np.asarray(condition.many(candidates, context))
+    python = any(
+        not hasattr(c, "many") for e in experts for rule in e.rules for c in rule.conditions
+    )
+    out = np.zeros((len(candidates), len(experts)), dtype=bool)
+    if not python:
         for e, expert in enumerate(experts):
-            out[c, e] = expert.recommends(candidate, context)
+            for rule in expert.rules:
+                holds = values[id(rule)].copy()
+                for condition in rule.conditions:
+                    holds &= values[id(condition)]
+                out[:, e] |= holds
+        return out
+    objects = candidates.candidates()
+    for c, candidate in enumerate(objects):
+        for e, expert in enumerate(experts):
+            out[c, e] = any(
+                values[id(rule)][c]
+                and all(
+                    values[id(condition)][c]
+                    if hasattr(condition, "many")
+                    else condition(candidate, context)
+                    for condition in rule.conditions
+                )
+                for rule in expert.rules
+            )
     return out

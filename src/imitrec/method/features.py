@@ -22,7 +22,9 @@ functions here compute them for every demonstration and entity pair at once.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
+from operator import attrgetter
 
 import numpy as np
 
@@ -74,6 +76,81 @@ class Feature:
             return f"{prefix}({self.entity})"
         prefix = "dist" if self.function == "dist" else f"rel_{self.function}"
         return f"{prefix}({self.entity}|{self.reference})"
+
+
+#: The order of :class:`Feature` (its dataclass order), as a key of C-level tuples.
+feature_order = attrgetter("function", "entity", "reference")
+
+
+class FeatureIndex:
+    """Every feature a fit may build, numbered: the id of ``function(entity | reference)``.
+
+    With ``E`` entities and functions numbered ``0..``, the id is
+    ``(function * (E + 1) + reference) * E + entity``, ``reference = E`` for none (a
+    property), so that the ids of whole arrays of bindings are computed at once and a
+    candidate is an array of ids (:class:`~imitrec.method.templates.CandidateArrays`);
+    a :class:`Feature` is built once per id, when it is first asked for.
+
+    Parameters
+    ----------
+    entity_names : list of str
+        The entities (their indices are those of the id).
+    functions : iterable of str
+        The feature functions besides :data:`POSE_FUNCTIONS` (properties,
+        ``"property:<key>"``).
+    """
+
+    def __init__(self, entity_names: list[str], functions: Iterable[str] = ()):
+        self.entity_names = list(entity_names)
+        self.entity = {name: i for i, name in enumerate(self.entity_names)}
+        self.functions = list(dict.fromkeys([*POSE_FUNCTIONS, *functions]))
+        self.function = {name: i for i, name in enumerate(self.functions)}
+        self._features: dict[int, Feature] = {}
+
+    def ids(self, function, entity, reference) -> np.ndarray:
+        """Ids of broadcastable integer arrays: function, entity and reference (-1: none)."""
+        n = len(self.entity_names)
+        reference = np.where(np.asarray(reference) < 0, n, reference)
+        return (np.asarray(function) * (n + 1) + reference) * n + np.asarray(entity)
+
+    def parts(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(function, entity, reference)`` integer arrays of ``ids`` (reference -1: none)."""
+        n = len(self.entity_names)
+        ids = np.asarray(ids)
+        rest = ids // n
+        reference = rest % (n + 1)
+        return rest // (n + 1), ids % n, np.where(reference == n, -1, reference)
+
+    def features(self, ids) -> list[Feature]:
+        """The :class:`Feature` of every id (one object per id: the same for the same id)."""
+        ids = ids.tolist() if isinstance(ids, np.ndarray) else list(ids)
+        known = self._features
+        new = [i for i in dict.fromkeys(ids) if i not in known]
+        if new:
+            names, functions = self.entity_names, self.functions
+            parts = (p.tolist() for p in self.parts(np.array(new, dtype=int)))
+            for i, function, entity, reference in zip(new, *parts, strict=True):
+                known[i] = Feature(
+                    functions[function], names[entity], None if reference < 0 else names[reference]
+                )
+        return [known[i] for i in ids]
+
+    def in_order(self, ids: np.ndarray) -> np.ndarray:
+        """``ids`` sorted as their features sort (function, entity, reference names)."""
+        function, entity, reference = self.parts(ids)
+        rank_function = _ranks(self.functions)
+        rank_entity = _ranks(self.entity_names)
+        # a reference is compared only between features of the same function and entity,
+        # so both have one or neither (a property): none may rank anywhere
+        keys = (np.where(reference < 0, -1, rank_entity[reference]), rank_entity[entity])
+        return np.asarray(ids)[np.lexsort((*keys, rank_function[function]))]
+
+
+def _ranks(names: list[str]) -> np.ndarray:
+    """Rank of every name among ``names`` sorted (as Python sorts strings)."""
+    out = np.empty(len(names), dtype=int)
+    out[sorted(range(len(names)), key=names.__getitem__)] = np.arange(len(names))
+    return out
 
 
 def pose_feature_components(relative: np.ndarray) -> np.ndarray:
@@ -133,34 +210,70 @@ class FeatureTable:
 
     def __init__(self, features: list[Feature], entity_names: list[str], properties: dict):
         self.features = list(features)
+        self._build(
+            [f.function for f in self.features],
+            [f.entity for f in self.features],
+            [f.reference for f in self.features],
+            entity_names,
+            properties,
+        )
+
+    @classmethod
+    def of_ids(
+        cls, index: FeatureIndex, ids: np.ndarray, entity_names: list[str], properties: dict
+    ) -> FeatureTable:
+        """The table of the features ``ids`` of ``index`` (their :class:`Feature` objects
+        are made only if :attr:`features` is read)."""
+        table = cls.__new__(cls)
+        function, entity, reference = (p.tolist() for p in index.parts(ids))
+        names = [*index.entity_names, None]  # reference -1: none
+        table._index, table._ids = index, ids
+        table._build(
+            [index.functions[f] for f in function],
+            [names[e] for e in entity],
+            [names[r] for r in reference],
+            entity_names,
+            properties,
+        )
+        return table
+
+    def __getattr__(self, name: str):
+        if name == "features" and "_ids" in self.__dict__:  # made on first use (of_ids)
+            self.features = self._index.features(self._ids)
+            return self.features
+        raise AttributeError(name)
+
+    def _build(self, functions, entities, references, entity_names, properties) -> None:
+        """The columns' indices from every feature's function, entity and reference names."""
         self.entity_names = list(entity_names)
         index = {name: i for i, name in enumerate(entity_names)}
-        pose_features = [(i, f) for i, f in enumerate(self.features) if not f.is_property]
-        self._pose_columns = np.array([i for i, _ in pose_features], dtype=int)
-        pairs = sorted({(index[f.entity], index[f.reference]) for _, f in pose_features})
-        pair_index = {pair: p for p, pair in enumerate(pairs)}
+        is_property = {f: f.startswith("property:") for f in set(functions)}
+        self._entity_index = np.array([index[e] for e in entities], dtype=int)
+        self._property_columns = [i for i, f in enumerate(functions) if is_property[f]]
+        pose = [i for i, f in enumerate(functions) if not is_property[f]]
+        self._pose_columns = np.array(pose, dtype=int)
+        pairs = np.stack(
+            [self._entity_index[self._pose_columns], [index[references[i]] for i in pose]], axis=1
+        ).reshape(len(pose), 2)
+        # the ordered pairs some feature needs (sorted), and each feature's pair
+        pairs, pair = np.unique(pairs, axis=0, return_inverse=True)
+        self._pair = pair.reshape(len(pose)).astype(int)
         # only the entities some pair needs are turned into matrices
-        self._used = np.array(sorted({e for pair in pairs for e in pair}), dtype=int)
-        local = {e: i for i, e in enumerate(self._used)}
-        self._a = np.array([local[a] for a, _ in pairs], dtype=int)
-        self._b = np.array([local[b] for _, b in pairs], dtype=int)
-        self._pair = np.array(
-            [pair_index[(index[f.entity], index[f.reference])] for _, f in pose_features], dtype=int
-        )
-        self._c = np.array([POSE_INDEX[f.function] for _, f in pose_features], dtype=int)
-        self._entity_index = np.array([index[f.entity] for f in self.features], dtype=int)
-        self._property_columns = [i for i, f in enumerate(self.features) if f.is_property]
+        self._used = np.unique(pairs).astype(int)
+        self._a = np.searchsorted(self._used, pairs[:, 0]).astype(int)
+        self._b = np.searchsorted(self._used, pairs[:, 1]).astype(int)
+        self._c = np.array([POSE_INDEX[functions[i]] for i in pose], dtype=int)
         self.categories: dict[int, list] = {}
-        self.kinds = []
+        kind = {f: ANGLE if f in ANGLE_FUNCTIONS else LENGTH for f in is_property}
+        self.kinds = [kind[f] for f in functions]
         self._property_values = {}
-        for i, f in enumerate(self.features):
-            value = None
-            if f.is_property:
-                value = properties.get(f.entity, {}).get(f.function.removeprefix("property:"))
-            kind = f.kind(value)
-            self.kinds.append(kind)
-            if f.is_property:
-                self._property_values[i] = value
+        self._property_keys = {}
+        for i in self._property_columns:
+            key = functions[i].removeprefix("property:")
+            value = properties.get(entities[i], {}).get(key)
+            self.kinds[i] = Feature(functions[i], entities[i]).kind(value)
+            self._property_values[i] = value
+            self._property_keys[i] = (entities[i], key)
 
     def _property_code(self, column: int, value) -> float:
         if value is None:
@@ -201,9 +314,8 @@ class FeatureTable:
         for column in self._property_columns:
             value = self._property_values[column]
             if properties is not None:
-                f = self.features[column]
-                key = f.function.removeprefix("property:")
-                value = properties.get(f.entity, {}).get(key, value)
+                entity, key = self._property_keys[column]
+                value = properties.get(entity, {}).get(key, value)
             code = self._property_code(column, value)
             out[..., column] = np.where(present[..., self._entity_index[column]], code, np.nan)
         return out

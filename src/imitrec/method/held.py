@@ -240,9 +240,13 @@ class HeldDetection:
         length, angle = _deviations(Segments.of_rows(relative_pose(track[seen], gripper[seen])))
         return float(length[0]), float(angle[0])
 
-    def rigidity(self, demos: DemonstrationSet, gripper: str) -> Rigidity:
-        """:meth:`deviation` of every object in every demonstration, in batches."""
-        objects = [n for n, e in demos.entities.items() if e.kind == "object"]
+    def rigidity(
+        self, demos: DemonstrationSet, gripper: str, objects: list[str] | None = None
+    ) -> Rigidity:
+        """:meth:`deviation` of every object (or of ``objects``, in the set's order) in
+        every demonstration, in batches."""
+        if objects is None:
+            objects = [n for n, e in demos.entities.items() if e.kind == "object"]
         shape = (len(demos.demonstrations), len(objects))
         length, angle = np.full(shape, np.inf), np.full(shape, np.inf)
         travel = np.full(shape, np.nan)
@@ -253,6 +257,34 @@ class HeldDetection:
         length[samples.demo[some], samples.obj[some]] = lengths[some]
         angle[samples.demo[some], samples.obj[some]] = angles[some]
         return Rigidity(objects, length, angle, travel)
+
+    def movable(self, demos: DemonstrationSet) -> list[str]:
+        """The objects that may be held: those travelling about :attr:`min_travel` or
+        more (robot frame, first to last sample where seen) in some demonstration.
+
+        :meth:`detect` and :meth:`held_in_each` never find another object held, so
+        their :meth:`rigidity` need not be measured (with 50 objects lying still, 49 of
+        50).  A cheap filter: the travels are compared with a margin of 1e-9 relative,
+        and the rigidity measures them again exactly.
+        """
+        objects = [n for n, e in demos.entities.items() if e.kind == "object"]
+        travel = np.zeros(len(objects))
+        for demo in demos.demonstrations:
+            present = [o for o, name in enumerate(objects) if name in demo.poses]
+            if not present:
+                continue
+            stacked = np.stack([demo.poses[objects[o]][:, :3] for o in present])  # (k, T, 3)
+            own = ~np.isnan(stacked).any(axis=-1)
+            first = np.argmax(own, axis=1)
+            last = own.shape[1] - 1 - np.argmax(own[:, ::-1], axis=1)
+            rows = np.arange(len(present))
+            moved = np.sqrt(((stacked[rows, last] - stacked[rows, first]) ** 2).sum(axis=-1))
+            np.fmax.at(travel, present, moved)
+        return [
+            o
+            for o, t in zip(objects, travel.tolist(), strict=True)
+            if t >= self.min_travel * (1 - 1e-9)
+        ]
 
     def _rigidities(self, demos: DemonstrationSet, rigidity) -> dict[str, Rigidity]:
         grippers = [n for n, e in demos.entities.items() if e.kind == "end_effector"]
@@ -296,6 +328,8 @@ class HeldDetection:
         the next (:mod:`imitrec.method.property_roles`).
         """
         found = rigidity if rigidity is not None else self.rigidity(demos, gripper)
+        if not found.objects:
+            return [None] * len(demos.demonstrations)
         within = (found.length <= self.tolerance_length) & (found.angle <= self.tolerance_angle)
         with np.errstate(invalid="ignore"):
             held = within & (found.travel >= self.min_travel)

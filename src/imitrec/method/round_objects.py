@@ -43,7 +43,7 @@ from ..poses import (
     yaw_of_matrix,
 )
 from ..scene import Demonstration, DemonstrationSet, Scene
-from .templates import Candidate
+from .templates import CandidateArrays
 
 ROUND_PROPERTY = "round"
 """The entity property that declares an object round: ``"properties": {"round": true}``."""
@@ -348,7 +348,7 @@ def round_objects(
     return RoundObjects(axes, grippers, headless, frozenset(unoriented), frozenset(detected))
 
 
-def without_headings(candidates: list[Candidate], found: RoundObjects) -> list[Candidate]:
+def without_headings(candidates: CandidateArrays, found: RoundObjects) -> CandidateArrays:
     """The candidates without the orientation features that mean nothing.
 
     ``yaw`` of every headless entity, and ``roll``/``pitch`` of entities without
@@ -356,17 +356,9 @@ def without_headings(candidates: list[Candidate], found: RoundObjects) -> list[C
     """
     if found.empty:
         return candidates
-    out = []
-    for candidate in candidates:
-        kept = tuple(
-            f
-            for f in candidate.features
-            if not (f.function in HEADING_FUNCTIONS and f.entity in found.headless)
-            and not (f.function in ORIENTATION_FUNCTIONS and f.entity in found.unoriented)
-        )
-        if kept:
-            out.append(Candidate(candidate.template, candidate.binding, kept, candidate.frames))
-    return out
+    drop = candidates.dropping(HEADING_FUNCTIONS, found.headless)
+    drop |= candidates.dropping(ORIENTATION_FUNCTIONS, found.unoriented)
+    return candidates.with_features(candidates.features, candidates.present & ~drop)
 
 
 def scene_unoriented_problem(scene: Scene, found: RoundObjects, demos: DemonstrationSet):

@@ -26,7 +26,11 @@ Roles are bound to entities (:func:`instantiate`):
   and ``Y,X`` of a symmetric template) are one candidate.
 
 A (template, binding) pair is a :class:`Candidate`; ``L`` (:attr:`Candidate.dimensions`)
-is its number of feature dimensions (Eq. 10).
+is its number of feature dimensions (Eq. 10).  ``fit`` builds, filters and rates the
+candidates as index arrays (:class:`CandidateArrays`: every binding an array of entity
+indices, every candidate an array of feature ids of one
+:class:`~imitrec.method.features.FeatureIndex`), thousands at a time; a
+:class:`Candidate` object is made once per candidate, at the end.
 """
 
 from __future__ import annotations
@@ -36,7 +40,9 @@ import re
 from dataclasses import dataclass, field
 from importlib import resources
 
-from .features import POSE_FUNCTIONS, TILT_FUNCTIONS, Feature
+import numpy as np
+
+from .features import POSE_FUNCTIONS, TILT_FUNCTIONS, Feature, FeatureIndex
 
 FIXED_ROLES = ("gripper", "held", "robot")
 _FEATURE = re.compile(r"^(?:(rel|pos|prop)_([A-Za-z0-9_]+)|(dist))\(([^|()]+)(?:\|([^|()]+))?\)$")
@@ -114,6 +120,8 @@ class Candidate:
     binding: dict[str, str] = field(hash=False, compare=False)
     features: tuple[Feature, ...]
     frames: tuple[str, ...]
+    row: int = field(default=-1, hash=False, compare=False, repr=False)
+    """Its row in the :class:`CandidateArrays` it was made from (-1: made by hand)."""
 
     @property
     def dimensions(self) -> int:
@@ -237,7 +245,23 @@ def instantiate(
     held: dict[str, str | None],
     robot_frame: str,
 ) -> list[Candidate]:
-    """Every candidate of ``template``: its roles bound in every admissible way.
+    """Every candidate of ``template``: :func:`instantiate_all` of one template."""
+    return instantiate_all([template], end_effectors, objects, held, robot_frame).candidates()
+
+
+def instantiate_all(
+    templates: list[Template],
+    end_effectors: list[str],
+    objects: list[str],
+    held: dict[str, str | None],
+    robot_frame: str,
+) -> CandidateArrays:
+    """Every candidate of every template: its roles bound in every admissible way.
+
+    Templates in order; a template's bindings go end effector by end effector, the
+    free roles taking the ``itertools.permutations`` of the objects (the held one
+    left out).  Of bindings giving the same feature set and frames (``X,Y`` and
+    ``Y,X`` of a symmetric template), only the first is a candidate.
 
     Parameters
     ----------
@@ -248,54 +272,225 @@ def instantiate(
     robot_frame : str
         The name bound to the ``robot`` role.
     """
-    out: list[Candidate] = []
-    seen: set[frozenset] = set()
-    free = template.free_roles
+    held_objects = [h for h in held.values() if h is not None]
+    names = list(dict.fromkeys([*end_effectors, *objects, *held_objects, robot_frame]))
+    functions = [spec.function for t in templates for spec in t.features]
+    index = FeatureIndex(names, functions)
+    blocks = [
+        _instantiate_one(t, k, end_effectors, objects, held, robot_frame, index)
+        for k, t in enumerate(templates)
+    ]
+    return CandidateArrays.concatenate(index, tuple(templates), blocks)
+
+
+def _instantiate_one(template, k, end_effectors, objects, held, robot_frame, index):
+    """``(template, roles, features, frames)`` arrays of template ``k``'s candidates."""
+    entity = index.entity
+    roles, free = template.roles, template.free_roles
+    bindings = []
     for gripper in end_effectors:
         held_object = held.get(gripper)
         if template.uses_held and held_object is None:
             continue
-        pool = [o for o in objects if o != held_object]
-        for chosen in itertools.permutations(pool, len(free)):
-            binding = {"gripper": gripper, "robot": robot_frame}
-            if template.uses_held:
-                binding["held"] = held_object
-            binding.update(zip(free, chosen, strict=True))
-            features = tuple(spec.bind(binding) for spec in template.features)
-            key = frozenset(features) | {("frames", frozenset(binding[r] for r in template.frames))}
-            if key in seen:
-                continue
-            seen.add(key)
-            used = {role: binding[role] for role in template.roles}
-            frames = tuple(binding[r] for r in template.frames)
-            out.append(Candidate(template, used, features, frames))
-    return out
+        pool = np.array([entity[o] for o in objects if o != held_object], dtype=int)
+        chosen = list(itertools.permutations(range(len(pool)), len(free)))
+        chosen = np.array(chosen, dtype=int).reshape(len(chosen), len(free))
+        fixed = {"gripper": gripper, "robot": robot_frame, "held": held_object}
+        columns = [
+            pool[chosen[:, free.index(role)]]
+            if role in free
+            else np.full(len(chosen), entity[fixed[role]])
+            for role in roles
+        ]
+        bindings.append(np.stack(columns, axis=1).reshape(len(chosen), len(roles)))
+    bound = np.concatenate(bindings) if bindings else np.zeros((0, len(roles)), dtype=int)
+    specs = template.features
+    function = np.array([index.function[spec.function] for spec in specs])
+    role = np.array([roles.index(spec.role) for spec in specs])
+    reference = np.array([-1 if s.reference is None else roles.index(s.reference) for s in specs])
+    features = index.ids(function, bound[:, role], np.where(reference < 0, -1, bound[:, reference]))
+    frames = bound[:, [roles.index(r) for r in template.frames]]
+    # one candidate per feature set and frame set: the first binding giving them
+    key = np.concatenate([_as_sets(features), _as_sets(frames)], axis=1)
+    _, first = np.unique(key, axis=0, return_index=True)
+    rows = np.sort(first)
+    return np.full(len(rows), k), bound[rows], features[rows], frames[rows]
 
 
-def with_tilt(candidates: list[Candidate]) -> list[Candidate]:
+def _as_sets(rows: np.ndarray) -> np.ndarray:
+    """Rows of non-negative integers as sets: sorted, repeats replaced by -1 (first)."""
+    ordered = np.sort(rows, axis=1)
+    ordered[:, 1:][ordered[:, 1:] == ordered[:, :-1]] = -1
+    return np.sort(ordered, axis=1)
+
+
+@dataclass
+class CandidateArrays:
+    """Candidates as index arrays: row ``c`` is candidate ``c``.
+
+    Attributes
+    ----------
+    index : FeatureIndex
+        The entities (the indices below) and the feature ids.
+    templates : tuple of Template
+    template : ndarray of int, shape (N,)
+        Each candidate's template (into ``templates``).
+    roles : ndarray of int, shape (N, R)
+        The entity bound to each role of its template (:attr:`Template.roles` order;
+        the first is the gripper), -1 beyond its template's roles.
+    features : ndarray of int, shape (N, W)
+        Its feature ids in order, the first :attr:`dimensions` of the row (-1 beyond).
+    present : ndarray of bool, shape (N, W)
+        True for the first ``dimensions`` entries of each row.
+    frames : ndarray of int, shape (N, K)
+        The entities of its frames in order, -1 beyond.
+    """
+
+    index: FeatureIndex
+    templates: tuple[Template, ...]
+    template: np.ndarray
+    roles: np.ndarray
+    features: np.ndarray
+    present: np.ndarray
+    frames: np.ndarray
+
+    @classmethod
+    def concatenate(cls, index, templates, blocks) -> CandidateArrays:
+        """From ``(template, roles, features, frames)`` blocks of any widths."""
+        rows = sum(len(b[0]) for b in blocks)
+        widths = [max((b[i].shape[1] for b in blocks), default=0) for i in (1, 2, 3)]
+        out = [np.full((rows, w), -1, dtype=int) for w in widths]
+        present = np.zeros((rows, widths[1]), dtype=bool)
+        template = np.zeros(rows, dtype=int)
+        first = 0
+        for block in blocks:
+            last = first + len(block[0])
+            template[first:last] = block[0]
+            for target, values in zip(out, block[1:], strict=True):
+                target[first:last, : values.shape[1]] = values
+            present[first:last, : block[2].shape[1]] = True
+            first = last
+        return cls(index, templates, template, out[0], out[1], present, out[2])
+
+    def __len__(self) -> int:
+        return len(self.template)
+
+    @property
+    def gripper(self) -> np.ndarray:
+        """The entity of every candidate's ``gripper`` role ``(N,)``."""
+        return self.roles[:, 0]
+
+    @property
+    def dimensions(self) -> np.ndarray:
+        """``L`` of every candidate ``(N,)``."""
+        return self.present.sum(axis=1)
+
+    def bound(self) -> np.ndarray:
+        """``(N, E)`` bool: the entities bound to each candidate's roles
+        (:attr:`Candidate.entities`), over ``index.entity_names``."""
+        return self._marks(self.roles)
+
+    def framed(self) -> np.ndarray:
+        """``(N, E)`` bool: the entities of each candidate's frames."""
+        return self._marks(self.frames)
+
+    def _marks(self, entities: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(self), len(self.index.entity_names)), dtype=bool)
+        rows, columns = np.nonzero(entities >= 0)
+        out[rows, entities[rows, columns]] = True
+        return out
+
+    def take(self, rows) -> CandidateArrays:
+        """The candidates at ``rows`` (indices or a boolean mask), in that order."""
+        return CandidateArrays(
+            self.index,
+            self.templates,
+            self.template[rows],
+            self.roles[rows],
+            self.features[rows],
+            self.present[rows],
+            self.frames[rows],
+        )
+
+    def with_features(self, features: np.ndarray, present: np.ndarray) -> CandidateArrays:
+        """The candidates with the ``present`` entries of ``features`` ``(N, W')`` as
+        their features (in column order); those left without a feature are dropped."""
+        order = np.argsort(~present, axis=1, kind="stable")
+        present = np.take_along_axis(present, order, axis=1)
+        features = np.where(present, np.take_along_axis(features, order, axis=1), -1)
+        width = int(present.sum(axis=1).max(initial=0))
+        out = CandidateArrays(
+            self.index,
+            self.templates,
+            self.template,
+            self.roles,
+            features[:, :width],
+            present[:, :width],
+            self.frames,
+        )
+        return out.take(out.present.any(axis=1))
+
+    def dropping(self, functions, entities) -> np.ndarray:
+        """Where the candidates' features ``(N, W)`` are one of ``functions`` of one of
+        ``entities`` (names; those not among the entities are ignored)."""
+        index = self.index
+        function, entity, _ = index.parts(self.features)
+        chosen_functions = [index.function[f] for f in functions if f in index.function]
+        chosen = [index.entity[e] for e in entities if e in index.entity]
+        return self.present & np.isin(function, chosen_functions) & np.isin(entity, chosen)
+
+    def feature_ids(self) -> np.ndarray:
+        """Every feature id of the candidates once, in the order of their features."""
+        return self.index.in_order(np.unique(self.features[self.present]))
+
+    def candidates(self) -> list[Candidate]:
+        """The :class:`Candidate` objects, in order (``row`` set)."""
+        names = self.index.entity_names
+        features = self.index.features(self.features[self.present])
+        counts = self.dimensions.tolist()
+        first = np.concatenate([[0], np.cumsum(counts)]).tolist()
+        out = []
+        for c, (k, bound, frames) in enumerate(
+            zip(self.template.tolist(), self.roles.tolist(), self.frames.tolist(), strict=True)
+        ):
+            template = self.templates[k]
+            roles = template.roles
+            binding = {role: names[e] for role, e in zip(roles, bound, strict=False)}
+            out.append(
+                Candidate(
+                    template,
+                    binding,
+                    tuple(features[first[c] : first[c + 1]]),
+                    tuple(names[e] for e in frames[: len(template.frames)]),
+                    c,
+                )
+            )
+        return out
+
+
+def with_tilt(candidates: CandidateArrays) -> CandidateArrays:
     """The candidates with the tilt of every pose they see (the ``tilt`` option).
 
     Wherever a candidate has ``yaw(A|B)``, it gains ``roll(A|B)`` and ``pitch(A|B)``
     (:data:`~imitrec.method.features.TILT_FUNCTIONS`), so that its features see ``A``'s
     whole orientation in ``B``'s frame: pouring, a tilted placing and an upright carry
-    differ there, and not in ``x, y, z, yaw``.
+    differ there, and not in ``x, y, z, yaw``.  They come after its own features, in
+    the order of its yaws (roll, then pitch), each once.
     """
-    out = []
-    for candidate in candidates:
-        features = list(candidate.features)
-        for f in candidate.features:
-            if f.function == "yaw":
-                for function in TILT_FUNCTIONS:
-                    tilt = Feature(function, f.entity, f.reference)
-                    if tilt not in features:
-                        features.append(tilt)
-        out.append(
-            Candidate(candidate.template, candidate.binding, tuple(features), candidate.frames)
-        )
-    return out
+    index = candidates.index
+    features, present = candidates.features, candidates.present
+    function, entity, reference = index.parts(features)
+    yaw = present & (function == index.function["yaw"])
+    for j in range(features.shape[1]):
+        for name in TILT_FUNCTIONS:
+            tilt = index.ids(index.function[name], entity[:, j], reference[:, j])
+            there = ((features == tilt[:, None]) & present).any(axis=1)
+            features = np.concatenate([features, tilt[:, None]], axis=1)
+            present = np.concatenate([present, (yaw[:, j] & ~there)[:, None]], axis=1)
+    return candidates.with_features(features, present)
 
 
-def in_grasped_frames(candidates: list[Candidate], grasped: dict[str, str]) -> list[Candidate]:
+def in_grasped_frames(candidates: CandidateArrays, grasped: dict[str, str]) -> CandidateArrays:
     """The candidates of an action that ends with the gripper closing on an object.
 
     The fingers close on the object ``grasped[gripper]``: wherever it lies, the
@@ -308,14 +503,15 @@ def in_grasped_frames(candidates: list[Candidate], grasped: dict[str, str]) -> l
 
     Parameters
     ----------
-    candidates : list of Candidate
+    candidates : CandidateArrays
     grasped : dict of str to str
         End effector -> the object it closes on at the demonstrations' end
         (:attr:`~imitrec.scene.DemonstrationSet.grasped`).
     """
-
-    def in_frame(candidate: Candidate) -> bool:
-        return set(candidate.frames) == {grasped.get(candidate.binding["gripper"])}
-
-    restricted = {c.binding["gripper"] for c in candidates if in_frame(c)}
-    return [c for c in candidates if c.binding["gripper"] not in restricted or in_frame(c)]
+    entity = candidates.index.entity
+    names = candidates.index.entity_names
+    target = np.array([entity.get(grasped.get(n), -2) for n in names])[candidates.gripper]
+    frames = candidates.frames
+    in_frame = ((frames == target[:, None]) | (frames < 0)).all(axis=1) & (target >= 0)
+    restricted = np.isin(candidates.gripper, candidates.gripper[in_frame])
+    return candidates.take(~restricted | in_frame)

@@ -32,7 +32,7 @@ from ..scene import DemonstrationSet, Scene, scene_poses
 from .decision import CandidateScore, Decision, FeatureScore, LazyCandidates, LazyTrajectory
 from .denoising import denoise
 from .experts import ExpertContext, rating_matrix
-from .features import ANGLE, CATEGORY, LENGTH, Feature, FeatureTable
+from .features import ANGLE, CATEGORY, LENGTH, FeatureTable
 from .held import HeldDetection, demonstrated_grasps
 from .held import grasp_prior as estimate_grasp_prior
 from .histograms import (
@@ -60,7 +60,7 @@ from .reproduction import (
 )
 from .round_objects import RoundObjects, round_objects, scene_unoriented_problem, without_headings
 from .selection import DEFAULT_ALPHA, model_selection_score, ranking
-from .templates import Candidate, in_grasped_frames, instantiate, with_tilt
+from .templates import Candidate, CandidateArrays, in_grasped_frames, instantiate_all, with_tilt
 
 POSE_KINDS = ("x", "y", "z", "yaw")
 
@@ -171,6 +171,8 @@ class WhatToImitate(Estimator):
         End effector -> the object it holds throughout the demonstrations.
     all_candidates_ : list of Candidate
         Every instantiated candidate (rows of the rating matrix).
+    candidate_arrays_ : CandidateArrays
+        The same as index arrays (row ``c`` is ``all_candidates_[c]``, whose ``row`` is ``c``).
     rating_matrix_ : ndarray of bool, shape (len(all_candidates_), len(experts))
         Eq. (9).
     candidates_ : list of Candidate
@@ -240,8 +242,9 @@ class WhatToImitate(Estimator):
         self.entity_names_ = demos.entity_names
         self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
         detection = self.held_detection or HeldDetection()
+        movable = detection.movable(demos)
         rigidity = {  # every object's rigidity in every end effector's frame, computed once
-            name: detection.rigidity(demos, name)
+            name: detection.rigidity(demos, name, movable)
             for name, e in demos.entities.items()
             if e.kind == "end_effector"
         }
@@ -270,27 +273,28 @@ class WhatToImitate(Estimator):
 
         end_effectors = [n for n, e in demos.entities.items() if e.kind == "end_effector"]
         objects = [n for n, e in demos.entities.items() if e.kind == "object"]
-        candidates: list[Candidate] = []
-        for template in library.templates:
-            candidates += instantiate(template, end_effectors, objects, self.held_, demos.frame)
+        arrays = instantiate_all(
+            list(library.templates), end_effectors, objects, self.held_, demos.frame
+        )
         if self.rules_:
-            candidates = [c for c in candidates if self._distinct_objects(c)]
+            arrays = arrays.take(self._distinct_objects(arrays))
         if self.drop_unobserved_yaw:
-            candidates = without_unobserved_yaw(candidates, demos)
+            arrays = without_unobserved_yaw(arrays, demos)
         if self.tilt:
-            candidates = with_tilt(candidates)
-        candidates = without_headings(candidates, self.round_)
+            arrays = with_tilt(arrays)
+        arrays = without_headings(arrays, self.round_)
         if self.grasped_frame and demonstrations.grasped:
-            candidates = in_grasped_frames(candidates, demonstrations.grasped)
-        self.all_candidates_ = candidates
+            arrays = in_grasped_frames(arrays, demonstrations.grasped)
+        self.candidate_arrays_ = arrays
+        candidates = self.all_candidates_ = arrays.candidates()
         self.expert_names_ = [e.name for e in library.experts]
         context = ExpertContext(demos, self.held_)
-        self.rating_matrix_ = rating_matrix(candidates, list(library.experts), context)
+        self.rating_matrix_ = rating_matrix(arrays, list(library.experts), context)
         recommended = self.rating_matrix_.any(axis=1)
         self.candidates_ = [c for c, r in zip(candidates, recommended, strict=True) if r]
         self.candidate_experts_ = [
-            [self.expert_names_[e] for e in np.flatnonzero(row)]
-            for row in self.rating_matrix_[recommended]
+            [name for name, r in zip(self.expert_names_, row, strict=True) if r]
+            for row in self.rating_matrix_[recommended].tolist()
         ]
         if not self.candidates_:
             raise InputError(
@@ -326,18 +330,37 @@ class WhatToImitate(Estimator):
         self.rule_objects_ = {rule.name: chosen for rule, chosen in rules}
         return with_rule_entities(demos, rules)
 
-    def _distinct_objects(self, candidate: Candidate) -> bool:
-        """A candidate's roles take distinct objects in every demonstration, and a free
-        role never an object held in some demonstration."""
+    def _distinct_objects(self, candidates: CandidateArrays) -> np.ndarray:
+        """Per candidate ``(N,)``: its roles take distinct objects in every demonstration,
+        and a free role never an object held in some demonstration."""
         n = len(self.demonstrations_.demonstrations)
-        taken = []
-        for role, name in candidate.binding.items():
-            if role in ("gripper", "robot"):
-                continue
-            if role != "held" and name in self.held_objects_:
-                return False
-            taken.append(self.rule_objects_.get(name, [name] * n))
-        return all(len({t[d] for t in taken}) == len(taken) for d in range(n))
+        names = candidates.index.entity_names
+        # every entity's object in every demonstration (a rule's choice, or itself), numbered
+        code: dict = {}
+        taken = np.array(
+            [
+                [code.setdefault(o, len(code)) for o in self.rule_objects_.get(name, [name] * n)]
+                for name in names
+            ]
+        ).reshape(len(names), n)
+        held = np.array([name in self.held_objects_ for name in names], dtype=bool)
+        keep = np.ones(len(candidates), dtype=bool)
+        for k, template in enumerate(candidates.templates):
+            rows = np.flatnonzero(candidates.template == k)
+            roles = [
+                (r, role)
+                for r, role in enumerate(template.roles)
+                if role not in ("gripper", "robot")
+            ]
+            bound = candidates.roles[rows][:, [r for r, _ in roles]]  # (n_k, R')
+            free = np.array([role != "held" for _, role in roles], dtype=bool)
+            ok = ~(held[bound] & free).any(axis=1)
+            objects = taken[bound]  # (n_k, R', D)
+            for a in range(len(roles)):
+                for b in range(a):
+                    ok &= ~(objects[:, a] == objects[:, b]).any(axis=1)
+            keep[rows] = ok
+        return keep
 
     def resolve_rules(self, scene: Scene) -> dict[str, str | None]:
         """Rule entity -> the object of ``scene`` it takes (None: it picks none or several).
@@ -367,7 +390,10 @@ class WhatToImitate(Estimator):
 
     def _fit_features(self) -> None:
         demos = self.demonstrations_
-        features = sorted({f for c in self.candidates_ for f in c.features})
+        # Theta as rows of the candidate arrays (an oracle adds its true candidate)
+        theta = self.candidate_arrays_.take(np.array([c.row for c in self.candidates_], dtype=int))
+        ids = theta.feature_ids()
+        features = theta.index.features(ids)
         self.features_ = features
         self.feature_names_ = [f.name(demos.frame) for f in features]
         properties = {n: dict(e.properties) for n, e in demos.entities.items()}
@@ -416,26 +442,34 @@ class WhatToImitate(Estimator):
         self.spread_ = start_spread(
             self.start_values_, self.kinds_, self.quantisation_.widths(self.kinds_)
         )
-        column = {f: i for i, f in enumerate(features)}
+        # every candidate's features as columns of the feature table, in its order
+        order = np.argsort(ids)
+        found = order[np.searchsorted(ids[order], theta.features).clip(0, len(ids) - 1)]
+        dimensions = theta.dimensions
+        width = int(dimensions.max())
+        self.column_mask_ = theta.present[:, :width]
+        self.column_matrix_ = np.where(self.column_mask_, found[:, :width], 0)
         self.candidate_columns_ = [
-            np.array([column[f] for f in c.features]) for c in self.candidates_
+            row[:n] for row, n in zip(self.column_matrix_, dimensions.tolist(), strict=True)
         ]
-        width = max(len(c) for c in self.candidate_columns_)
-        self.column_matrix_ = np.zeros((len(self.candidates_), width), dtype=int)
-        self.column_mask_ = np.zeros((len(self.candidates_), width), dtype=bool)
-        for c, cols in enumerate(self.candidate_columns_):
-            self.column_matrix_[c, : len(cols)] = cols
-            self.column_mask_[c, : len(cols)] = True
         self.dimensions_ = self.column_mask_.sum(axis=1)
+        to_fit = np.array([self.entity_index_[n] for n in theta.index.entity_names], dtype=int)
         self.entity_mask_ = np.zeros((len(self.candidates_), len(self.entity_names_)), dtype=bool)
-        for c, candidate in enumerate(self.candidates_):
-            for name in candidate.entities:
-                self.entity_mask_[c, self.entity_index_[name]] = True
+        self.entity_mask_[:, to_fit] = theta.bound()
         self.order_ = np.arange(len(self.candidates_))
+        ruled = [n in self.rules_ or n in self.aliases_ for n in theta.index.entity_names]
         self.rule_candidates_ = [  # candidates with a rule entity and another object role
-            (c, [n for r, n in candidate.binding.items() if r not in ("gripper", "robot")])
-            for c, candidate in enumerate(self.candidates_)
-            if any(n in self.rules_ or n in self.aliases_ for n in candidate.binding.values())
+            (
+                c,
+                [
+                    n
+                    for r, n in self.candidates_[c].binding.items()
+                    if r not in ("gripper", "robot")
+                ],
+            )
+            for c in np.flatnonzero(
+                theta.bound()[:, np.array(ruled, dtype=bool)].any(axis=1)
+            ).tolist()
         ]
         self.n_demonstrations_ = len(demos.demonstrations)
         self.demo_names_ = [d.name for d in demos.demonstrations]
@@ -443,44 +477,57 @@ class WhatToImitate(Estimator):
         if self.context_weight > 0:
             self._fit_context()
 
-    def _context_exclusions(self, candidate: Candidate) -> list[str]:
-        """The entities left out of ``candidate``'s context: its own (the context is
-        the arrangement of the *other* objects)."""
-        return list(candidate.entities)
+    @property
+    def context_features_(self) -> list:
+        """The context's features (:meth:`_fit_context`), the columns of ``context_table_``."""
+        return self.context_table_.features
+
+    def _context_exclusions(self, candidates: CandidateArrays) -> np.ndarray:
+        """``(N, E)`` bool over ``candidates.index.entity_names``: the entities left out
+        of each candidate's context -- its own (the context is the arrangement of the
+        *other* objects)."""
+        return candidates.bound()
 
     def _fit_context(self) -> None:
         """Context features: every other object's pose relative to each candidate frame."""
         demos = self.demonstrations_
+        theta = self.candidate_arrays_.take(np.array([c.row for c in self.candidates_], dtype=int))
+        index = theta.index
         objects = [
             n for n, e in demos.entities.items() if e.kind == "object" and n not in self.rules_
         ]
-        object_index = {o: i for i, o in enumerate(objects)}
-        frames = sorted({f for c in self.candidates_ for f in c.frames})
-        frame_index = {f: i for i, f in enumerate(frames)}
-        # per candidate: its frames, and the objects that are not its entities
-        candidate_frames = [[frame_index[f] for f in c.frames] for c in self.candidates_]
-        others = np.ones((len(self.candidates_), len(objects)), dtype=bool)
-        for c, candidate in enumerate(self.candidates_):
-            mine = self._context_exclusions(candidate)
-            others[c, [object_index[n] for n in mine if n in object_index]] = False
-        used = np.zeros((len(frames), len(objects)), dtype=bool)
-        for c, mine in enumerate(candidate_frames):
-            used[mine] |= others[c]
-        union = sorted(
-            Feature(kind, objects[o], frames[f])
-            for f, o in np.argwhere(used)
-            for kind in POSE_KINDS
-        )
+        # the frames, by name; every candidate's frames as their positions (-1 beyond)
+        framed = np.unique(theta.frames[theta.frames >= 0])
+        frames = sorted(index.entity_names[f] for f in framed.tolist())
+        frame_of = np.full(len(index.entity_names) + 1, -1)
+        frame_of[[index.entity[f] for f in frames]] = np.arange(len(frames))
+        candidate_frames = frame_of[theta.frames]  # (C, K); -1 indexes the last: -1
+        # per candidate, the objects that are not its entities
+        others = ~self._context_exclusions(theta)[:, [index.entity[o] for o in objects]]
+        member = np.zeros((len(theta), len(frames)), dtype=int)
+        rows, k = np.nonzero(candidate_frames >= 0)
+        member[rows, candidate_frames[rows, k]] = 1
+        used = (member.T @ others.astype(int)) > 0  # (frames, objects)
+        frame, obj = np.nonzero(used)
+        kind = np.array([index.function[k] for k in POSE_KINDS])
+        ids = index.ids(
+            kind,
+            np.array([index.entity[o] for o in objects])[obj][:, None],
+            np.array([index.entity[f] for f in frames])[frame][:, None],
+        ).ravel()
+        union_ids = index.in_order(ids)
         # column of (frame, object, kind) in the union; a candidate's columns in the order
         # frame, object, kind
         grid = np.full((len(frames), len(objects), len(POSE_KINDS)), -1, dtype=int)
-        for i, f in enumerate(union):
-            grid[frame_index[f.reference], object_index[f.entity], POSE_KINDS.index(f.function)] = i
-        self.context_features_ = union
-        self.context_columns_ = [
-            grid[mine][:, others[c]].ravel() for c, mine in enumerate(candidate_frames)
-        ]
-        self.context_table_ = FeatureTable(union, self.entity_names_, {})
+        by_id = np.argsort(union_ids)
+        position = by_id[np.searchsorted(union_ids[by_id], ids)]
+        grid[frame, obj] = position.reshape(len(frame), len(POSE_KINDS))
+        columns = grid[candidate_frames.clip(0)]  # (C, K, O, kinds)
+        chosen = (candidate_frames >= 0)[:, :, None, None] & others[:, None, :, None]
+        chosen = np.broadcast_to(chosen, columns.shape)
+        counts = chosen.reshape(len(theta), -1).sum(axis=1)
+        self.context_columns_ = np.split(columns[chosen], np.cumsum(counts)[:-1].tolist())
+        self.context_table_ = FeatureTable.of_ids(index, union_ids, self.entity_names_, {})
         self.context_start_ = self.context_table_.values(self.start_poses_)
         self.context_widths_ = self.quantisation_.widths(self.context_table_.kind_array)
         self.context_kinds_ = self.context_table_.kind_array
@@ -1150,7 +1197,7 @@ def scored_row(batch, row: int) -> dict:
     return out
 
 
-def without_unobserved_yaw(candidates: list[Candidate], demos: DemonstrationSet) -> list[Candidate]:
+def without_unobserved_yaw(candidates: CandidateArrays, demos: DemonstrationSet) -> CandidateArrays:
     """The candidates without yaw features of entities whose orientation never changes."""
     frozen = set()
     for name in demos.entities:
@@ -1161,11 +1208,5 @@ def without_unobserved_yaw(candidates: list[Candidate], demos: DemonstrationSet)
             frozen.add(name)
     if not frozen:
         return candidates
-    out = []
-    for candidate in candidates:
-        kept = tuple(
-            f for f in candidate.features if not (f.function == "yaw" and f.entity in frozen)
-        )
-        if kept:
-            out.append(Candidate(candidate.template, candidate.binding, kept, candidate.frames))
-    return out
+    drop = candidates.dropping(("yaw",), sorted(frozen))
+    return candidates.with_features(candidates.features, candidates.present & ~drop)
