@@ -134,3 +134,22 @@ def test_property_features_code_categories_and_keep_numbers():
     assert blue[2] == pytest.approx(0.08)  # undeclared by the scene: the declared value
     assert table.values(poses, properties={"cup": {"color": "red"}})[0] == values[0]
     assert table.kinds == [CATEGORY, CATEGORY, NUMBER]
+
+
+def test_a_table_of_feature_ids_is_the_table_of_their_features():
+    from imitrec.method.features import FeatureIndex
+
+    index = FeatureIndex(["cup", "torso", "coaster", "gripper"], ["property:color"])
+    rng = np.random.default_rng(3)
+    function = rng.integers(0, len(index.functions), 60)
+    entity = rng.integers(0, 4, 60)
+    reference = np.where(function == index.function["property:color"], -1, rng.integers(0, 4, 60))
+    colors = index.ids(index.function["property:color"], [0, 2, 3], -1)  # red, 3, none
+    ids = np.unique(np.concatenate([index.ids(function, entity, reference), colors]))
+    properties = {"cup": {"color": "red"}, "coaster": {"color": 3}}
+    by_id = FeatureTable.of_ids(index, ids, NAMES, properties)
+    features = FeatureTable(index.features(ids), NAMES, properties)
+    poses = np.stack([pose_from_xyz_yaw([0.1 * i, -0.2, 0.3 * i], 0.4 * i) for i in range(4)])
+    assert by_id.kinds == features.kinds and CATEGORY in by_id.kinds and NUMBER in by_id.kinds
+    np.testing.assert_array_equal(by_id.values(poses), features.values(poses))
+    assert by_id.features == index.features(ids)

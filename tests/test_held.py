@@ -249,3 +249,34 @@ def test_grasp_statistics_in_small_batches_are_the_same(rng, monkeypatch):
     batches = HeldDetection().rigidity(demos, "gripper")
     np.testing.assert_array_equal(whole.length, batches.length)
     np.testing.assert_array_equal(whole.angle, batches.angle)
+
+
+@pytest.mark.parametrize("gripper_moves", [True, False])
+def test_only_objects_that_travel_may_be_held_and_are_measured(rng, gripper_moves):
+    """``movable`` leaves out the objects that never travel min_travel (the coaster, the
+    box), and their rigidity changes nothing that ``detect`` or ``held_in_each`` find."""
+    demos = occluded(carrying(rng, n=6, gripper_moves=gripper_moves), rng)
+    del demos.demonstrations[2].poses["box"]
+    detection = HeldDetection()
+    movable = detection.movable(demos)
+    assert movable == (["cup"] if gripper_moves else [])
+    everything = {"gripper": detection.rigidity(demos, "gripper")}
+    moving = {"gripper": detection.rigidity(demos, "gripper", movable)}
+    assert moving["gripper"].objects == movable
+    cup = everything["gripper"].objects.index("cup")
+    if movable:
+        np.testing.assert_array_equal(
+            moving["gripper"].length[:, 0], everything["gripper"].length[:, cup]
+        )
+    assert detection.detect(demos, moving) == detection.detect(demos, everything)
+    for found in (moving, everything):
+        each = detection.held_in_each(demos, "gripper", found["gripper"])
+        assert each == (["cup"] * 6 if gripper_moves else [None] * 6)
+    # a travel just below the limit is left out, one at it kept
+    demos = carrying(rng, n=3, gripper_moves=gripper_moves)
+    coaster = demos.demonstrations[0].poses["coaster"]
+    coaster[:] = coaster[0]
+    coaster[-1, 0] += detection.min_travel
+    assert "coaster" in detection.movable(demos)
+    coaster[-1, 0] -= 2e-3
+    assert "coaster" not in detection.movable(demos)
