@@ -431,3 +431,74 @@ def test_lists_are_only_for_size():
     doc["entities"]["cup"]["properties"]["colour"] = [1, 2, 3]
     with pytest.raises(InputError, match="a list is allowed only for 'size'"):
         demonstrations_from_dict(doc, "d.json")
+
+
+# --------------------------------------------------------------------------- scene lines
+
+
+def test_write_atomic_writes_bytes_as_they_are(tmp_path):
+    from imitrec.files import write_atomic
+
+    write_atomic(tmp_path / "x.jsonl", '{"a":"ä"}\n'.encode())
+    assert (tmp_path / "x.jsonl").read_bytes() == b'{"a":"\xc3\xa4"}\n'
+
+
+def stdlib_read(text: str):
+    """What :func:`~imitrec.files.parse_json` gave before it read plain lines with orjson."""
+    return json.loads(text, parse_constant=float)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        json.dumps(scene_document()),
+        '{"a": 1, "b": 2, "a": 3}',  # the last of duplicate keys, where the first stood
+        "[-0.0, 0, -0, 1E5, 1e-400, 2.5e+3, 12345678901234567890, 1.0]",
+        '{"x": -9999999999999999999, "y": 0.0031223391730672207}',  # json reads the integer
+        '{"name": "tab\\tand \\"quotes\\" and \\\\", "t": true, "f": false, "n": null}',
+        " \t[1, 2]\r\n",
+    ],
+)
+def test_plain_lines_read_as_the_standard_library_reads_them(text):
+    from imitrec.files import parse_json
+
+    got, expected = parse_json(text, "x.jsonl", 1), stdlib_read(text)
+    assert json.dumps(got) == json.dumps(expected)
+    assert [type(v) for v in (got if isinstance(got, list) else got.values())] == [
+        type(v) for v in (expected if isinstance(expected, list) else expected.values())
+    ]
+
+
+def test_plain_numbers_read_to_the_same_doubles():
+    from imitrec.files import parse_json
+
+    rng = np.random.default_rng(3)
+    bits = rng.integers(0, 2**63, 20_000, dtype=np.uint64).view(np.float64)
+    values = [float(v) for v in bits[np.isfinite(bits)]]
+    values += [float(v) for v in rng.normal(0.0, 1.0, 20_000) * 10.0 ** rng.integers(-9, 9, 20_000)]
+    texts = [repr(v) for v in values] + [f"{v:.25g}" for v in values[:5000]]
+    got = parse_json("[" + ",".join(texts[:60]) + "]", "x.jsonl", 1)  # one line, plainly safe
+    assert got == stdlib_read("[" + ",".join(texts[:60]) + "]")
+    for text in texts:  # every number on its own line
+        (a,), (b,) = parse_json(f"[{text}]", "x.jsonl", 1), stdlib_read(f"[{text}]")
+        assert type(a) is type(b) and a == b, text
+        assert not isinstance(a, float) or np.signbit(a) == np.signbit(b), text
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('{"a": NaN}', None),  # read (by json) as before; validation refuses it at its place
+        ('{"a": [1, 2}', r"x\.jsonl: line 7 column 12: broken JSON \(Expecting ',' delimiter\)"),
+        ('{"a": 1} x', r"line 7 column 10: broken JSON \(Extra data\)"),
+        ("", r"line 7 column 1: broken JSON \(Expecting value\)"),
+    ],
+)
+def test_what_orjson_refuses_is_read_or_refused_as_before(text, message):
+    from imitrec.files import parse_json
+
+    if message is None:
+        assert np.isnan(parse_json(text, "x.jsonl", 7)["a"])
+    else:
+        with pytest.raises(InputError, match=message):
+            parse_json(text, "x.jsonl", 7)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import sys
 import tempfile
 from collections.abc import Iterable, Iterator
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
+import orjson
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -291,8 +293,23 @@ def _reject_constant(name: str) -> float:
 
 def parse_json(text: str, source: str, line: int | None = None) -> Any:
     """A JSON document (``line``: its line in a JSON Lines file), checked by
-    :func:`check_tree`; :class:`InputError` if broken."""
+    :func:`check_tree`; :class:`InputError` if broken.
+
+    Plain text (:func:`_plainly_safe`: every scene line :mod:`imitrec` writes) is read
+    by orjson, ten to twenty times faster than :mod:`json`, to the same document (the
+    same values, every number the same double, the last of duplicate keys kept where
+    the first stood).  What orjson refuses (``NaN``, a broken line) is read by
+    :mod:`json`, whose message names the place of the problem, as always; so is text
+    with an integer of 19 digits or more, which orjson reads as a float beyond
+    ``[-2**63, 2**64)``.
+    """
     at = "" if line is None else f"line {line}"
+    plain = _plainly_safe(text)
+    if plain and _LONG_INTEGER.search(text) is None:
+        try:  # the usual scene line; anything orjson refuses is read again below
+            return orjson.loads(text)
+        except orjson.JSONDecodeError:
+            pass
     try:
         data = json.loads(text, parse_constant=_reject_constant)
     except json.JSONDecodeError as error:
@@ -306,9 +323,14 @@ def parse_json(text: str, source: str, line: int | None = None) -> Any:
         raise InputError(source, at, f"nested deeper than {MAX_DEPTH} levels") from None
     except ValueError as error:  # e.g. an integer of more than 4,300 digits
         raise InputError(source, at, " ".join(str(error).split())[:200]) from None
-    if not _plainly_safe(text):
+    if not plain:
         check_tree(data, source, at)
     return data
+
+
+#: An integer of 19 digits or more (or a number with as many before its point): where
+#: orjson and :mod:`json` may read different numbers.
+_LONG_INTEGER = re.compile(r"(?:^|[\[,:])\s*-?[0-9]{19}")
 
 
 def _plainly_safe(text: str) -> bool:
@@ -786,10 +808,14 @@ def atomic_directory(path: str | Path, marker: str) -> Iterator[Path]:
                 shutil.rmtree(tmp, ignore_errors=True)
 
 
-def write_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename (:func:`atomic_output`)."""
+def write_atomic(path: str | Path, text: str | bytes) -> None:
+    """Write ``text`` (bytes: as they are; text: in UTF-8) to ``path`` through a temporary
+    file and a rename (:func:`atomic_output`)."""
     with atomic_output(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        if isinstance(text, bytes):
+            tmp.write_bytes(text)
+        else:
+            tmp.write_text(text, encoding="utf-8")
 
 
 def save_figure(figure, path: str | Path, format: str = "png", **savefig) -> None:
