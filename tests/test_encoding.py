@@ -9,7 +9,13 @@ import pytest
 from taskfactory import pick_and_place, pick_and_place_scene
 from test_cli_reproduce import DEMOS, SCENE
 
-from imitrec.encoding import DECISION_FIELDS, dumps_line
+from imitrec.encoding import (
+    DECISION_FIELDS,
+    dumps_line,
+    encoded_samples,
+    samples_json,
+    trajectory_samples,
+)
 from imitrec.files import load_demonstrations, load_scene
 from imitrec.methods import make_method
 from imitrec.task import Task
@@ -105,3 +111,62 @@ def test_a_compact_decision_does_not_map_the_trajectory(decisions):
     decision.to_dict(["goal", "binding"])
     assert decision.trajectory._items is None and decision.candidates._items is None
     assert decision.to_dict(DECISION_FIELDS) == decision.to_dict()
+
+
+def random_numbers(rng, shape) -> np.ndarray:
+    """Doubles of every kind: random bit patterns (finite), ordinary and round values."""
+    bits = rng.integers(0, 2**63, size=shape, dtype=np.uint64).view(np.float64)
+    bits = np.where(np.isfinite(bits), bits, 0.5) * rng.choice([-1.0, 1.0], size=shape)
+    ordinary = rng.normal(0.0, 1.0, shape) * 10.0 ** rng.integers(-8, 9, shape)
+    pick = rng.integers(0, 4, shape)
+    round_ = np.round(ordinary, 2)
+    return np.choose(pick, [bits, ordinary, round_, np.zeros(shape) * rng.choice([-1.0, 1.0])])
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_samples_are_written_from_arrays_as_from_their_dicts(seed):
+    rng = np.random.default_rng(seed)
+    count = int(rng.integers(1, 60))
+    names = ["gripper", "cup", "Untersetzer-ä", 'a "quoted" 100% \\ name', "\u2028"]
+    chosen = [str(n) for n in rng.choice(names, size=int(rng.integers(1, 4)), replace=False)]
+    times = random_numbers(rng, (count,))
+    tracks = {name: random_numbers(rng, (count, 7)) for name in chosen}
+    if seed % 3 == 0:  # not float64, not contiguous
+        float32 = rng.normal(0.0, 1.0, (count, 7)).astype(np.float32)
+        tracks[chosen[0]] = np.asfortranarray(float32)
+    expected = dumps_line(trajectory_samples(times, tracks)).encode("utf-8")
+    assert samples_json(times, tracks) == expected
+    assert dumps_line({"trajectory": encoded_samples(times, tracks)}) == dumps_line(
+        {"trajectory": trajectory_samples(times, tracks)}
+    )
+
+
+@pytest.mark.parametrize(
+    "times, tracks",
+    [
+        (np.arange(3.0), {"gripper": np.array([[0.0] * 7, [np.nan] * 7, [1.0] * 7])}),
+        (np.array([0.0, np.inf]), {"gripper": np.zeros((2, 7))}),
+        (np.arange(3.0), {"gripper": np.zeros((2, 7))}),  # shapes that do not match
+        (np.arange(3.0), {"gripper": np.zeros((3, 6))}),
+        (np.arange(0.0), {"gripper": np.zeros((0, 7))}),  # nothing to cut apart
+        (np.arange(3.0), {}),
+    ],
+)
+def test_samples_the_arrays_cannot_give_are_left_to_the_dicts(times, tracks):
+    assert samples_json(times, tracks) is None
+    try:
+        expected: object = dumps_line({"trajectory": trajectory_samples(times, tracks)})
+    except ValueError as error:  # refused as before, at its place
+        expected = str(error)
+    try:
+        got: object = dumps_line({"trajectory": encoded_samples(times, tracks)})
+    except ValueError as error:
+        got = str(error)
+    assert got == expected
+
+
+@pytest.mark.parametrize("which", ["paper", "robust", "tpgmm", "plan"])
+@pytest.mark.parametrize("fields", [None, ("goal",), ("trajectory", "score")])
+def test_a_documents_json_is_the_text_of_its_dict(decisions, which, fields):
+    decision = decisions[which]
+    assert decision.to_json(fields) == dumps_line(decision.to_dict(fields)).encode("utf-8")

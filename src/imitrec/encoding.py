@@ -12,11 +12,20 @@ As with ``json.dumps(..., allow_nan=False)``, a number that is not finite (NaN,
 infinity) is refused with :class:`ValueError`: JSON has no such numbers, and
 orjson would write ``null`` for them.  Numpy arrays and scalars are written as
 lists and numbers.
+
+A trajectory is most of a decision's document (49 samples of two poses: 20 kB,
+about 700 numbers); :func:`samples_json` writes its samples from the arrays,
+byte for byte the text :func:`dumps_line` writes for :func:`trajectory_samples`'
+lists and dicts, without building them (orjson writes a numpy ``float64`` as it
+writes the same Python ``float``).  A document holds that text as an
+``orjson.Fragment``.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from functools import lru_cache
 from typing import Any
 
 import orjson
@@ -42,6 +51,9 @@ DECISION_FIELDS = (
 def dumps_line(document: Any) -> str:
     """``document`` as compact JSON on one line (no line break at its end).
 
+    An ``orjson.Fragment`` in it is written as it is (its numbers are not checked
+    here: :func:`samples_json` makes fragments only of finite numbers).
+
     Raises
     ------
     ValueError
@@ -50,12 +62,17 @@ def dumps_line(document: Any) -> str:
     TypeError
         For a value JSON cannot hold (orjson's ``JSONEncodeError``).
     """
+    return dumps_json(document).decode("utf-8")
+
+
+def dumps_json(document: Any) -> bytes:
+    """:func:`dumps_line` as UTF-8 bytes (what is written to a file, without decoding it)."""
     text = orjson.dumps(document, option=_OPTIONS)
     # orjson writes NaN and infinities as null: only a document with a null can hold one
     if b"null" in text and not _all_finite(document):
         place = _not_finite(document, "")
         raise ValueError(f"{place or 'the document'}: a number that is not finite")
-    return text.decode("utf-8")
+    return text
 
 
 _CONTAINERS = (dict, list, tuple)
@@ -116,3 +133,112 @@ def _not_finite(node: Any, place: str) -> str | None:
         if len(bad):
             return place + "".join(f"[{i}]" for i in bad[0])
     return None
+
+
+# --------------------------------------------------------------------------- trajectories
+
+
+def trajectory_samples(times: Any, tracks: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """A trajectory as the document's samples ``{"time", "poses"}`` (SPEC section 3).
+
+    Parameters
+    ----------
+    times : array_like, shape (T,)
+        Seconds from the start.
+    tracks : mapping of str to array_like, shape (T, 7)
+        Per entity, its poses ``[x, y, z, qx, qy, qz, qw]``.
+
+    Returns
+    -------
+    list of dict
+        ``[{"time": t, "poses": {name: {"position": [x, y, z], "orientation": [qx, qy,
+        qz, qw]}}}, ...]``, every number a Python ``float``.
+    """
+    import numpy as np
+
+    # whole arrays to Python floats at once (tolist), one pose dict per sample
+    names, poses = [], []
+    for name, track in tracks.items():
+        track = np.asarray(track, dtype=float)
+        names.append(name)
+        poses.append(
+            [
+                {"position": p, "orientation": o}
+                for p, o in zip(track[:, :3].tolist(), track[:, 3:].tolist(), strict=True)
+            ]
+        )
+    times = np.asarray(times, dtype=float).tolist()
+    return [
+        {"time": t, "poses": dict(zip(names, sample, strict=True))}
+        for t, *sample in zip(times, *poses, strict=True)
+    ]
+
+
+def samples_json(times: Any, tracks: Mapping[str, Any]) -> bytes | None:
+    """``dumps_line(trajectory_samples(times, tracks))`` as bytes, written from the arrays.
+
+    orjson writes the numbers of three arrays (the times, every sample's positions,
+    every sample's orientations), whose texts are cut apart at their separators and
+    joined with the document's text between them (:func:`_samples_text`, kept per
+    entities and length).  About twice as fast as building the dicts.
+
+    Returns None where :func:`trajectory_samples` must be written instead: a
+    number that is not finite (refused, at its place, by :func:`dumps_line`) or
+    tracks whose shapes do not match the times.
+    """
+    import numpy as np
+
+    times = np.asarray(times, dtype=float)
+    names = tuple(tracks)
+    if times.ndim != 1 or not all(type(name) is str for name in names):
+        return None
+    count, entities = len(times), len(names)
+    if count == 0 or entities == 0:
+        return None
+    poses = np.empty((count, entities, 7))
+    for e, name in enumerate(names):
+        track = np.asarray(tracks[name], dtype=float)
+        if track.shape != (count, 7):
+            return None
+        poses[:, e] = track
+    if not (np.isfinite(poses).all() and np.isfinite(times).all()):
+        return None
+    poses = poses.reshape(count * entities, 7)
+    stamps = orjson.dumps(times, option=_OPTIONS)[1:-1].split(b",")
+    # (N, k) arrays are written [[a,b,c],[d,e,f]]: one piece "a,b,c" per row
+    positions = orjson.dumps(poses[:, :3].copy(), option=_OPTIONS)[2:-2].split(b"],[")
+    orientations = orjson.dumps(poses[:, 3:].copy(), option=_OPTIONS)[2:-2].split(b"],[")
+    width = 2 * (1 + 2 * entities)  # a sample's pieces: text, numbers, text, numbers, ...
+    out: list[bytes | None] = [None] * (count * width + 1)
+    out[0::2] = _samples_text(names, count)
+    out[1::width] = stamps
+    for e in range(entities):
+        out[3 + 4 * e :: width] = positions[e::entities]
+        out[5 + 4 * e :: width] = orientations[e::entities]
+    return b"".join(out)  # type: ignore[arg-type]
+
+
+def encoded_samples(times: Any, tracks: Mapping[str, Any]) -> Any:
+    """The samples of :func:`trajectory_samples` for a document :func:`dumps_line` writes:
+    their text (``orjson.Fragment`` of :func:`samples_json`), else the samples themselves."""
+    text = samples_json(times, tracks)
+    return trajectory_samples(times, tracks) if text is None else orjson.Fragment(text)
+
+
+@lru_cache(maxsize=256)
+def _samples_text(names: tuple[str, ...], count: int) -> list[bytes]:
+    """The text of ``count`` samples of ``names`` between their numbers' pieces.
+
+    ``[{"time":`` *t* ``,"poses":{"gripper":{"position":[`` *x,y,z*
+    ``],"orientation":[`` *qx,qy,qz,qw* ``]},"cup":{...}}},{"time":`` ... ``]}}}]``:
+    ``count * (1 + 2 * len(names)) + 1`` pieces.
+    """
+    keys = [orjson.dumps(name) for name in names]
+    out = []
+    for s in range(count):
+        out.append((b"[" if s == 0 else b"]}}},") + b'{"time":')
+        for e, key in enumerate(keys):
+            out.append((b',"poses":{' if e == 0 else b"]},") + key + b':{"position":[')
+            out.append(b'],"orientation":[')
+    out.append(b"]}}}]")
+    return out

@@ -85,16 +85,25 @@ def fit_estimator(
     return estimator.fit(demonstrations)
 
 
+def is_task(estimator) -> bool:
+    """Whether ``estimator`` is a :class:`~imitrec.task.Task`, without importing
+    :mod:`imitrec.task` (and scipy.ndimage) for a single action: a Task exists only
+    once its module has been imported."""
+    import sys
+
+    task = sys.modules.get("imitrec.task")
+    return task is not None and isinstance(estimator, task.Task)
+
+
 def check_step(estimator, step: int) -> None:
     """``--step`` must name a step of the task (1 for a single action)."""
     from ..errors import InputError
-    from ..task import Task
 
-    count = len(estimator.steps_) if isinstance(estimator, Task) else 1
+    count = len(estimator.steps_) if is_task(estimator) else 1
     if step < 1:
         raise InputError("--step", "", f"must be at least 1, got {step}")
     if step > count:
-        if count == 1 and not isinstance(estimator, Task):
+        if count == 1 and not is_task(estimator):
             what = "the demonstrations have no openings, so a single step"
         else:
             what = f"the task has {count} step{'s' if count > 1 else ''}"
@@ -103,9 +112,7 @@ def check_step(estimator, step: int) -> None:
 
 def decide(estimator, scene, step: int = 1):
     """The decision for ``scene``, or for a :class:`~imitrec.task.Task` the plan from ``step``."""
-    from ..task import Task
-
-    if isinstance(estimator, Task):
+    if is_task(estimator):
         return estimator.reproduce(scene, step=step)
     return estimator.reproduce(scene)
 

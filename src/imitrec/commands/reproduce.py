@@ -10,9 +10,20 @@ from pathlib import Path
 import typer
 
 from ..cli import app
-from ..encoding import DECISION_FIELDS, dumps_line
+from ..encoding import DECISION_FIELDS
 from ..errors import InputError
-from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS, METHOD, STEP, check_step, decide, fit_estimator
+from . import (
+    ALPHA,
+    BIN_ANGLE,
+    BIN_LENGTH,
+    EXPERTS,
+    METHOD,
+    STEP,
+    check_step,
+    decide,
+    fit_estimator,
+    is_task,
+)
 
 
 @app.command("reproduce")
@@ -71,7 +82,6 @@ def reproduce(
     --fields goal keeps the goal alone (the trajectory and the candidates are then not
     even computed): the smallest answer for a robot that plans its own motion.
     """
-    from ..explain import explain_result
     from ..files import check_output, is_scene_stream, load_demonstrations, write_atomic
 
     if jobs < 1:
@@ -89,6 +99,7 @@ def reproduce(
     estimator = fit_estimator(demonstrations, method, alpha, bin_length, bin_angle, experts)
     check_step(estimator, step)
     if explain:  # scene by scene, each explained (and written with -o)
+        from ..explain import explain_result
         from ..files import iter_scenes
 
         lines = []
@@ -97,7 +108,7 @@ def reproduce(
             explain_result(estimator, result, item)
             lines.append(decision_line(result))
         if output is not None:
-            write_atomic(output, "".join(lines) or "\n")
+            write_atomic(output, b"".join(lines) or b"\n")
         return
     if jobs > 1 and scene != "-" and is_scene_stream(scene):
         setup = (demos, method, alpha, bin_length, bin_angle, experts, step, chosen)
@@ -107,10 +118,10 @@ def reproduce(
     with closing(texts):  # a pool's chunks after the first bad line are cancelled at once
         if output is None:
             for text in texts:
-                sys.stdout.write(text)
+                sys.stdout.write(text.decode("utf-8"))
                 sys.stdout.flush()
             return
-        write_atomic(output, "".join(texts) or "\n")  # "\n" for no scene: an empty document
+        write_atomic(output, b"".join(texts) or b"\n")  # "\n" for no scene: an empty document
 
 
 def parse_fields(text: str | None) -> tuple[str, ...] | None:
@@ -125,9 +136,9 @@ def parse_fields(text: str | None) -> tuple[str, ...] | None:
     return tuple(dict.fromkeys(names))
 
 
-def decision_line(result, fields: tuple[str, ...] | None = None) -> str:
-    """One decision (or plan) as its line of JSON Lines, line break included."""
-    return dumps_line(result.to_dict(fields)) + "\n"
+def decision_line(result, fields: tuple[str, ...] | None = None) -> bytes:
+    """One decision (or plan) as its line of JSON Lines in UTF-8, line break included."""
+    return result.to_json(fields) + b"\n"
 
 
 #: Scenes decided at once (``reproduce_many``) and handed to a worker per job: large
@@ -135,10 +146,10 @@ def decision_line(result, fields: tuple[str, ...] | None = None) -> str:
 CHUNK = 250
 
 
-def decision_texts(estimator, scene: str, step: int, fields=None) -> Iterator[str]:
+def decision_texts(estimator, scene: str, step: int, fields=None) -> Iterator[bytes]:
     """The decisions' lines for ``scene`` (a scene file, a JSON Lines file or ``-``), in order.
 
-    Yields text as it is decided: a JSON Lines file in chunks of :data:`CHUNK` lines
+    Yields text (UTF-8) as it is decided: a JSON Lines file in chunks of :data:`CHUNK` lines
     decided at once by ``reproduce_many``; standard input line by line (a robot waits
     for each answer).  Raises the :class:`InputError` of the first bad line after
     the lines before it, exactly where deciding line by line stops.
@@ -200,19 +211,17 @@ def _decide_lines(estimator, source: str, chunk: list[tuple[int, str]], step: in
         if isinstance(result, Exception):
             if isinstance(result, InputError):
                 result.index = None  # a place in the batch, not in the file
-            return "".join(out), result
+            return b"".join(out), result
         out.append(decision_line(result, fields))
-    return "".join(out), error
+    return b"".join(out), error
 
 
 def reproduce_many(estimator, scenes: list, step: int = 1) -> list:
     """Every scene's decision (for a :class:`~imitrec.task.Task` its plan from ``step``) or
     its :class:`InputError`, in order."""
-    from ..task import Task
-
     if not scenes:
         return []
-    if isinstance(estimator, Task):
+    if is_task(estimator):
         return estimator.reproduce_many(scenes, step, errors="return")
     return estimator.reproduce_many(scenes, errors="return")
 

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ..encoding import dumps_json, encoded_samples, trajectory_samples
 from ..files import DECISION_FORMAT, pose_to_dict
 from ..poses import continuous_quaternions
 
@@ -190,7 +191,9 @@ class Decision:
     def chosen(self) -> CandidateScore:
         return self.candidates[0]
 
-    def to_dict(self, fields: Collection[str] | None = None) -> dict[str, Any]:
+    def to_dict(
+        self, fields: Collection[str] | None = None, *, encoded: bool = False
+    ) -> dict[str, Any]:
         """The ``imitrec/decision@1`` document, or only its ``fields`` (compact).
 
         Parameters
@@ -199,7 +202,13 @@ class Decision:
             Names of :data:`~imitrec.encoding.DECISION_FIELDS` to keep, in the document's order
             whatever their order here; None keeps all.  A field left out is not
             computed (the trajectory is not mapped, the candidates not listed).
+        encoded : bool
+            The trajectory as its JSON text (an ``orjson.Fragment`` that
+            :func:`~imitrec.encoding.dumps_line` writes as it is, see
+            :func:`~imitrec.encoding.samples_json`) instead of its samples: the
+            same line of JSON, faster.
         """
+        trajectory = self._trajectory_fragment if encoded else self._trajectory_samples
         parts: list[tuple[str, Callable[[], Any]]] = [
             ("format", lambda: DECISION_FORMAT),
             ("method", lambda: self.method),
@@ -212,26 +221,22 @@ class Decision:
             ("score", lambda: float(self.score)),
             ("demonstration", lambda: self.demonstration),
             ("goal", lambda: {name: pose_to_dict(pose) for name, pose in self.goal.items()}),
-            ("trajectory", self._trajectory_samples),
+            ("trajectory", trajectory),
             ("candidates", lambda: [c.to_dict() for c in self.candidates]),
         ]
         return document_fields(parts, fields)
 
+    def to_json(self, fields: Collection[str] | None = None) -> bytes:
+        """The document as one line of JSON in UTF-8 (no line break), the text of
+        ``dumps_line(self.to_dict(fields))``,
+        the trajectory written from its arrays."""
+        return dumps_json(self.to_dict(fields, encoded=True))
+
     def _trajectory_samples(self) -> list[dict[str, Any]]:
         """The trajectory as the document's samples ``{"time", "poses"}``."""
-        # whole arrays to Python floats at once (tolist), one pose dict per sample
-        names, poses = [], []
-        for name, track in self.trajectory.items():
-            track = np.asarray(track, dtype=float)
-            names.append(name)
-            poses.append(
-                [
-                    {"position": p, "orientation": o}
-                    for p, o in zip(track[:, :3].tolist(), track[:, 3:].tolist(), strict=True)
-                ]
-            )
-        times = np.asarray(self.times, dtype=float).tolist()
-        return [
-            {"time": t, "poses": dict(zip(names, sample, strict=True))}
-            for t, *sample in zip(times, *poses, strict=True)
-        ]
+        return trajectory_samples(self.times, self.trajectory)
+
+    def _trajectory_fragment(self) -> Any:
+        """The trajectory's samples as JSON text (``orjson.Fragment``), or as the samples
+        where :func:`~imitrec.encoding.samples_json` leaves them to :func:`dumps_line`."""
+        return encoded_samples(self.times, self.trajectory)

@@ -23,6 +23,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..encoding import dumps_json, samples_json, trajectory_samples
 from ..files import DECISION_FORMAT, pose_to_dict
 from ..method.decision import Decision, document_fields
 from ..scene import Scene
@@ -55,13 +56,15 @@ class Step:
     grip: Grip | None
     scene: Scene
 
-    def to_dict(self, fields: Collection[str] | None = None) -> dict[str, Any]:
+    def to_dict(
+        self, fields: Collection[str] | None = None, *, encoded: bool = False
+    ) -> dict[str, Any]:
         """The step's decision document (or its ``fields``, as
         :meth:`~imitrec.method.decision.Decision.to_dict`) with ``"step"``, ``"held"``
         and ``"grip"``."""
         return {
             "step": self.number,
-            **self.decision.to_dict(fields),
+            **self.decision.to_dict(fields, encoded=encoded),
             "held": self.held,
             "grip": self.grip,
         }
@@ -116,25 +119,42 @@ class Plan:
         The steps' samples one after the other, times running on; each sample holds
         the entities its step moves.
         """
-        out: list[dict[str, Any]] = []
+        pieces = self._pieces()
+        return [sample for times, tracks in pieces for sample in trajectory_samples(times, tracks)]
+
+    def _encoded_trajectory(self) -> Any:
+        """:meth:`trajectory` for :func:`~imitrec.encoding.dumps_line`: the JSON text of
+        each step's samples (:func:`~imitrec.encoding.samples_json`) joined, as an
+        ``orjson.Fragment`` (the samples themselves where a step's cannot be written so)."""
+        import orjson
+
+        texts = [samples_json(times, tracks) for times, tracks in self._pieces()]
+        if any(text is None for text in texts):
+            return self.trajectory()
+        return orjson.Fragment(b"[" + b",".join(text[1:-1] for text in texts) + b"]")
+
+    def _pieces(self) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
+        """Each step's times ``(T_s,)`` running on from the step before and tracks
+        ``(T_s, 7)``, without the first sample of every step but the first (its
+        predecessor's last)."""
+        out = []
         offset = 0.0
         for s, decision in enumerate(self.decisions):
-            tracks = {
-                name: np.asarray(track, dtype=float).tolist()
-                for name, track in decision.trajectory.items()
-            }
-            step_times = (offset + np.asarray(decision.times, dtype=float)).tolist()
-            for i in range(0 if s == 0 else 1, len(step_times)):
-                poses = {
-                    name: {"position": rows[i][:3], "orientation": rows[i][3:]}
-                    for name, rows in tracks.items()
+            times = offset + np.asarray(decision.times, dtype=float)
+            first = 0 if s == 0 else 1
+            if len(times) > first:
+                tracks = {
+                    name: np.asarray(track, dtype=float)[first : len(times)]
+                    for name, track in decision.trajectory.items()
                 }
-                out.append({"time": step_times[i], "poses": poses})
-            if step_times:
-                offset = step_times[-1]
+                out.append((times[first:], tracks))
+            if len(times):
+                offset = float(times[-1])
         return out
 
-    def to_dict(self, fields: Collection[str] | None = None) -> dict[str, Any]:
+    def to_dict(
+        self, fields: Collection[str] | None = None, *, encoded: bool = False
+    ) -> dict[str, Any]:
         """The ``imitrec/decision@1`` document of the whole task, with ``"steps"``.
 
         Parameters
@@ -143,6 +163,9 @@ class Plan:
             As for :meth:`~imitrec.method.decision.Decision.to_dict`: only these
             fields of the whole task's document and of every step's (which keeps
             ``"step"``, ``"held"`` and ``"grip"``); ``"steps"`` is always there.
+        encoded : bool
+            As for :meth:`~imitrec.method.decision.Decision.to_dict`: every trajectory
+            as its JSON text, for :func:`~imitrec.encoding.dumps_line`.
         """
         out = document_fields(
             [
@@ -153,10 +176,16 @@ class Plan:
                 ("score", lambda: self.score),
                 ("demonstration", lambda: self.demonstration),
                 ("goal", lambda: {name: pose_to_dict(pose) for name, pose in self.goal.items()}),
-                ("trajectory", self.trajectory),
+                ("trajectory", self._encoded_trajectory if encoded else self.trajectory),
                 ("candidates", list),
             ],
             fields,
         )
-        out["steps"] = [step.to_dict(fields) for step in self.steps]
+        out["steps"] = [step.to_dict(fields, encoded=encoded) for step in self.steps]
         return out
+
+    def to_json(self, fields: Collection[str] | None = None) -> bytes:
+        """The document as one line of JSON in UTF-8 (no line break), the text of
+        ``dumps_line(self.to_dict(fields))``,
+        the trajectories written from their arrays."""
+        return dumps_json(self.to_dict(fields, encoded=True))
