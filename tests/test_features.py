@@ -153,3 +153,18 @@ def test_a_table_of_feature_ids_is_the_table_of_their_features():
     assert by_id.kinds == features.kinds and CATEGORY in by_id.kinds and NUMBER in by_id.kinds
     np.testing.assert_array_equal(by_id.values(poses), features.values(poses))
     assert by_id.features == index.features(ids)
+
+
+def test_pose_feature_components_asked_for_are_those_of_all_of_them():
+    from imitrec.method.features import pose_feature_components
+    from imitrec.poses import matrix_from_pose
+
+    rng = np.random.default_rng(4)
+    poses = np.concatenate([rng.normal(size=(30, 3)), rng.normal(size=(30, 4))], axis=1)
+    poses[:, 3:] /= np.linalg.norm(poses[:, 3:], axis=1, keepdims=True)
+    relative = matrix_from_pose(poses)
+    every = pose_feature_components(relative)
+    for wanted in ([0, 1, 2, 3], [4], [5, 6], [3, 0]):
+        some = pose_feature_components(relative, wanted)
+        np.testing.assert_array_equal(some[:, wanted], every[:, wanted])
+        assert np.isnan(np.delete(some, wanted, axis=1)).all()

@@ -280,3 +280,16 @@ def test_only_objects_that_travel_may_be_held_and_are_measured(rng, gripper_move
     assert "coaster" in detection.movable(demos)
     coaster[-1, 0] -= 2e-3
     assert "coaster" not in detection.movable(demos)
+
+
+def test_travels_less_is_the_travel_below_the_limit(rng):
+    """Decided at once (one norm per segment only near the limit), ``travels_less`` is
+    ``travel < limit`` exactly, also a hair's breadth from it and for unseen objects."""
+    from imitrec.method.held import Segments
+
+    demos = occluded(carrying(rng, n=6), rng)
+    demos.demonstrations[3].poses["coaster"][:] = np.nan
+    samples = Segments.collect(demos, ["cup", "coaster", "box"])
+    for limit in [0.0, 0.01, 0.05, *samples.travel[np.isfinite(samples.travel)].tolist()]:
+        for near in (np.nextafter(limit, -1), limit, np.nextafter(limit, 1)):
+            np.testing.assert_array_equal(samples.travels_less(near), samples.travel < near)

@@ -67,20 +67,25 @@ def denoise(
         n for n, e in demos.entities.items() if e.kind == "object" and n not in held_objects
     ]
     samples = Segments.collect(demos, resting)
+    shorter = samples.travels_less(detection.min_travel)
+    still_segments, means = [], []
     for segments, rows in samples.groups(min_count=2):
         positions = rows[..., :3]
         centred = positions - positions.mean(axis=1, keepdims=True)
         rms = np.sqrt((centred**2).sum(axis=-1).mean(axis=-1))
-        travel = samples.travel[segments]
-        still = (rms < detection.tolerance_length) & (travel < detection.min_travel)
-        if not still.any():
-            continue
-        for s, mean in zip(segments[still].tolist(), mean_poses(rows[still]), strict=True):
-            d, name = int(samples.demo[s]), samples.objects[samples.obj[s]]
-            track = poses[d][name]
-            fixed = track.copy()
-            fixed[~pose_is_missing(track)] = mean
-            poses[d][name] = fixed
+        still = (rms < detection.tolerance_length) & shorter[segments]
+        if still.any():
+            still_segments.append(segments[still])
+            means.append(mean_poses(rows[still]))
+    if still_segments:  # every still track replaced by its mean where it is seen, per demo
+        still_segments, means = np.concatenate(still_segments), np.concatenate(means)
+        for d in np.unique(samples.demo[still_segments]).tolist():
+            mine = np.flatnonzero(samples.demo[still_segments] == d)
+            names = [samples.objects[o] for o in samples.obj[still_segments[mine]].tolist()]
+            tracks = np.stack([poses[d][name] for name in names])  # (k, T, 7)
+            fixed = np.where(pose_is_missing(tracks)[..., None], tracks, means[mine, None, :])
+            for name, track in zip(names, fixed, strict=True):
+                poses[d][name] = track
     out = [
         Demonstration(demo.name, demo.times, poses[d], demo.openings)
         for d, demo in enumerate(demos.demonstrations)

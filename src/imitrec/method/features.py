@@ -153,22 +153,29 @@ def _ranks(names: list[str]) -> np.ndarray:
     return out
 
 
-def pose_feature_components(relative: np.ndarray) -> np.ndarray:
+def pose_feature_components(relative: np.ndarray, components=range(7)) -> np.ndarray:
     """``[x, y, z, yaw, dist, roll, pitch]`` ``(..., 7)`` of relative poses given as
     matrices ``(..., 4, 4)``.
 
     With ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (intrinsic ``ZYX``):
     ``pitch = atan2(-R_20, sqrt(R_21^2 + R_22^2))`` in ``[-pi/2, pi/2]`` and
-    ``roll = atan2(R_21, R_22)``; radians.
+    ``roll = atan2(R_21, R_22)``; radians.  Only the ``components`` asked for (indices
+    into :data:`POSE_FUNCTIONS`) are computed; the others are NaN.
     """
-    out = np.empty(relative.shape[:-2] + (7,))
-    out[..., :3] = relative[..., :3, 3]
-    out[..., 3] = yaw_of_matrix(relative)
-    out[..., 4] = np.linalg.norm(relative[..., :3, 3], axis=-1)
-    out[..., 5] = np.arctan2(relative[..., 2, 1], relative[..., 2, 2])
-    out[..., 6] = np.arctan2(
-        -relative[..., 2, 0], np.hypot(relative[..., 2, 1], relative[..., 2, 2])
-    )
+    wanted = set(components)
+    out = np.full(relative.shape[:-2] + (7,), np.nan)
+    for k in wanted & {0, 1, 2}:
+        out[..., k] = relative[..., k, 3]
+    if 3 in wanted:
+        out[..., 3] = yaw_of_matrix(relative)
+    if 4 in wanted:
+        out[..., 4] = np.linalg.norm(relative[..., :3, 3], axis=-1)
+    if 5 in wanted:
+        out[..., 5] = np.arctan2(relative[..., 2, 1], relative[..., 2, 2])
+    if 6 in wanted:
+        out[..., 6] = np.arctan2(
+            -relative[..., 2, 0], np.hypot(relative[..., 2, 1], relative[..., 2, 2])
+        )
     return out
 
 
@@ -263,6 +270,8 @@ class FeatureTable:
         self._a = np.searchsorted(self._used, pairs[:, 0]).astype(int)
         self._b = np.searchsorted(self._used, pairs[:, 1]).astype(int)
         self._c = np.array([POSE_INDEX[functions[i]] for i in pose], dtype=int)
+        self._components = np.unique(self._c).tolist()
+        self._width = len(functions)
         self.categories: dict[int, list] = {}
         kind = {f: ANGLE if f in ANGLE_FUNCTIONS else LENGTH for f in is_property}
         self.kinds = [kind[f] for f in functions]
@@ -305,11 +314,11 @@ class FeatureTable:
         return self._values(matrices.shape[:-3], used, present, properties)
 
     def _values(self, shape, used, present, properties) -> np.ndarray:
-        out = np.full(shape + (len(self.features),), np.nan)
+        out = np.full(shape + (self._width,), np.nan)
         if len(self._pose_columns):
-            # only the ordered pairs some feature needs: T_b^-1 T_a
-            relative = invert_matrix(used[..., self._b, :, :]) @ used[..., self._a, :, :]
-            components = pose_feature_components(relative)
+            # only the ordered pairs some feature needs: T_b^-1 T_a (each entity inverted once)
+            relative = invert_matrix(used)[..., self._b, :, :] @ used[..., self._a, :, :]
+            components = pose_feature_components(relative, self._components)
             out[..., self._pose_columns] = components[..., self._pair, self._c]
         for column in self._property_columns:
             value = self._property_values[column]

@@ -11,6 +11,7 @@ per demonstration, against tolerances well above the noise.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -49,9 +50,9 @@ class Segments:
         Each segment's demonstration (index into the set's) and object (into :attr:`objects`).
     start, count : ndarray of int, shape (S,)
         Each segment's first row and number of rows.
-    travel : ndarray, shape (S,)
-        How far the object moves (robot frame, first to last sample where it is seen,
-        with or without the end effector); NaN if it is never seen.
+    ends : ndarray, shape (S, 2, 3)
+        Where the object is first and last seen (robot frame, with or without the end
+        effector); NaN if it is never seen.
     """
 
     objects: list[str]
@@ -60,7 +61,25 @@ class Segments:
     obj: np.ndarray
     start: np.ndarray
     count: np.ndarray
-    travel: np.ndarray
+    ends: np.ndarray
+
+    @cached_property
+    def travel(self) -> np.ndarray:
+        """How far each object moves ``(S,)``: from :attr:`ends`' first to last; NaN if
+        it is never seen.  One norm per segment: numpy's norm of a vector is a dot
+        product, whose last bits differ from those of a batched norm along an axis."""
+        return np.array([float(np.linalg.norm(e[1] - e[0])) for e in self.ends])
+
+    def travels_less(self, limit: float) -> np.ndarray:
+        """``travel < limit`` ``(S,)``, without a norm per segment: the distances are
+        computed at once, and those within 1e-9 relative of ``limit`` again as
+        :attr:`travel` does (the two differ in the last bits only)."""
+        distance = np.sqrt(((self.ends[:, 1] - self.ends[:, 0]) ** 2).sum(axis=-1))
+        out = distance < limit
+        near = np.flatnonzero(np.abs(distance - limit) <= 1e-9 * abs(limit))
+        for s in near.tolist():
+            out[s] = float(np.linalg.norm(self.ends[s, 1] - self.ends[s, 0])) < limit
+        return out
 
     @classmethod
     def collect(
@@ -69,7 +88,7 @@ class Segments:
         """The samples of ``objects``, in the frame of the end effector ``frame`` (None:
         as given).  Segments go in demonstration then object order; a demonstration
         without ``frame``, or without an object, has no segment for it."""
-        tracks, hands, demo_of, obj_of, counts, travels = [], [], [], [], [], []
+        tracks, hands, demo_of, obj_of, counts, ends = [], [], [], [], [], []
         for d, demo in enumerate(demos.demonstrations):
             hand = None if frame is None else demo.poses.get(frame)
             present = [o for o, name in enumerate(objects) if name in demo.poses]
@@ -86,14 +105,11 @@ class Segments:
             counts.append(both.sum(axis=1))
             first = np.argmax(own, axis=1)
             last = own.shape[1] - 1 - np.argmax(own[:, ::-1], axis=1)
-            ends = np.take_along_axis(stacked[..., :3], np.stack([first, last], 1)[..., None], 1)
-            # one norm per segment: numpy's norm of a vector is a dot product, whose
-            # last bits differ from those of a batched norm along an axis
-            travel = [float(np.linalg.norm(e[1] - e[0])) for e in ends]
-            travels.append(np.where(own.any(axis=1), travel, np.nan))
+            seen = np.take_along_axis(stacked[..., :3], np.stack([first, last], 1)[..., None], 1)
+            ends.append(np.where(own.any(axis=1)[:, None, None], seen, np.nan))
         if not tracks:
             empty = np.zeros(0, dtype=int)
-            return cls(objects, np.zeros((0, 7)), empty, empty, empty, empty, np.zeros(0))
+            return cls(objects, np.zeros((0, 7)), empty, empty, empty, empty, np.zeros((0, 2, 3)))
         count = np.concatenate(counts)
         start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(int)
         rows = np.concatenate(tracks)
@@ -106,14 +122,14 @@ class Segments:
             np.array(obj_of, dtype=int),
             start,
             count,
-            np.concatenate(travels),
+            np.concatenate(ends),
         )
 
     @classmethod
     def of_rows(cls, rows: np.ndarray) -> Segments:
         """One segment of ``rows`` ``(N, 7)`` (demonstration 0, object 0)."""
         one = np.zeros(1, dtype=int)
-        return cls([""], rows, one, one, one, np.array([len(rows)]), np.full(1, np.nan))
+        return cls([""], rows, one, one, one, np.array([len(rows)]), np.full((1, 2, 3), np.nan))
 
     def index(self, segments: np.ndarray, n: int) -> np.ndarray:
         """Rows ``(G, n)`` of ``segments`` (each of ``n`` rows)."""

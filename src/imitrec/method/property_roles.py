@@ -67,9 +67,13 @@ def _same(a, b) -> bool:
     return type(a) is type(b) and a == b
 
 
-def _present(demo: Demonstration, name: str) -> bool:
-    track = demo.poses.get(name)
-    return track is not None and bool((~pose_is_missing(track)).any())
+def _present_in(demo: Demonstration, names: list[str]) -> list[str]:
+    """The ``names`` seen at some sample of ``demo``, in order."""
+    shown = [n for n in names if n in demo.poses]
+    if not shown:
+        return []
+    seen = ~pose_is_missing(np.stack([demo.poses[n] for n in shown]))  # (k, T)
+    return [n for n, s in zip(shown, seen.any(axis=1).tolist(), strict=True) if s]
 
 
 def picks(rule: PropertyRule, present: Iterable[str], properties: Mapping[str, Mapping]) -> list:
@@ -108,7 +112,7 @@ def learn_rules(
     excluded, reserved = set(excluded), set(reserved) | set(demos.entities)
     objects = {n: e for n, e in demos.entities.items() if e.kind == "object" and n not in excluded}
     properties = {n: e.properties for n, e in objects.items()}
-    present = [[n for n in objects if _present(d, n)] for d in demos.demonstrations]
+    present = [_present_in(d, list(objects)) for d in demos.demonstrations]
     conditions = _conditions(objects)
 
     def picked(rule):

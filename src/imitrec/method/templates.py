@@ -38,6 +38,7 @@ from __future__ import annotations
 import itertools
 import re
 from dataclasses import dataclass, field
+from functools import cached_property
 from importlib import resources
 
 import numpy as np
@@ -71,11 +72,12 @@ class Template:
     frames: tuple[str, ...]
     description: str = ""
 
-    @property
+    @cached_property
     def roles(self) -> tuple[str, ...]:
         """Every role the template uses, in order of first appearance.
 
-        ``gripper`` is always a role: the reproduction moves it.
+        ``gripper`` is always a role: the reproduction moves it.  (Computed once: a
+        template is immutable.)
         """
         seen: list[str] = ["gripper"]
         for spec in self.features:
@@ -87,7 +89,7 @@ class Template:
                 seen.append(role)
         return tuple(seen)
 
-    @property
+    @cached_property
     def free_roles(self) -> tuple[str, ...]:
         return tuple(r for r in self.roles if r not in FIXED_ROLES)
 
@@ -445,26 +447,29 @@ class CandidateArrays:
 
     def candidates(self) -> list[Candidate]:
         """The :class:`Candidate` objects, in order (``row`` set)."""
-        names = self.index.entity_names
+        names = np.array([*self.index.entity_names, None], dtype=object)  # -1: none
         features = self.index.features(self.features[self.present])
-        counts = self.dimensions.tolist()
-        first = np.concatenate([[0], np.cumsum(counts)]).tolist()
+        ends = np.cumsum(self.dimensions).tolist()
         out = []
-        for c, (k, bound, frames) in enumerate(
-            zip(self.template.tolist(), self.roles.tolist(), self.frames.tolist(), strict=True)
-        ):
-            template = self.templates[k]
-            roles = template.roles
-            binding = {role: names[e] for role, e in zip(roles, bound, strict=False)}
-            out.append(
-                Candidate(
-                    template,
-                    binding,
-                    tuple(features[first[c] : first[c + 1]]),
-                    tuple(names[e] for e in frames[: len(template.frames)]),
-                    c,
+        for k, template in enumerate(self.templates):
+            rows = np.flatnonzero(self.template == k)
+            if not len(rows):
+                continue
+            roles, frames = template.roles, len(template.frames)
+            bound = names[self.roles[rows, : len(roles)]].tolist()
+            framed = names[self.frames[rows, :frames]].tolist()
+            for c, binding, frame in zip(rows.tolist(), bound, framed, strict=True):
+                first = ends[c - 1] if c else 0
+                out.append(
+                    Candidate(
+                        template,
+                        dict(zip(roles, binding, strict=True)),
+                        tuple(features[first : ends[c]]),
+                        tuple(frame),
+                        c,
+                    )
                 )
-            )
+        out.sort(key=lambda candidate: candidate.row)
         return out
 
 

@@ -526,7 +526,8 @@ class WhatToImitate(Estimator):
         chosen = (candidate_frames >= 0)[:, :, None, None] & others[:, None, :, None]
         chosen = np.broadcast_to(chosen, columns.shape)
         counts = chosen.reshape(len(theta), -1).sum(axis=1)
-        self.context_columns_ = np.split(columns[chosen], np.cumsum(counts)[:-1].tolist())
+        flat, ends = columns[chosen], np.cumsum(counts).tolist()
+        self.context_columns_ = [flat[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True)]
         self.context_table_ = FeatureTable.of_ids(index, union_ids, self.entity_names_, {})
         self.context_start_ = self.context_table_.values(self.start_poses_)
         self.context_widths_ = self.quantisation_.widths(self.context_table_.kind_array)
