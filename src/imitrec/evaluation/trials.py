@@ -19,6 +19,7 @@ result depends on the seed only -- not on the number of worker processes.
 from __future__ import annotations
 
 import importlib.util
+import pickle
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -137,6 +138,7 @@ def run_chunk(
     cases: list,
     physics: bool | list[bool] = False,
     fitted=None,
+    demos: DemonstrationSet | None = None,
 ) -> list[tuple[bool, str, bool | None, str]]:
     """Fit once on ``pool[indices]``, decide every case at once (``reproduce_many``) and
     judge every goal at once (``success_many``): ``(success, template, physical,
@@ -145,7 +147,8 @@ def run_chunk(
     ``physics`` (one flag, or one per case) says which cases are also executed in
     MuJoCo; ``physical`` is ``None`` for the others.  ``binding`` names the objects
     the template's free roles were bound to (``"X=coaster"``; empty if none).
-    ``fitted``, if given, is the estimator already fitted on ``pool[indices]``.  A method
+    ``fitted``, if given, is the estimator already fitted on ``pool[indices]``; ``demos``,
+    if given, is ``pool[indices]`` already taken (:func:`subset`).  A method
     that cannot be fitted on the subset (an :class:`~imitrec.errors.InputError`: the
     oracle's true candidate does not exist in it, no expert recommends a template)
     decides none of its cases: each is ``(False, "(none)", ...)``.
@@ -157,7 +160,9 @@ def run_chunk(
     estimator = fitted
     if estimator is None:
         try:
-            estimator = make_estimator(method, scenario, params).fit(subset(pool, indices))
+            if demos is None:
+                demos = subset(pool, indices)
+            estimator = make_estimator(method, scenario, params).fit(demos)
         except InputError:  # the method cannot learn from this subset: it decides nothing
             return [(False, NO_DECISION, False if execute else None, "") for execute in flags]
     decisions = estimator.reproduce_many([case.scene for case in cases], errors="return")
@@ -194,53 +199,80 @@ def timed_chunk(*args) -> tuple[float, list[tuple[bool, str, bool | None, str]]]
 def timed_chunks(chunks: list[tuple]) -> list[tuple[float, list]]:
     """:func:`timed_chunk` of several chunks of one subset's trials, in one worker.
 
-    An ``oracle`` chunk after a ``robust`` one (the same subset and parameters, as
-    :func:`shared_tasks` groups them) is not fitted again: its estimator is derived
-    from robust's (:meth:`~imitrec.baselines.oracle.Oracle.from_fitted`, the same
-    decisions as fitting it), so the seconds of robust's chunk hold the shared fit.
+    The chunks share the subset: its demonstrations are taken from the pool once.  An
+    ``oracle`` chunk with a ``robust`` one of the same parameters (those an oracle
+    takes) is not fitted again: its estimator is derived from robust's
+    (:meth:`~imitrec.baselines.oracle.Oracle.from_fitted`, the same decisions as
+    fitting it), so the seconds of robust's chunk hold the shared fit.
     """
     from ..sim import get_scenario
 
+    robust_params = {
+        _plain(args[2]) for args in chunks if args[1] == "robust" and _plain(args[2]) is not None
+    }
+    shared = {
+        key
+        for args in chunks
+        if args[1] == "oracle" and (key := _plain(_oracle_params(args[2]))) in robust_params
+    }
+    demos: dict[tuple, DemonstrationSet] = {}  # the subset's demonstrations, taken once
+    robust: dict[tuple, Any] = {}  # robust fitted on the subset, by parameters
     out = []
-    robust = None
     for args in chunks:
         started = time.perf_counter()
         scenario_name, method, params, pool, indices = args[:5]
+        taken = tuple(indices.tolist())
+        if taken not in demos:
+            demos[taken] = subset(pool, indices)
         fitted = None
         try:
-            if method == "robust" and len(chunks) > 1:
+            if method == "robust" and _plain(params) in shared:
                 scenario = get_scenario(scenario_name)
-                estimator = make_estimator(method, scenario, params)
-                fitted = robust = estimator.fit(subset(pool, indices))
-            elif method == "oracle" and robust is not None:
+                fitted = make_estimator(method, scenario, params).fit(demos[taken])
+                robust[taken, _plain(params)] = fitted
+            elif method == "oracle" and (taken, _plain(_oracle_params(params))) in robust:
                 from ..baselines.oracle import Oracle
 
-                fitted = Oracle.from_fitted(robust, *get_scenario(scenario_name).oracle)
+                base = robust[taken, _plain(_oracle_params(params))]
+                fitted = Oracle.from_fitted(base, *get_scenario(scenario_name).oracle)
         except InputError:  # run_chunk finds it again: no decisions
             fitted = None
-        rows = run_chunk(*args, fitted=fitted)
+        rows = run_chunk(*args, fitted=fitted, demos=demos[taken])
         out.append((time.perf_counter() - started, rows))
     return out
 
 
-def shared_tasks(jobs: list[tuple], todo: list[int]) -> list[list[int]]:
+def packed_chunks(pool: bytes, cases: bytes, chunks: list[tuple]) -> list[tuple[float, list]]:
+    """:func:`timed_chunks` of chunks whose pool and test cases come pickled (``pool``,
+    ``cases``: :func:`pickle.dumps` of the pool and of the subset's cases), each chunk
+    ``(scenario, method, params, indices, flags)``.
+
+    A worker gets the pool and the cases once per subset as two byte strings, which
+    are sent as they are, instead of every array of every chunk through joblib's
+    per-array reducer (most of the parent's time before).
+    """
+    pool_, cases_ = pickle.loads(pool), pickle.loads(cases)
+    return timed_chunks(
+        [(name, method, params, pool_, indices, cases_, flags)
+         for name, method, params, indices, flags in chunks]
+    )  # fmt: skip
+
+
+def subset_tasks(jobs: list[tuple], todo: list[int]) -> list[list[int]]:
     """The jobs ``todo`` (indices into ``jobs``, each ``(spec, n, chunk, j)``) as tasks for
-    :func:`timed_chunks`, in order of their first job: an ``oracle`` job joins the
-    ``robust`` job before it of the same scenario, demo count, subset and parameters
-    (those an oracle takes); every other job is a task alone."""
+    :func:`timed_chunks`, in order of their first job: every job of one scenario, demo
+    count and subset ``j`` (every method, every parameter) in one task, so that they
+    share the subset's demonstrations, its test cases and robust's fit with the
+    oracle."""
     tasks: list[list[int]] = []
-    robust_task: dict[tuple, int] = {}
+    where: dict[tuple, int] = {}
     for k in todo:
         _, n, chunk, j = jobs[k]
-        scenario, method, params = chunk[:3]
-        if method == "oracle":
-            key = (scenario, n, j, _plain(_oracle_params(params)))
-            if key[-1] is not None and key in robust_task:
-                tasks[robust_task.pop(key)].append(k)
-                continue
-        tasks.append([k])
-        if method == "robust" and _plain(params) is not None:
-            robust_task[(scenario, n, j, _plain(params))] = len(tasks) - 1
+        key = (chunk[0], n, j)
+        if key not in where:
+            where[key] = len(tasks)
+            tasks.append([])
+        tasks[where[key]].append(k)
     return tasks
 
 
@@ -348,6 +380,20 @@ def _decided(decided: dict, key: tuple | None, flags: list[bool]) -> tuple[float
     return None
 
 
+def _shipped(jobs: list[tuple], task: list[int], drawn: dict, packed: dict) -> tuple:
+    """The arguments of :func:`packed_chunks` for ``task``: its scenario's pool and its
+    subset's test cases (those of its chunks) pickled, once per scenario and subset
+    (kept in ``packed``), and its chunks."""
+    _, _, first, j = jobs[task[0]]
+    name = first[0]
+    if (name, None) not in packed:
+        packed[name, None] = pickle.dumps(drawn[name][0], protocol=pickle.HIGHEST_PROTOCOL)
+    if (name, j) not in packed:
+        packed[name, j] = pickle.dumps(first[5], protocol=pickle.HIGHEST_PROTOCOL)
+    chunks = [(c[0], c[1], c[2], c[4], c[6]) for c in (jobs[k][2] for k in task)]
+    return packed[name, None], packed[name, j], chunks
+
+
 def evaluate_many(
     specs: list[Spec],
     trials: int = 500,
@@ -409,13 +455,14 @@ def evaluate_many(
                     )
                 )
 
-    jobs.sort(key=lambda job: names.index(specs[job[0]].scenario))  # scenario by scenario
+    # scenario by scenario; in each, subset by subset (the order the tasks run in)
+    jobs.sort(key=lambda job: (names.index(specs[job[0]].scenario), job[1], job[3]))
     left = Counter(specs[job[0]].scenario for job in jobs)
     keys = [_job_key(job[2], job[3], trials, seed, n_subsets) for job in jobs]
     decided = {} if decided is None else decided
     known = {k: _decided(decided, key, jobs[k][2][6]) for k, key in enumerate(keys)}
     todo = [k for k, rows in known.items() if rows is None]
-    tasks = shared_tasks(jobs, todo)
+    tasks = subset_tasks(jobs, todo)
     timed: list = [known[k] for k in range(len(jobs))]  # (seconds, rows) per job
     if n_jobs == 1:
         results = (timed_chunks([jobs[k][2] for k in task]) for task in tasks)
@@ -424,8 +471,9 @@ def evaluate_many(
 
         from ..workers import parallel
 
+        packed: dict = {}
         results = parallel(n_jobs)(
-            delayed(timed_chunks)([jobs[k][2] for k in task]) for task in tasks
+            delayed(packed_chunks)(*_shipped(jobs, task, drawn, packed)) for task in tasks
         )
     done = iter(zip(tasks, results, strict=True))
     for k, job in enumerate(jobs):
