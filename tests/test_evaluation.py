@@ -143,6 +143,39 @@ def test_draws_are_kept_and_the_same_in_chunks_and_workers(monkeypatch):
     assert len(fewer) == 3 and all(a is b for a, b in zip(fewer, cases[:3], strict=True))
 
 
+def test_one_task_per_subset_and_its_packed_cases_give_the_same_rows():
+    """subset_tasks: every job of one scenario, demo count and subset in one task, in order
+    of first job; packed_chunks (pool and cases pickled, as sent to a worker) decides as
+    timed_chunks on the objects, robust's fit shared with the oracle."""
+    import pickle
+
+    from imitrec.evaluation import trials
+
+    chunk = ("place_on_coaster", "paper")
+    jobs = [(0, 5, chunk, 0), (0, 5, chunk, 1), (1, 5, chunk, 0), (1, 6, chunk, 0)]
+    jobs.append((2, 5, ("set_table", "paper"), 0))
+    assert trials.subset_tasks(jobs, [0, 1, 2, 3, 4]) == [[0, 2], [1], [3], [4]]
+    assert trials.subset_tasks(jobs, [1, 2]) == [[1], [2]]
+
+    scenario = get_scenario("place_on_coaster")
+    pool, cases = trials.draw(scenario, 6, 0)
+    indices = trials.subset_indices(0, scenario.pool_size, 5, 1)
+    mine = cases[1::3]
+    methods = ("oracle", "robust", "nearest")
+    flags = [False] * len(mine)
+    plain = trials.timed_chunks(
+        [(scenario.name, m, {}, pool, indices, mine, flags) for m in methods]
+    )
+    packed = trials.packed_chunks(
+        pickle.dumps(pool),
+        pickle.dumps(mine),
+        [(scenario.name, m, {}, indices, flags) for m in methods],
+    )
+    assert [rows for _, rows in packed] == [rows for _, rows in plain]
+    alone = [trials.run_chunk(scenario.name, m, {}, pool, indices, mine) for m in methods]
+    assert [rows for _, rows in plain] == alone
+
+
 def test_finished_is_called_once_per_scenario_in_order():
     said = []
     specs = [
