@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import platform
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -548,17 +549,34 @@ def _write_report_in(
         done.append(name)
         say(f"section V: {name} done ({len(done)}/{len(chosen)})")
 
-    with progress_bar(total, "imitrec paper: section V, reproductions", lines=True) as advance:
-        evaluations = evaluate_many(
-            specs,
-            trials,
-            seed,
-            n_jobs=n_jobs,
-            physics=physics,
-            progress=advance,
-            finished=finished,
-            decided=decided,
+    # the figures are drawn in this process while the workers evaluate: Fig. 2 at once,
+    # a scenario's figures as soon as its evaluations are done (no figures left at the end)
+    drawer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="figures")
+    figures: list[Future] = []
+    if "place_on_coaster" in names:
+        fig2 = drawer.submit(
+            plot_feature_distributions, output / "fig2_feature_distributions.png", seed
         )
+
+    def evaluated(group: list[Evaluation]) -> None:
+        figures.extend(drawer.submit(*figure) for figure in scenario_figures(group, output))
+
+    try:
+        with progress_bar(total, "imitrec paper: section V, reproductions", lines=True) as advance:
+            evaluations = evaluate_many(
+                specs,
+                trials,
+                seed,
+                n_jobs=n_jobs,
+                physics=physics,
+                progress=advance,
+                finished=finished,
+                decided=decided,
+                evaluated=evaluated,
+            )
+    except BaseException:
+        drawer.shutdown(wait=True, cancel_futures=True)
+        raise
     elapsed = time.perf_counter() - started
 
     by_scenario: dict[str, list[Evaluation]] = {}
@@ -595,7 +613,6 @@ def _write_report_in(
         "",
         *how_to_read(chosen, by_scenario, physics),
     ]
-    figures: list[tuple] = []  # (function, arguments): drawn at once, on the workers
     for scenario in chosen:
         group = by_scenario[scenario.name]
         say(f"{scenario.name}: tables and figures")
@@ -603,23 +620,19 @@ def _write_report_in(
         lines += scenario_table(scenario, group)
         lines.append("")
         success_png = f"success_{scenario.name}.png"
-        figures.append((plot_success, (scenario, group, output / success_png)))
         lines += [f"![success rate: {scenario.name}]({success_png})", ""]
         for evaluation in group:
             if evaluation.method in RECOMMENDERS and evaluation.method != "oracle":
                 png = f"templates_{scenario.name}_{evaluation.method}.png"
-                figures.append((plot_templates, (evaluation, output / png)))
                 lines += [f"Templates chosen by `{evaluation.method}` (% of trials):", ""]
                 lines += template_table(evaluation)
                 lines += ["", f"![templates: {scenario.name}, {evaluation.method}]({png})", ""]
     if "place_on_coaster" in names:
-        figures.append(
-            (plot_feature_distributions, (output / "fig2_feature_distributions.png", seed))
-        )
-    if "place_on_coaster" in names:
         say("Fig. 2, two features for one new start")
+        figures.append(fig2)
     say(f"drawing {len(figures)} figure(s)")
-    drawn = draw_figures(figures, n_jobs)
+    drawer.shutdown(wait=True)
+    drawn = [figure.result() for figure in figures]
     if "place_on_coaster" in names:
         caption = drawn[-1]
         lines += [
@@ -746,20 +759,18 @@ def _pictures(scenario: str, output: Path, seed: int, method: str) -> list[tuple
     return [(start.name, settled.name) for start, settled in shots]
 
 
-def _draw(function, args):
-    return function(*args)
+def scenario_figures(group: list[Evaluation], output: Path) -> list[tuple]:
+    """The figures of one scenario's evaluations ``group`` as ``(function, *arguments)``:
+    its success rates, and the templates each recommender (but the oracle) chose."""
+    from ..sim import get_scenario
 
-
-def draw_figures(figures: list[tuple], n_jobs: int = 1) -> list:
-    """Call every ``(function, arguments)`` of ``figures`` (plots that write their file),
-    on ``n_jobs`` worker processes; their results in order."""
-    if n_jobs == 1 or len(figures) < 2:
-        return [function(*args) for function, args in figures]
-    from joblib import delayed
-
-    from ..workers import parallel
-
-    return list(parallel(n_jobs)(delayed(_draw)(function, args) for function, args in figures))
+    name = group[0].scenario
+    figures = [(plot_success, get_scenario(name), group, output / f"success_{name}.png")]
+    for evaluation in group:
+        if evaluation.method in RECOMMENDERS and evaluation.method != "oracle":
+            png = output / f"templates_{name}_{evaluation.method}.png"
+            figures.append((plot_templates, evaluation, png))
+    return figures
 
 
 def physics_pictures(

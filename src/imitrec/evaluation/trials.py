@@ -404,11 +404,14 @@ def evaluate_many(
     progress: Callable[[int], None] | None = None,
     finished: Callable[[str], None] | None = None,
     decided: dict | None = None,
+    evaluated: Callable[[list[Evaluation]], None] | None = None,
 ) -> list[Evaluation]:
     """Run several evaluations in one pool of workers (see :func:`evaluate`).
 
     ``finished(scenario)`` is called once every trial of a scenario is done (all its
-    specs); jobs run scenario after scenario in the order of ``specs``.  ``decided``, a
+    specs), then ``evaluated`` with the scenario's evaluations (in the order of
+    ``specs``), while the workers go on with the next; jobs run scenario after scenario
+    in the order of ``specs``.  ``decided``, a
     dict shared by several calls (the report's sections), keeps every job's rows: a job
     that an earlier call ran (the same scenario, method, parameters, subset and trials)
     is not run again -- the ablation's ``robust`` is section V's.
@@ -475,6 +478,10 @@ def evaluate_many(
         results = parallel(n_jobs)(
             delayed(packed_chunks)(*_shipped(jobs, task, drawn, packed)) for task in tasks
         )
+    by_count: dict[tuple[int, int], list[int]] = {}
+    for k, job in enumerate(jobs):
+        by_count.setdefault(job[:2], []).append(k)
+    evaluations: list[Evaluation | None] = [None] * len(specs)
     done = iter(zip(tasks, results, strict=True))
     for k, job in enumerate(jobs):
         while timed[k] is None:  # a task's first job comes first: it holds k or one before
@@ -487,39 +494,46 @@ def evaluate_many(
             progress(len(job[2][5]))
         name = specs[job[0]].scenario
         left[name] -= 1
-        if finished and not left[name]:
-            finished(name)
-    outputs = [rows for _, rows in timed]
-
-    by_count: dict[tuple[int, int], list[int]] = {}
-    for k, job in enumerate(jobs):
-        by_count.setdefault(job[:2], []).append(k)
-    evaluations = []
-    for s, spec in enumerate(specs):
-        evaluation = Evaluation(spec.scenario, spec.method, seed, _public(spec.params))
-        for n in spec.demo_counts:
-            mine = by_count.get((s, n), [])
-            rows = [r for k in mine for r in outputs[k]]
-            templates = Counter(row[1] for row in rows)
-            executed = [row[2] for row in rows if row[2] is not None]
-            bindings: dict[str, Counter] = {}
-            for row in rows:
-                if row[3]:
-                    bindings.setdefault(row[1], Counter())[row[3]] += 1
-            evaluation.results.append(
-                CountResult(
-                    demos=n,
-                    trials=len(rows),
-                    successes=sum(row[0] for row in rows),
-                    templates=dict(sorted(templates.items(), key=lambda kv: (-kv[1], kv[0]))),
-                    seconds=sum(timed[k][0] for k in mine),
-                    physical_successes=sum(executed) if executed else None,
-                    physical_trials=len(executed),
-                    bindings={k: dict(v.most_common()) for k, v in sorted(bindings.items())},
-                )
-            )
-        evaluations.append(evaluation)
+        if not left[name]:  # every job of the scenario is done: its evaluations
+            mine = [s for s, spec in enumerate(specs) if spec.scenario == name]
+            for s in mine:
+                evaluations[s] = _evaluation(specs[s], s, seed, by_count, timed)
+            if finished:
+                finished(name)
+            if evaluated:
+                evaluated([evaluations[s] for s in mine])
+    for s, spec in enumerate(specs):  # a spec without jobs (no demo count)
+        if evaluations[s] is None:
+            evaluations[s] = _evaluation(spec, s, seed, by_count, timed)
     return evaluations
+
+
+def _evaluation(spec: Spec, s: int, seed: int, by_count: dict, timed: list) -> Evaluation:
+    """The evaluation of ``spec`` (the ``s``-th) from its jobs' ``(seconds, rows)``
+    (``timed``; ``by_count``: ``(s, n)`` -> the jobs' indices)."""
+    evaluation = Evaluation(spec.scenario, spec.method, seed, _public(spec.params))
+    for n in spec.demo_counts:
+        mine = by_count.get((s, n), [])
+        rows = [r for k in mine for r in timed[k][1]]
+        templates = Counter(row[1] for row in rows)
+        executed = [row[2] for row in rows if row[2] is not None]
+        bindings: dict[str, Counter] = {}
+        for row in rows:
+            if row[3]:
+                bindings.setdefault(row[1], Counter())[row[3]] += 1
+        evaluation.results.append(
+            CountResult(
+                demos=n,
+                trials=len(rows),
+                successes=sum(row[0] for row in rows),
+                templates=dict(sorted(templates.items(), key=lambda kv: (-kv[1], kv[0]))),
+                seconds=sum(timed[k][0] for k in mine),
+                physical_successes=sum(executed) if executed else None,
+                physical_trials=len(executed),
+                bindings={k: dict(v.most_common()) for k, v in sorted(bindings.items())},
+            )
+        )
+    return evaluation
 
 
 def evaluate(
