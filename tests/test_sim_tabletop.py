@@ -13,6 +13,7 @@ from imitrec.sim.tabletop import (
     TABLE_X,
     TABLE_Y,
     Region,
+    edge_normals,
     fits,
     on_table,
     point_in,
@@ -53,6 +54,33 @@ def test_disc_overlap_and_clearance():
         b = CUP.outline(resting_pose(CUP, 0.6 + distance, 0.0, 1.0, 0.0))
         assert separated(a, b, clearance) is expected
         assert separated(b, a, clearance) is expected
+
+
+def test_separated_with_normals_given_is_separated():
+    """A layout gives the normals it already knows: the same verdict, seeded over many
+    pairs (every pair of shapes, positions and turns)."""
+    rng = np.random.default_rng(0)
+    shapes = [CUP, PLATE, FORK, BOX, COASTER]
+    for _ in range(300):
+        a, b = rng.choice(len(shapes), size=2)
+        pa = shapes[a].outline(
+            resting_pose(shapes[a], *rng.uniform(0.4, 0.8, 2), rng.uniform(-3, 3), 0)
+        )
+        pb = shapes[b].outline(
+            resting_pose(shapes[b], *rng.uniform(0.4, 0.8, 2), rng.uniform(-3, 3), 0)
+        )
+        clearance = rng.uniform(0.0, 0.05)
+        expected = separated(pa, pb, clearance)
+        assert separated(pa, pb, clearance, (edge_normals(pa), edge_normals(pb))) is expected
+        assert separated(pa, pb, clearance, (None, edge_normals(pb))) is expected
+
+
+def test_outlines_are_the_same_every_time():
+    """The corners in the object's frame are computed once per shape."""
+    pose = resting_pose(CUP, 0.6, 0.1, 0.3, 0.0)
+    first = CUP.outline(pose)
+    np.testing.assert_array_equal(CUP.outline(pose), first)
+    assert first.shape == (24, 2) and FORK.outline(pose).shape == (4, 2)
 
 
 def test_rectangle_overlap_depends_on_rotation():

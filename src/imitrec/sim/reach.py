@@ -39,6 +39,7 @@ from .tabletop import (
     CUP,
     Region,
     Shape,
+    edge_normals,
     fits,
     horizontal_distance,
     on_table,
@@ -74,14 +75,19 @@ def scatter(
     for _ in range(restarts):
         poses = dict(fixed or {})
         outlines = {name: shapes[name].outline(p) for name, p in poses.items()}
+        normals = {name: edge_normals(outline) for name, outline in outlines.items()}
         for name, shape, region in items:
             for _ in range(tries):
                 pose = resting_pose(shape, *region.sample(rng), table_z)
                 outline = shape.outline(pose)
-                if on_table(outline) and all(
-                    separated(outline, other, clearance(name, o)) for o, other in outlines.items()
+                if not on_table(outline):
+                    continue
+                own = edge_normals(outline)
+                if all(
+                    separated(outline, other, clearance(name, o), (own, normals[o]))
+                    for o, other in outlines.items()
                 ):
-                    poses[name], outlines[name] = pose, outline
+                    poses[name], outlines[name], normals[name] = pose, outline, own
                     break
             else:
                 break

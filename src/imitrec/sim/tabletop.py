@@ -35,6 +35,7 @@ conservative); overlap is decided by the separating-axis test.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import TypeVar
@@ -82,15 +83,8 @@ class Shape:
 
     def outline(self, pose: np.ndarray) -> np.ndarray:
         """Footprint polygon ``(N, 2)`` of the object at ``pose`` ``(7,)``, in the table plane."""
-        if self.radius is not None:
-            angles = np.linspace(0.0, 2 * np.pi, _DISC_SIDES, endpoint=False)
-            r = self.radius / np.cos(np.pi / _DISC_SIDES)
-            local = np.stack([r * np.cos(angles), r * np.sin(angles), np.zeros_like(angles)], 1)
-        else:
-            hx, hy = self.length / 2, self.width / 2
-            local = np.array([[hx, hy, 0], [-hx, hy, 0], [-hx, -hy, 0], [hx, -hy, 0]], float)
         rotation = Rotation.from_quat(pose[3:])
-        return (rotation.apply(local) + pose[:3])[:, :2]
+        return (rotation.apply(_local_outline(self)) + pose[:3])[:, :2]
 
     def bottom_z(self, pose: np.ndarray) -> float:
         """Height of the centre of the object's bottom face at ``pose`` ``(7,)`` (or
@@ -100,6 +94,20 @@ class Shape:
     def top_z(self, pose: np.ndarray) -> float:
         """Height of the centre of the object's top face at ``pose`` ``(7,)`` (or ``(N,)``)."""
         return _number(point_in(pose, [0.0, 0.0, self.height / 2])[..., 2])
+
+
+@functools.cache
+def _local_outline(shape: Shape) -> np.ndarray:
+    """The footprint's corners ``(N, 3)`` in the object's own frame (the table plane):
+    a disc's circumscribed polygon, a box's four corners; computed once per shape."""
+    if shape.radius is not None:
+        angles = np.linspace(0.0, 2 * np.pi, _DISC_SIDES, endpoint=False)
+        r = shape.radius / np.cos(np.pi / _DISC_SIDES)
+        local = np.stack([r * np.cos(angles), r * np.sin(angles), np.zeros_like(angles)], 1)
+    else:
+        hx, hy = shape.length / 2, shape.width / 2
+        local = np.array([[hx, hy, 0], [-hx, hy, 0], [-hx, -hy, 0], [hx, -hy, 0]], float)
+    return local
 
 
 COASTER = Shape(height=0.005, radius=0.05)
@@ -163,6 +171,12 @@ def on_table(outline: np.ndarray) -> bool:
     )
 
 
+def edge_normals(polygon: np.ndarray) -> np.ndarray:
+    """The unit normals ``(N, 2)`` of a convex polygon's ``(N, 2)`` edges (the axes
+    :func:`separated` projects on): computed once, they can be given to it again."""
+    return _edge_normals(polygon)
+
+
 def _edge_normals(polygon: np.ndarray) -> np.ndarray:
     # (layouts test many pairs: plain indexing and ufuncs rather than roll, stack, norm)
     edges = np.concatenate([polygon[1:], polygon[:1]]) - polygon
@@ -173,13 +187,26 @@ def _edge_normals(polygon: np.ndarray) -> np.ndarray:
 _PERPENDICULAR = np.array([-1.0, 1.0])  # (x, y) -> (-y, x) after swapping the columns
 
 
-def separated(a: np.ndarray, b: np.ndarray, clearance: float = 0.0) -> bool:
+def separated(
+    a: np.ndarray,
+    b: np.ndarray,
+    clearance: float = 0.0,
+    normals: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
+) -> bool:
     """True if the convex footprints ``a`` ``(N, 2)`` and ``b`` ``(M, 2)`` are apart.
 
     Apart means: along some edge normal the gap between their projections is at
-    least ``clearance`` (so their distance is at least ``clearance``).
+    least ``clearance`` (so their distance is at least ``clearance``).  ``normals``:
+    the :func:`edge_normals` of ``a`` and of ``b`` where already known (a layout tests
+    each placed footprint against many proposals).
     """
-    axes = np.concatenate([_edge_normals(a), _edge_normals(b)])
+    a_normals, b_normals = normals
+    axes = np.concatenate(
+        [
+            _edge_normals(a) if a_normals is None else a_normals,
+            _edge_normals(b) if b_normals is None else b_normals,
+        ]
+    )
     pa, pb = a @ axes.T, b @ axes.T
     gap = np.maximum(pa.min(axis=0) - pb.max(axis=0), pb.min(axis=0) - pa.max(axis=0))
     return bool((gap >= clearance).any())
