@@ -157,3 +157,16 @@ def test_with_physics_the_report_pictures_a_whole_plan_in_mujoco(tmp_path):
     assert "steps executed)" in report
     data = (out / "task_task_hand_over_physics.png").read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000
+
+
+def test_workers_get_the_pool_and_cases_packed_and_decide_the_same():
+    """evaluate_tasks on two workers (pool and cases sent as pickles, packed_task_chunk)
+    gives the trials of one process (run_task_chunk on the objects)."""
+    specs = [TaskSpec("task_hand_over", m, demo_counts=[5]) for m in ("nearest", "paper")]
+    one = evaluate_tasks(specs, trials=4, subsets=2, n_jobs=1)
+    two = evaluate_tasks(specs, trials=4, subsets=2, n_jobs=2)
+    for a, b in zip(one, two, strict=True):
+        assert [t.closed for t in a.results[0].trials] == [t.closed for t in b.results[0].trials]
+        assert [t.open_loop for t in a.results[0].trials] == [
+            t.open_loop for t in b.results[0].trials
+        ]

@@ -37,6 +37,7 @@ observation after step ``k`` of trial ``t`` from ``(seed, 3, t, k)``.
 from __future__ import annotations
 
 import importlib.util
+import pickle
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -255,6 +256,29 @@ def run_task_chunk(
     return out
 
 
+def packed_task_chunk(pool: bytes, cases: bytes, *args) -> list[TaskTrial]:
+    """:func:`run_task_chunk` with its pool and its cases pickled (``pool``, ``cases``:
+    :func:`pickle.dumps` of them) and its other arguments (``args``) as they are: a worker
+    gets two byte strings instead of every array through joblib's per-array reducer."""
+    name, method, params, indices, numbers, seed, physics = args
+    return run_task_chunk(
+        name, method, params, pickle.loads(pool), indices, pickle.loads(cases),
+        numbers, seed, physics,
+    )  # fmt: skip
+
+
+def _shipped(args: tuple, packed: dict) -> tuple:
+    """The arguments of :func:`packed_task_chunk` for :func:`run_task_chunk`'s ``args``; the
+    pool pickled once per scenario and the cases once per subset (kept in ``packed``)."""
+    name, method, params, pool, indices, cases, numbers, seed, physics = args
+    if (name, None) not in packed:
+        packed[name, None] = pickle.dumps(pool, protocol=pickle.HIGHEST_PROTOCOL)
+    if (name, numbers[0]) not in packed:
+        packed[name, numbers[0]] = pickle.dumps(cases, protocol=pickle.HIGHEST_PROTOCOL)
+    shipped = (name, method, params, indices, numbers, seed, physics)
+    return packed[name, None], packed[name, numbers[0]], *shipped
+
+
 @dataclass
 class TaskSpec:
     """One whole-task evaluation: a scenario, a method and its parameters."""
@@ -317,9 +341,9 @@ def evaluate_tasks(
         from ..workers import parallel
 
         runner = parallel(n_jobs)
-        for job, result in zip(
-            jobs, runner(delayed(run_task_chunk)(*job[2]) for job in jobs), strict=True
-        ):
+        packed: dict = {}
+        tasks = (delayed(packed_task_chunk)(*_shipped(job[2], packed)) for job in jobs)
+        for job, result in zip(jobs, runner(tasks), strict=True):
             outputs.append(result)
             if progress:
                 progress(len(job[2][5]))
