@@ -162,6 +162,36 @@ def test_weighted_mean_matches_scipys_chordal_mean(rng):
         )
 
 
+def test_weighted_means_have_the_bits_of_scipys_stacked_mean(rng):
+    """The stack converted flat and wrapped for the mean gives scipy's own stacked calls'
+    bits (``from_matrix``/``from_quat`` of the stack, ``mean(axis=0)``, ``as_matrix``)."""
+    from imitrec.poses import matrix_from_pose, weighted_mean_matrix
+
+    for k, trailing in ((2, (1,)), (3, (4,)), (10, (2, 3)), (50, (1,))):
+        rotations = Rotation.random(k * int(np.prod(trailing)), rng=rng)
+        rotations = rotations * Rotation.from_rotvec(rng.normal(size=(len(rotations), 3)) * 0.1)
+        quat = rotations.as_quat().reshape((k, *trailing, 4))
+        poses = np.concatenate([rng.normal(size=(k, *trailing, 3)), quat], axis=-1)
+        matrices = matrix_from_pose(poses) @ matrix_from_pose(poses[::-1])  # products
+        for weights in (rng.random(k), rng.random((k, *trailing))):
+            mean = weighted_mean_matrix(matrices, weights)
+            w = np.broadcast_to(
+                weights.reshape((k, -1)) if weights.ndim > 1 else weights[:, None],
+                (k, int(np.prod(trailing))),
+            )
+            w = w / w.sum(axis=0)
+            stack = Rotation.from_matrix(
+                matrices[..., :3, :3].reshape((k, -1, 3, 3)), assume_valid=True
+            )
+            expected = stack.mean(weights=w, axis=0).as_matrix().reshape(trailing + (3, 3))
+            np.testing.assert_array_equal(mean[..., :3, :3], expected)
+        weights = rng.random(k)
+        w = np.broadcast_to((weights / weights.sum())[:, None], (k, int(np.prod(trailing))))
+        expected = Rotation.from_quat(poses[..., 3:].reshape((k, -1, 4))).mean(weights=w, axis=0)
+        mean = weighted_mean_pose(poses, weights)
+        np.testing.assert_array_equal(mean[..., 3:].reshape(-1, 4), expected.as_quat())
+
+
 def test_continuous_quaternions_only_flips_signs():
     rng = np.random.default_rng(3)
     from scipy.spatial.transform import Rotation
@@ -199,3 +229,14 @@ def test_rotation_means_are_scipys_mean_of_each_stack(rng):
             expected = Rotation.from_quat(raw[g]).mean().as_quat()
             np.testing.assert_allclose(means[g], expected, rtol=0, atol=1e-15)
     assert rotation_means(quat[None]).shape == (1, 7, 4)
+
+
+def test_stacked_rotation_means_are_scipys_mean_along_the_first_axis(rng):
+    from imitrec.poses import stacked_rotation_means
+
+    for k, n in ((2, 1), (2, 40), (7, 3), (50, 5)):
+        quat = Rotation.random(k * n, rng=rng).as_quat().reshape(k, n, 4)
+        weights = rng.random((k, n))
+        weights[0, 0] = 0.0
+        expected = Rotation(quat, normalize=False).mean(weights=weights, axis=0).as_quat()
+        np.testing.assert_array_equal(stacked_rotation_means(quat, weights), expected)

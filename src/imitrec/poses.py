@@ -107,24 +107,32 @@ def matrix_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
 def matrix_from_pose(pose: np.ndarray) -> np.ndarray:
     """Homogeneous matrices ``(..., 4, 4)`` from poses ``(..., 7)``; missing -> NaN."""
     pose = np.asarray(pose, dtype=float)
-    out = np.zeros(pose.shape[:-1] + (4, 4))
-    out[..., :3, :3] = matrix_from_quat(pose[..., 3:])
-    out[..., :3, 3] = pose[..., :3]
-    out[..., 3, 3] = 1.0
-    missing = np.isnan(pose).any(axis=-1)
-    if missing.any():
+    flat = pose.reshape(-1, 7)
+    missing = np.isnan(flat).any(axis=1)
+    lost = missing.any()
+    quat = np.where(missing[:, None], IDENTITY_POSE[3:], flat[:, 3:]) if lost else flat[:, 3:]
+    out = np.zeros((len(flat), 4, 4))
+    out[:, :3, :3] = Rotation.from_quat(quat).as_matrix()
+    out[:, :3, 3] = flat[:, :3]
+    out[:, 3, 3] = 1.0
+    if lost:
         out[missing] = np.nan
-    return out
+    return out.reshape(pose.shape[:-1] + (4, 4))
 
 
 def pose_from_matrix(matrix: np.ndarray) -> np.ndarray:
     """Poses ``(..., 7)`` from homogeneous matrices ``(..., 4, 4)``; NaN stays NaN."""
     matrix = np.asarray(matrix, dtype=float)
-    out = np.concatenate([matrix[..., :3, 3], quat_from_matrix(matrix)], axis=-1)
-    missing = np.isnan(out).any(axis=-1)
-    if missing.any():
+    flat = matrix.reshape(-1, 4, 4)
+    missing = np.isnan(flat[:, :3]).any(axis=(1, 2))
+    lost = missing.any()
+    rotation = np.where(missing[:, None, None], np.eye(3), flat[:, :3, :3]) if lost else flat
+    out = np.empty((len(flat), 7))
+    out[:, :3] = flat[:, :3, 3]
+    out[:, 3:] = Rotation.from_matrix(rotation[:, :3, :3], assume_valid=True).as_quat()
+    if lost:
         out[missing] = np.nan
-    return out
+    return out.reshape(matrix.shape[:-2] + (7,))
 
 
 def invert_matrix(matrix: np.ndarray) -> np.ndarray:
@@ -206,10 +214,36 @@ def weighted_mean_pose(poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
     weights = weights / weights.sum()
     flat = poses.reshape((len(weights), -1, 7))
     position = np.einsum("k,kni->ni", weights, flat[..., :3])
-    rotations = Rotation.from_quat(flat[..., 3:])
-    shaped = np.broadcast_to(weights[:, None], rotations.shape)
-    quat = rotations.mean(weights=shaped, axis=0).as_quat()
+    unit = Rotation.from_quat(flat[..., 3:].reshape(-1, 4)).as_quat()  # normalised
+    shaped = np.broadcast_to(weights[:, None], flat.shape[:2])
+    quat = stacked_rotation_means(unit.reshape(flat.shape[:2] + (4,)), shaped)
     return np.concatenate([position, quat], axis=-1).reshape(poses.shape[1:])
+
+
+def stacked_rotation_means(quat: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """:meth:`Rotation.mean` along the first axis of a stack: ``(K, N, 4)`` -> ``(N, 4)``.
+
+    ``quat`` are unit quaternions (scalar last) as scipy holds them, ``weights`` ``(K, N)``
+    non-negative.  The result is, for every ``n``, the chordal L2 mean of the ``K``
+    rotations ``quat[:, n]``: the eigenvector of the largest eigenvalue of
+    :math:`K_n = \\frac{1}{K} \\sum_k w_{kn} q_{kn} q_{kn}^T`.
+
+    Why not scipy's own call, ``Rotation(quat).mean(weights=weights, axis=0)``: a
+    two-dimensional :class:`Rotation` lives in scipy's array-API backend, whose mean
+    spends about 100 us in type promotion and dispatch around 20 us of arithmetic (a
+    decision of ``robust`` makes two to four of them).  This evaluates that backend's
+    own formula for numpy arrays, operation for operation (the weighted outer products
+    by ``matmul``, their mean over ``K``, ``numpy.linalg.eigh``), so that it gives
+    scipy's bits (tested against scipy's call).  Not normalised again (neither is
+    scipy's mean).  :func:`rotation_means` is the mean of a one-dimensional
+    :class:`Rotation` (another evaluation, other bits).
+    """
+    q = quat[..., None, :]  # (K, N, 1, 4)
+    weighted = np.asarray(weights, dtype=float)[..., None, None] * q
+    outer = np.matmul(np.swapaxes(weighted, -1, -2), q)  # (K, N, 4, 4)
+    stacked = np.reshape(np.moveaxis(outer, (1, 0), (0, 1)), (outer.shape[1], -1, 4, 4))
+    _, vectors = np.linalg.eigh(np.mean(stacked, axis=-3))
+    return vectors[..., -1]
 
 
 def rotation_means(quat: np.ndarray) -> np.ndarray:
@@ -264,11 +298,10 @@ def weighted_mean_matrix(matrices: np.ndarray, weights: np.ndarray) -> np.ndarra
         out = np.zeros(matrices.shape[1:])
         out[..., :3, 3] = (weights[..., None] * matrices[..., :3, 3]).sum(axis=0)
         shaped = weights.reshape(k, -1)
-    rotations = Rotation.from_matrix(
-        matrices[..., :3, :3].reshape((k, -1, 3, 3)), assume_valid=True
-    )
-    mean = rotations.mean(weights=shaped, axis=0).as_matrix()
-    out[..., :3, :3] = mean.reshape(trailing + (3, 3))
+    unit = Rotation.from_matrix(matrices[..., :3, :3].reshape((-1, 3, 3)), assume_valid=True)
+    mean = stacked_rotation_means(unit.as_quat().reshape((k, -1, 4)), shaped)
+    matrix = Rotation(mean, normalize=False, copy=False).as_matrix()
+    out[..., :3, :3] = matrix.reshape(trailing + (3, 3))
     out[..., 3, 3] = 1.0
     return out
 
