@@ -245,6 +245,32 @@ def test_context_chooses_a_demonstration_with_the_fork_on_the_test_side():
     assert share["with"] - share["without"] >= 0.3
 
 
+def test_context_distances_are_the_whole_context_tables_columns():
+    """A decision computes the context of the candidate it reproduces only (its own
+    table of ``context_columns_[c]``): the same numbers as the whole context table's."""
+    from imitrec.method.features import FeatureTable
+
+    scenario = get_scenario("set_table")
+    model = make_method("robust").fit(scenario.demonstration_pool(np.random.default_rng(0)))
+    scenes = [scenario.test_case(np.random.default_rng([7, t])).scene for t in range(6)]
+    batch, _ = model.score_many(scenes)
+    whole = FeatureTable(model.context_features_, model.entity_names_, {})
+    context = whole.values_from_matrices(batch["matrices"])
+    checked = 0
+    for c in range(len(model.candidates_)):
+        if model.candidate_arrays(c).context is None:  # no other object
+            assert not len(model.context_columns_[c])
+            continue
+        table, start, _, _ = model.candidate_arrays(c).context
+        checked += 1
+        ctx = model.context_columns_[c]
+        np.testing.assert_array_equal(
+            table.values_from_matrices(batch["matrices"]), context[:, ctx]
+        )
+        np.testing.assert_array_equal(start, model.context_start_[:, ctx])
+    assert checked
+
+
 # ------------------------------------------------------------------ neighbours
 
 

@@ -157,8 +157,8 @@ def conditional_entropy(members: np.ndarray, same: np.ndarray) -> np.ndarray:
     ----------
     members : ndarray of bool, shape (..., D, F)
         From :func:`conditional_column`.
-    same : ndarray of bool, shape (D, D, F)
-        From :func:`same_bin_matrix`.
+    same : ndarray of bool or float, shape (D, D, F)
+        From :func:`same_bin_matrix` (or as 0 and 1: :func:`weighted_entropy`).
 
     Returns
     -------
@@ -182,13 +182,15 @@ def weighted_entropy(weights: np.ndarray, same: np.ndarray) -> np.ndarray:
     ----------
     weights : ndarray, shape (..., D, F)
         Non-negative, summing to 1 over ``D`` for every feature.
-    same : ndarray of bool, shape (D, D, F)
+    same : ndarray of bool or float, shape (D, D, F)
+        From :func:`same_bin_matrix`; as float64 0 and 1 (``same.astype(float)``), it is
+        not converted again (a fitted model converts it once: ``D^2 F`` numbers).
 
     Returns
     -------
     ndarray, shape (..., F)
     """
-    mass = np.einsum("...ei,dei->...di", weights, same.astype(np.float64))
+    mass = np.einsum("...ei,dei->...di", weights, np.asarray(same, dtype=np.float64))
     with np.errstate(divide="ignore", invalid="ignore"):
         terms = np.where(weights > 0, weights * np.log(mass), 0.0)
     # rounding leaves +-1e-16 where the distribution is a single bin: that is 0

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
@@ -407,6 +408,9 @@ class WhatToImitate(Estimator):
         unseen = pose_is_missing(self.end_poses_)[..., None, None]
         self.end_safe_ = np.where(unseen, np.eye(4), self.end_matrices_)
         self._times: dict[tuple[str, int], np.ndarray] = {}  # (end effector, k) -> times
+        self._arrays: dict[int, DecisionArrays] = {}  # c -> what deciding c reads, on first use
+        self._parts: list[tuple] | None = None  # see _score_parts
+        self._same: tuple | None = None  # see _same_bins
         self.tracks_ = {  # end effector -> its track in every demonstration, as matrices
             name: [matrix_from_pose(d.poses[name]) for d in demos.demonstrations]
             for name, e in demos.entities.items()
@@ -579,13 +583,20 @@ class WhatToImitate(Estimator):
         members, fallback = conditional_column(self.start_bins_, self.end_bins_, query_bins)
         if self.fair_support:  # the fallback is the end distribution over every demonstration
             members = np.where(fallback[..., None, :], self.support_, members)
+        same, seen = self._same_bins()
         if self.smoothing > 0 or self.fair_support:
             weights = smoothed_weights(members, self.support_, self.smoothing)
-            entropy = np.where(
-                self.valid_.any(axis=0), weighted_entropy(weights, self.same_support_), np.nan
-            )
+            entropy = np.where(seen, weighted_entropy(weights, same), np.nan)
             return entropy, fallback
-        return conditional_entropy(members, self.same_end_), fallback
+        return conditional_entropy(members, same), fallback
+
+    def _same_bins(self) -> tuple[np.ndarray, np.ndarray]:
+        """``same_support_`` (or ``same_end_``) as float64 ``(D, D, F)``, converted once, and
+        the features ``(F,)`` some demonstration saw."""
+        if self._same is None:
+            same = self.same_support_ if self.smoothing > 0 or self.fair_support else self.same_end_
+            self._same = (same.astype(np.float64), self.valid_.any(axis=0))
+        return self._same
 
     def score(self, scene: Scene):
         """Entropies and scores of every candidate of ``Theta`` for a new scene.
@@ -673,11 +684,7 @@ class WhatToImitate(Estimator):
         beta = model_selection_score(
             log_likelihood, self.dimensions_, self.n_demonstrations_, self.alpha
         )
-        context = None
-        if self.context_weight > 0:
-            context = self.context_table_.values_from_matrices(matrices)
         batch = {
-            "context": context,
             "poses": poses,
             "matrices": matrices,
             "present": present,
@@ -774,38 +781,63 @@ class WhatToImitate(Estimator):
 
     def candidate_scores(self, scored) -> list[CandidateScore]:
         # one FeatureScore per feature, shared by every candidate that has the feature
-        features = [
-            FeatureScore(name, entropy, fallback)
-            for name, entropy, fallback in zip(
+        features = list(
+            map(
+                FeatureScore,
                 self.feature_names_,
                 scored["entropy"].tolist(),
                 scored["fallback"].tolist(),
-                strict=True,
             )
-        ]
+        )
         beta, log_likelihood = scored["beta"].tolist(), scored["log_likelihood"].tolist()
-        dimensions = self.dimensions_.tolist()
+        parts = self._score_parts()
         out = []
         for c in scored["ranking"].tolist():
-            candidate = self.candidates_[c]
-            binding, rules = self.binding_in_scene(candidate, scored)
+            template, binding, dimensions, columns, experts = parts[c]
+            if binding is None:  # bound by a rule: the scene's object
+                binding, rules = self.binding_in_scene(self.candidates_[c], scored)
+            else:
+                binding, rules = dict(binding), {}
             out.append(
                 CandidateScore(
-                    template=candidate.template.name,
+                    template=template,
                     binding=binding,
                     rules=rules,
                     score=beta[c],
                     log_likelihood=log_likelihood[c],
-                    dimensions=dimensions[c],
-                    features=[features[i] for i in self.candidate_columns_[c].tolist()],
-                    experts=self.candidate_experts_[c],
+                    dimensions=dimensions,
+                    features=list(map(features.__getitem__, columns)),
+                    experts=experts,
                 )
             )
         return out
 
-    def binding_in_scene(self, candidate: Candidate, scored) -> tuple[dict, dict]:
-        """The candidate's roles -> the scene's objects, and the roles bound by rule -> rule."""
-        resolved = scored.get("resolved") or {}
+    def _score_parts(self) -> list[tuple]:
+        """Per candidate of ``Theta``, what its :class:`CandidateScore` holds in every scene:
+        ``(template name, binding or None, dimensions, feature columns, experts)``; the
+        binding is None where a rule binds a role (it depends on the scene)."""
+        if self._parts is None:
+            dimensions = self.dimensions_.tolist()
+            self._parts = [
+                (
+                    candidate.template.name,
+                    None if self._binds_by_rule(candidate) else self.binding_in_scene(candidate)[0],
+                    dimensions[c],
+                    self.candidate_columns_[c].tolist(),
+                    self.candidate_experts_[c],
+                )
+                for c, candidate in enumerate(self.candidates_)
+            ]
+        return self._parts
+
+    def _binds_by_rule(self, candidate: Candidate) -> bool:
+        """Whether a role of ``candidate`` may take an object by a rule (or an alias)."""
+        return any(n in self.rules_ or n in self.aliases_ for n in candidate.binding.values())
+
+    def binding_in_scene(self, candidate: Candidate, scored=None) -> tuple[dict, dict]:
+        """The candidate's roles -> the scene's objects, and the roles bound by rule -> rule
+        (``scored``: the scene's :meth:`score`, None: roles bound by name only)."""
+        resolved = (scored or {}).get("resolved") or {}
         binding, rules = {}, {}
         for role, name in candidate.binding.items():
             if role == "robot":
@@ -821,40 +853,32 @@ class WhatToImitate(Estimator):
 
     def nearest(self, c: int, scored) -> tuple[int, np.ndarray]:
         """Eq. (12): index of the nearest demonstration for candidate ``c``, and all distances."""
-        context = scored.get("context")
         distances = self.distances(
-            c,
-            scored["query"][None],
-            scored["entropy"][None],
-            None if context is None else context[None],
+            c, scored["query"][None], scored["entropy"][None], scored["matrices"][None]
         )[0]
         if not np.isfinite(distances).any():
             raise self._no_demonstration()
         return nearest_demonstration(distances, self.demo_names_), distances
 
-    def distances(self, c: int, query, entropy, context=None) -> np.ndarray:
+    def distances(self, c: int, query, entropy, matrices=None) -> np.ndarray:
         """The distances ``(N, D)`` of Eq. (12) for candidate ``c`` from ``N`` scenes'
-        start features ``query`` ``(N, F)`` (entropies ``(N, F)``, ``context`` ``(N, Fc)``)
-        to every demonstration's start; ``inf`` for a demonstration lacking the
-        choice's features or frames at its end (it cannot be mapped)."""
-        cols = self.candidate_columns_[c]
+        start features ``query`` ``(N, F)`` (entropies ``(N, F)``; their poses as matrices
+        ``(N, E, 4, 4)`` for the context, which only the chosen candidate's distances
+        need: its columns alone are computed) to every demonstration's start; ``inf`` for
+        a demonstration lacking the choice's features or frames at its end (it cannot be
+        mapped)."""
+        a = self.candidate_arrays(c)
+        cols = a.columns
         distances = demonstration_distances(
-            self.start_values_[:, cols],
-            query[:, cols],
-            self.kinds_[cols],
-            entropy[:, cols],
-            self.spread_[cols],
+            a.start, query[:, cols], a.kinds, entropy[:, cols], a.spread
         )
-        if self.context_weight > 0 and len(self.context_columns_[c]):
-            ctx = self.context_columns_[c]
-            diff = self.context_start_[:, ctx] - context[:, None, ctx]
-            angle = self.context_kinds_[ctx] == ANGLE
+        if a.context is not None:
+            table, start, angle, widths = a.context
+            diff = start - table.values_from_matrices(matrices)[:, None]
             diff[..., angle] = wrap_angle(diff[..., angle])
-            squared = np.nansum(
-                np.ascontiguousarray((diff / self.context_widths_[ctx]) ** 2), axis=-1
-            )
+            squared = np.nansum(np.ascontiguousarray((diff / widths) ** 2), axis=-1)
             distances = np.sqrt(distances**2 + self.context_weight * squared)
-        return np.where(self._unusable(c), np.inf, distances)
+        return np.where(a.unusable, np.inf, distances)
 
     def _unusable(self, c: int) -> np.ndarray:
         """The demonstrations ``(D,)`` lacking candidate ``c``'s features or frames at their end."""
@@ -864,6 +888,14 @@ class WhatToImitate(Estimator):
         return np.isnan(self.end_values_[:, cols]).any(axis=1) | pose_is_missing(
             self.end_poses_[:, needed]
         ).any(axis=1)
+
+    def candidate_arrays(self, c: int) -> DecisionArrays:
+        """What deciding candidate ``c`` reads of the fitted state (:class:`DecisionArrays`),
+        gathered the first time ``c`` is chosen and kept."""
+        arrays = self._arrays.get(c)
+        if arrays is None:
+            arrays = self._arrays[c] = DecisionArrays.of(self, c)
+        return arrays
 
     def _no_demonstration(self) -> InputError:
         return InputError(
@@ -876,11 +908,10 @@ class WhatToImitate(Estimator):
 
     def _frame_weights(self, c: int, entropy: np.ndarray) -> np.ndarray:
         """:meth:`frame_weights` ``(N, K)`` for ``N`` scenes' entropies ``(N, F)``."""
-        candidate = self.candidates_[c]
-        confidence = np.exp(-entropy[:, self.candidate_columns_[c]])
-        weights = np.ones((len(entropy), len(candidate.frames)))
-        for j, frame in enumerate(candidate.frames):
-            mine = [k for k, f in enumerate(candidate.features) if f.reference == frame]
+        a = self.candidate_arrays(c)
+        confidence = np.exp(-entropy[:, a.columns])
+        weights = np.ones((len(entropy), len(a.frames)))
+        for j, mine in enumerate(a.frame_features):
             if mine:
                 weights[:, j] = np.ascontiguousarray(confidence[:, mine]).mean(axis=-1)
         return np.where(weights.sum(axis=-1, keepdims=True) > 0, weights, 1.0)
@@ -908,12 +939,8 @@ class WhatToImitate(Estimator):
         out: list = [None] * len(scenes)
         candidate = self.candidates_[c]
         idx = self.entity_index_
-        context = batch["context"]
         distances = self.distances(
-            c,
-            batch["query"][rows],
-            batch["entropy"][rows],
-            None if context is None else context[rows],
+            c, batch["query"][rows], batch["entropy"][rows], batch["matrices"][rows]
         )
         rounded = np.round(distances, 12)
         ranked = np.lexsort((np.broadcast_to(self.demo_rank_, rounded.shape), rounded))
@@ -968,8 +995,9 @@ class WhatToImitate(Estimator):
             if prior is not None:
                 grasp = prior.fuse(grasp)
             grasp = matrix_from_pose(grasp)
-        uses_held = candidate.template.moves_held and grasp is not None
-        frames = [idx[f] for f in candidate.frames]
+        arrays = self.candidate_arrays(c)
+        uses_held = arrays.moves_held and grasp is not None
+        frames = arrays.frames
         weights = self._frame_weights(c, batch["entropy"][rows])  # (G, K)
         neighbours = self.neighbours is None or self.neighbours > 1
         js = ranked if neighbours else nearest[:, None]  # (G, n) demonstrations mapped
@@ -1090,8 +1118,7 @@ class WhatToImitate(Estimator):
         mean = np.empty_like(anchor)
         sources: list = [None] * len(goals)
         penalties: list = [None] * len(goals)
-        cols = self.candidate_columns_[c]
-        cols = cols[self.kinds_[cols] != CATEGORY]
+        cols, angle = self.candidate_arrays(c).regressors
         counts = agree.sum(axis=1)
         for n in np.unique(counts).tolist():  # scenes combining as many goals go together
             alike = np.flatnonzero(counts == n)
@@ -1117,12 +1144,81 @@ class WhatToImitate(Estimator):
                     self.start_values_[members][..., cols],
                     agreeing[:, :, :3, 3],
                     batch["query"][rows[alike]][:, cols],
-                    angle=self.kinds_[cols] == ANGLE,
+                    angle=angle,
                 )
                 mean[alike, :3, 3] = positions
                 for a, s in enumerate(alike.tolist()):
                     penalties[s] = float(penalty[a])
         return mean, sources, penalties
+
+
+@dataclass(frozen=True)
+class DecisionArrays:
+    """What deciding candidate ``c`` reads of a fitted :class:`WhatToImitate`, gathered once.
+
+    Attributes
+    ----------
+    columns : ndarray of int, shape (L,)
+        The candidate's feature columns (``candidate_columns_[c]``).
+    start, kinds, spread : ndarray, shapes (D, L), (L,), (L,)
+        Those columns of ``start_values_``, ``kinds_`` and ``spread_`` (Eq. 12).
+    unusable : ndarray of bool, shape (D,)
+        The demonstrations lacking the candidate's features or frames at their end.
+    context : tuple or None
+        The table of the candidate's context features (``Lc`` of ``context_features_``),
+        their start values ``(D, Lc)``, which are angles ``(Lc,)`` and their bin widths
+        ``(Lc,)``; None without a context.
+    frames : list of int
+        The frames' entity indices.
+    frame_features : list of list of int
+        Per frame, the candidate's features expressed in it (positions in ``columns``).
+    moves_held : bool
+        The template constrains the held object.
+    regressors : tuple of ndarray
+        The columns the goal is regressed on (all but categories) and which are angles.
+    """
+
+    columns: np.ndarray
+    start: np.ndarray
+    kinds: np.ndarray
+    spread: np.ndarray
+    unusable: np.ndarray
+    context: tuple | None
+    frames: list
+    frame_features: list
+    moves_held: bool
+    regressors: tuple
+
+    @classmethod
+    def of(cls, model: WhatToImitate, c: int) -> DecisionArrays:
+        candidate = model.candidates_[c]
+        cols = model.candidate_columns_[c]
+        context = None
+        if model.context_weight > 0 and len(model.context_columns_[c]):
+            ctx = model.context_columns_[c]
+            features = [model.context_features_[i] for i in ctx.tolist()]
+            context = (
+                FeatureTable(features, model.entity_names_, {}),
+                model.context_start_[:, ctx],
+                model.context_kinds_[ctx] == ANGLE,
+                model.context_widths_[ctx],
+            )
+        regressors = cols[model.kinds_[cols] != CATEGORY]
+        return cls(
+            columns=cols,
+            start=model.start_values_[:, cols],
+            kinds=model.kinds_[cols],
+            spread=model.spread_[cols],
+            unusable=model._unusable(c),
+            context=context,
+            frames=[model.entity_index_[f] for f in candidate.frames],
+            frame_features=[
+                [k for k, f in enumerate(candidate.features) if f.reference == frame]
+                for frame in candidate.frames
+            ],
+            moves_held=candidate.template.moves_held,
+            regressors=(regressors, model.kinds_[regressors] == ANGLE),
+        )
 
 
 class GroupTrajectories:
