@@ -168,3 +168,17 @@ def test_pose_feature_components_asked_for_are_those_of_all_of_them():
         some = pose_feature_components(relative, wanted)
         np.testing.assert_array_equal(some[:, wanted], every[:, wanted])
         assert np.isnan(np.delete(some, wanted, axis=1)).all()
+
+
+def test_a_table_of_some_columns_gives_those_columns():
+    from imitrec.method.features import Feature, FeatureTable
+
+    rng = np.random.default_rng(0)
+    names = ["gripper", "cup", "coaster"]
+    features = [Feature(k, e, r) for k in ("x", "yaw", "z") for e in names for r in names if e != r]
+    table = FeatureTable(features, names, {})
+    poses = np.concatenate([rng.normal(size=(5, 3, 3)), rng.normal(size=(5, 3, 4))], axis=-1)
+    columns = np.array([4, 0, 9])
+    np.testing.assert_array_equal(
+        table.take(columns).values(poses), table.values(poses)[:, columns]
+    )

@@ -258,10 +258,10 @@ def test_context_distances_are_the_whole_context_tables_columns():
     context = whole.values_from_matrices(batch["matrices"])
     checked = 0
     for c in range(len(model.candidates_)):
-        if model.candidate_arrays(c).context is None:  # no other object
+        if model.decision_arrays(c).context is None:  # no other object
             assert not len(model.context_columns_[c])
             continue
-        table, start, _, _ = model.candidate_arrays(c).context
+        table, start, _, _ = model.decision_arrays(c).context
         checked += 1
         ctx = model.context_columns_[c]
         np.testing.assert_array_equal(

@@ -244,6 +244,12 @@ class FeatureTable:
         )
         return table
 
+    def take(self, columns: np.ndarray) -> FeatureTable:
+        """The table of this one's pose features at ``columns`` (a decision's context)."""
+        if "_ids" in self.__dict__:
+            return FeatureTable.of_ids(self._index, self._ids[columns], self.entity_names, {})
+        return FeatureTable([self.features[i] for i in columns], self.entity_names, {})
+
     def __getattr__(self, name: str):
         if name == "features" and "_ids" in self.__dict__:  # made on first use (of_ids)
             self.features = self._index.features(self._ids)

@@ -867,7 +867,7 @@ class WhatToImitate(Estimator):
         need: its columns alone are computed) to every demonstration's start; ``inf`` for
         a demonstration lacking the choice's features or frames at its end (it cannot be
         mapped)."""
-        a = self.candidate_arrays(c)
+        a = self.decision_arrays(c)
         cols = a.columns
         distances = demonstration_distances(
             a.start, query[:, cols], a.kinds, entropy[:, cols], a.spread
@@ -889,7 +889,7 @@ class WhatToImitate(Estimator):
             self.end_poses_[:, needed]
         ).any(axis=1)
 
-    def candidate_arrays(self, c: int) -> DecisionArrays:
+    def decision_arrays(self, c: int) -> DecisionArrays:
         """What deciding candidate ``c`` reads of the fitted state (:class:`DecisionArrays`),
         gathered the first time ``c`` is chosen and kept."""
         arrays = self._arrays.get(c)
@@ -908,7 +908,7 @@ class WhatToImitate(Estimator):
 
     def _frame_weights(self, c: int, entropy: np.ndarray) -> np.ndarray:
         """:meth:`frame_weights` ``(N, K)`` for ``N`` scenes' entropies ``(N, F)``."""
-        a = self.candidate_arrays(c)
+        a = self.decision_arrays(c)
         confidence = np.exp(-entropy[:, a.columns])
         weights = np.ones((len(entropy), len(a.frames)))
         for j, mine in enumerate(a.frame_features):
@@ -995,7 +995,7 @@ class WhatToImitate(Estimator):
             if prior is not None:
                 grasp = prior.fuse(grasp)
             grasp = matrix_from_pose(grasp)
-        arrays = self.candidate_arrays(c)
+        arrays = self.decision_arrays(c)
         uses_held = arrays.moves_held and grasp is not None
         frames = arrays.frames
         weights = self._frame_weights(c, batch["entropy"][rows])  # (G, K)
@@ -1118,7 +1118,7 @@ class WhatToImitate(Estimator):
         mean = np.empty_like(anchor)
         sources: list = [None] * len(goals)
         penalties: list = [None] * len(goals)
-        cols, angle = self.candidate_arrays(c).regressors
+        cols, angle = self.decision_arrays(c).regressors
         counts = agree.sum(axis=1)
         for n in np.unique(counts).tolist():  # scenes combining as many goals go together
             alike = np.flatnonzero(counts == n)
@@ -1196,9 +1196,8 @@ class DecisionArrays:
         context = None
         if model.context_weight > 0 and len(model.context_columns_[c]):
             ctx = model.context_columns_[c]
-            features = [model.context_features_[i] for i in ctx.tolist()]
             context = (
-                FeatureTable(features, model.entity_names_, {}),
+                model.context_table_.take(ctx),
                 model.context_start_[:, ctx],
                 model.context_kinds_[ctx] == ANGLE,
                 model.context_widths_[ctx],
