@@ -91,7 +91,10 @@ class ExpertContext:
         column = {f: i for i, f in enumerate(features)}
         self._cache.clear()  # slices and changes of the columns before
         self._cache["columns"] = (column, start, end, table.kind_array)
-        self._cache["ids"] = ids
+        if ids is not None:  # the candidates' features as columns, for changes_many
+            by_id = np.argsort(ids)
+            found = np.searchsorted(ids[by_id], candidates.features).clip(0, len(ids) - 1)
+            self._cache["prepared"] = (candidates, by_id[found])
 
     def _changed(self, sigma_length: float, sigma_angle: float) -> np.ndarray:
         """Per prepared feature ``(F,)``: whether it changes by more than sigma between
@@ -122,18 +125,14 @@ class ExpertContext:
     def changes_many(
         self, candidates: CandidateArrays, sigma_length: float, sigma_angle: float
     ) -> np.ndarray:
-        """:meth:`changes` of every candidate ``(N,)`` (prepared with :meth:`prepare`)."""
-        if self._cache.get("ids") is None:
+        """:meth:`changes` of every candidate ``(N,)`` (evaluated by :meth:`prepare` for
+        these candidates if they were not the last prepared)."""
+        prepared = self._cache.get("prepared")
+        if prepared is None or prepared[0] is not candidates:
             self.prepare(candidates)
-        ids = self._cache["ids"]
+        columns = self._cache["prepared"][1]
         changed = self._changed(sigma_length, sigma_angle)
-        found = np.flatnonzero(np.isin(ids, candidates.features[candidates.present]))
-        if len(found) < len(np.unique(candidates.features[candidates.present])):
-            self.prepare(candidates)  # features not prepared: these candidates' own
-            return self.changes_many(candidates, sigma_length, sigma_angle)
-        column = np.searchsorted(np.sort(ids), candidates.features)
-        column = np.argsort(ids)[np.clip(column, 0, len(ids) - 1)]
-        return (changed[column] & candidates.present).any(axis=1)
+        return (changed[columns] & candidates.present).any(axis=1)
 
     def gripper_moves(self, gripper: str, sigma_length: float) -> bool:
         """Whether ``gripper`` travels more than sigma (start to end) in some

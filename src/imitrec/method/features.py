@@ -265,16 +265,18 @@ class FeatureTable:
         self._property_columns = [i for i, f in enumerate(functions) if is_property[f]]
         pose = [i for i, f in enumerate(functions) if not is_property[f]]
         self._pose_columns = np.array(pose, dtype=int)
-        pairs = np.stack(
-            [self._entity_index[self._pose_columns], [index[references[i]] for i in pose]], axis=1
-        ).reshape(len(pose), 2)
+        entity = self._entity_index.tolist()
+        of_feature = [(entity[i], index[references[i]]) for i in pose]
         # the ordered pairs some feature needs (sorted), and each feature's pair
-        pairs, pair = np.unique(pairs, axis=0, return_inverse=True)
-        self._pair = pair.reshape(len(pose)).astype(int)
+        pairs = sorted(set(of_feature))
+        pair_index = {pair: p for p, pair in enumerate(pairs)}
+        self._pair = np.array([pair_index[pair] for pair in of_feature], dtype=int)
         # only the entities some pair needs are turned into matrices
-        self._used = np.unique(pairs).astype(int)
-        self._a = np.searchsorted(self._used, pairs[:, 0]).astype(int)
-        self._b = np.searchsorted(self._used, pairs[:, 1]).astype(int)
+        used = sorted({e for pair in pairs for e in pair})
+        local = {e: i for i, e in enumerate(used)}
+        self._used = np.array(used, dtype=int)
+        self._a = np.array([local[a] for a, _ in pairs], dtype=int)
+        self._b = np.array([local[b] for _, b in pairs], dtype=int)
         self._c = np.array([POSE_INDEX[functions[i]] for i in pose], dtype=int)
         self._components = np.unique(self._c).tolist()
         self._width = len(functions)

@@ -313,17 +313,13 @@ def _instantiate_one(template, k, end_effectors, objects, held, robot_frame, ind
     features = index.ids(function, bound[:, role], np.where(reference < 0, -1, bound[:, reference]))
     frames = bound[:, [roles.index(r) for r in template.frames]]
     # one candidate per feature set and frame set: the first binding giving them
-    key = np.concatenate([_as_sets(features), _as_sets(frames)], axis=1)
-    _, first = np.unique(key, axis=0, return_index=True)
-    rows = np.sort(first)
+    seen, rows = set(), []
+    for row, key in enumerate(zip(features.tolist(), frames.tolist(), strict=True)):
+        key = (frozenset(key[0]), frozenset(key[1]))
+        if key not in seen:
+            seen.add(key)
+            rows.append(row)
     return np.full(len(rows), k), bound[rows], features[rows], frames[rows]
-
-
-def _as_sets(rows: np.ndarray) -> np.ndarray:
-    """Rows of non-negative integers as sets: sorted, repeats replaced by -1 (first)."""
-    ordered = np.sort(rows, axis=1)
-    ordered[:, 1:][ordered[:, 1:] == ordered[:, :-1]] = -1
-    return np.sort(ordered, axis=1)
 
 
 @dataclass
@@ -485,14 +481,20 @@ def with_tilt(candidates: CandidateArrays) -> CandidateArrays:
     index = candidates.index
     features, present = candidates.features, candidates.present
     function, entity, reference = index.parts(features)
-    yaw = present & (function == index.function["yaw"])
-    for j in range(features.shape[1]):
-        for name in TILT_FUNCTIONS:
-            tilt = index.ids(index.function[name], entity[:, j], reference[:, j])
-            there = ((features == tilt[:, None]) & present).any(axis=1)
-            features = np.concatenate([features, tilt[:, None]], axis=1)
-            present = np.concatenate([present, (yaw[:, j] & ~there)[:, None]], axis=1)
-    return candidates.with_features(features, present)
+    yaw = present & (function == index.function["yaw"])  # (N, W)
+    tilts = [index.function[name] for name in TILT_FUNCTIONS]
+    # every yaw's tilts in order (N, W * 2): column j's roll, then its pitch
+    added = index.ids(np.array(tilts), entity[..., None], reference[..., None])
+    added = added.reshape(len(features), -1)
+    wanted = np.repeat(yaw, len(tilts), axis=1)
+    # ... each unless the candidate has it already, or an earlier yaw's tilt is it
+    wanted &= ~((added[:, :, None] == features[:, None, :]) & present[:, None, :]).any(axis=2)
+    earlier = np.tri(added.shape[1], k=-1, dtype=bool)  # [k, k'] = k' < k
+    same = (added[:, :, None] == added[:, None, :]) & wanted[:, None, :] & earlier
+    wanted &= ~same.any(axis=2)
+    return candidates.with_features(
+        np.concatenate([features, added], axis=1), np.concatenate([present, wanted], axis=1)
+    )
 
 
 def in_grasped_frames(candidates: CandidateArrays, grasped: dict[str, str]) -> CandidateArrays:
