@@ -502,3 +502,26 @@ def test_what_orjson_refuses_is_read_or_refused_as_before(text, message):
     else:
         with pytest.raises(InputError, match=message):
             parse_json(text, "x.jsonl", 7)
+
+
+def test_chunks_are_written_as_they_come_and_all_or_nothing(tmp_path):
+    from imitrec.files import write_atomic_chunks
+
+    target = tmp_path / "out.jsonl"
+    target.write_bytes(b"old\n")
+
+    def failing():
+        yield b"a\n"
+        assert [p.name for p in tmp_path.iterdir()] != ["out.jsonl"]  # a temporary file
+        raise InputError("x.jsonl", "line 2", "broken")
+
+    with pytest.raises(InputError, match="line 2"):
+        write_atomic_chunks(target, failing())
+    assert target.read_bytes() == b"old\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.jsonl"]
+    write_atomic_chunks(target, iter([b"a\n", b"", b"b\n"]))
+    assert target.read_bytes() == b"a\nb\n"
+    write_atomic_chunks(target, iter([b""]))  # nothing: an empty document
+    assert target.read_bytes() == b"\n"
+    write_atomic_chunks("/dev/null", iter([b"a\n"]))
+    assert [p.name for p in tmp_path.iterdir()] == ["out.jsonl"]

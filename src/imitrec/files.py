@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import sys
 import tempfile
 from collections.abc import Iterable, Iterator
@@ -305,7 +304,7 @@ def parse_json(text: str, source: str, line: int | None = None) -> Any:
     """
     at = "" if line is None else f"line {line}"
     plain = _plainly_safe(text)
-    if plain and _LONG_INTEGER.search(text) is None:
+    if plain and not _long_integer(text):
         try:  # the usual scene line; anything orjson refuses is read again below
             return orjson.loads(text)
         except orjson.JSONDecodeError:
@@ -328,9 +327,18 @@ def parse_json(text: str, source: str, line: int | None = None) -> Any:
     return data
 
 
-#: An integer of 19 digits or more (or a number with as many before its point): where
-#: orjson and :mod:`json` may read different numbers.
-_LONG_INTEGER = re.compile(r"(?:^|[\[,:])\s*-?[0-9]{19}")
+def _long_integer(text: str) -> bool:
+    """Whether the ASCII ``text`` holds a number with 19 digits or more before its point
+    (an integer orjson may read as a float, beyond ``[-2**63, 2**64)``; :mod:`json` reads
+    an ``int``).  A digit is ``d``, a point or an exponent's ``e`` is ``f``, the rest a
+    space: such a number is a space and 19 ``d`` (a fraction's digits follow an ``f``)."""
+    return _LONG in (b" " + text.encode("ascii")).translate(_NUMBER_MARKS)
+
+
+_NUMBER_MARKS = bytes(
+    ord("d") if chr(c).isdigit() else ord("f") if chr(c) in ".eE" else ord(" ") for c in range(256)
+)
+_LONG = b" " + b"d" * 19
 
 
 def _plainly_safe(text: str) -> bool:
@@ -816,6 +824,29 @@ def write_atomic(path: str | Path, text: str | bytes) -> None:
             tmp.write_bytes(text)
         else:
             tmp.write_text(text, encoding="utf-8")
+
+
+def write_atomic_chunks(path: str | Path, chunks: Iterable[bytes], empty: bytes = b"\n") -> None:
+    """Write ``chunks`` to ``path`` as they come, atomically (:func:`atomic_output`).
+
+    A file gets each chunk in its temporary file at once (nothing is held in memory,
+    the writing overlaps the work that makes the next chunk); a FIFO or a device gets
+    them all at the end, as from :func:`write_atomic`.  Should the chunks end in an
+    error, ``path`` is left as it was (and a FIFO gets nothing).  ``empty`` is written
+    if the chunks hold nothing.
+    """
+    path = Path(path)
+    target = _target(path)
+    if target.exists() and not target.is_file():  # written through: all or nothing
+        write_atomic(path, b"".join(chunks) or empty)
+        return
+    with atomic_output(path) as tmp, open(tmp, "wb") as file:
+        wrote = False
+        for chunk in chunks:
+            file.write(chunk)
+            wrote = wrote or bool(chunk)
+        if not wrote:
+            file.write(empty)
 
 
 def save_figure(figure, path: str | Path, format: str = "png", **savefig) -> None:

@@ -82,7 +82,13 @@ def reproduce(
     --fields goal keeps the goal alone (the trajectory and the candidates are then not
     even computed): the smallest answer for a robot that plans its own motion.
     """
-    from ..files import check_output, is_scene_stream, load_demonstrations, write_atomic
+    from ..files import (
+        check_output,
+        is_scene_stream,
+        load_demonstrations,
+        write_atomic,
+        write_atomic_chunks,
+    )
 
     if jobs < 1:
         raise InputError("--jobs", "", f"must be at least 1, got {jobs}")
@@ -121,7 +127,7 @@ def reproduce(
                 sys.stdout.write(text.decode("utf-8"))
                 sys.stdout.flush()
             return
-        write_atomic(output, b"".join(texts) or b"\n")  # "\n" for no scene: an empty document
+        write_atomic_chunks(output, texts)  # "\n" for no scene: an empty document
 
 
 def parse_fields(text: str | None) -> tuple[str, ...] | None:
