@@ -293,3 +293,38 @@ def test_travels_less_is_the_travel_below_the_limit(rng):
     for limit in [0.0, 0.01, 0.05, *samples.travel[np.isfinite(samples.travel)].tolist()]:
         for near in (np.nextafter(limit, -1), limit, np.nextafter(limit, 1)):
             np.testing.assert_array_equal(samples.travels_less(near), samples.travel < near)
+
+
+def test_one_objects_samples_of_several_are_those_collected_alone(rng):
+    """``Segments.only`` (what the fit hands the grasp statistics and the denoising from
+    the rigidity's samples) is ``collect`` of that object alone, number for number."""
+    from imitrec.method.denoising import denoise
+    from imitrec.method.held import Segments, demonstrated_grasps, grasp_prior
+
+    demos = occluded(carrying(rng, n=6), rng)
+    del demos.demonstrations[2].poses["cup"]
+    several = Segments.collect(demos, ["coaster", "cup", "box"], "gripper")
+    for name in ("coaster", "cup", "box"):
+        alone, only = Segments.collect(demos, [name], "gripper"), several.only(name)
+        for field in ("rows", "demo", "obj", "start", "count", "ends"):
+            np.testing.assert_array_equal(getattr(only, field), getattr(alone, field))
+        assert only.objects == alone.objects == [name]
+    detection = HeldDetection()
+    found = detection.rigidity(demos, "gripper", ["cup", "box"])
+    assert found.grasps("coaster") is None
+    collected = {"gripper": found.grasps("cup")}
+    held = {"gripper": "cup"}
+    assert demonstrated_grasps(demos, held, detection, collected)[0].radius == (
+        demonstrated_grasps(demos, held, detection)[0].radius
+    )
+    prior, again = (
+        grasp_prior(demos, "gripper", "cup", collected["gripper"]),
+        grasp_prior(demos, "gripper", "cup"),
+    )
+    np.testing.assert_array_equal(prior.noise, again.noise)
+    np.testing.assert_array_equal(prior.mean, again.mean)
+    fewer, more = denoise(demos, held, detection, collected), denoise(demos, held, detection)
+    for a, b in zip(fewer.demonstrations, more.demonstrations, strict=True):
+        assert a.poses.keys() == b.poses.keys()
+        for name in a.poses:
+            np.testing.assert_array_equal(a.poses[name], b.poses[name])

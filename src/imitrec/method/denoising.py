@@ -45,16 +45,21 @@ def mean_poses(tracks: np.ndarray) -> np.ndarray:
 
 
 def denoise(
-    demos: DemonstrationSet, held: dict[str, str | None], detection: HeldDetection
+    demos: DemonstrationSet,
+    held: dict[str, str | None],
+    detection: HeldDetection,
+    collected: dict[str, Segments] | None = None,
 ) -> DemonstrationSet:
     """A copy of ``demos`` with static objects averaged and held objects re-attached.
 
     Every track of the same number of samples is averaged in the same batch.
+    ``collected``: end effector -> ``Segments.collect(demos, [held object], it)``, for
+    those already collected.
     """
     held_objects = {obj: gripper for gripper, obj in held.items() if obj is not None}
     poses = [dict(demo.poses) for demo in demos.demonstrations]
     for obj, gripper in held_objects.items():  # the held object follows the gripper
-        samples = Segments.collect(demos, [obj], gripper)
+        samples = (collected or {}).get(gripper) or Segments.collect(demos, [obj], gripper)
         for segments, rows in samples.groups(min_count=2):
             for s, grasp in zip(segments.tolist(), mean_poses(rows), strict=True):
                 d = int(samples.demo[s])

@@ -10,7 +10,7 @@ per demonstration, against tolerances well above the noise.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -131,6 +131,17 @@ class Segments:
         one = np.zeros(1, dtype=int)
         return cls([""], rows, one, one, one, np.array([len(rows)]), np.full((1, 2, 3), np.nan))
 
+    def only(self, name: str) -> Segments:
+        """The segments of the object ``name`` alone, as ``collect`` of ``[name]`` gives
+        them (every row is computed on its own, so the same numbers)."""
+        o = self.objects.index(name)
+        mine = self.obj == o
+        rows = self.rows[np.repeat(mine, self.count)]
+        count = self.count[mine]
+        start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(int)
+        empty = np.zeros(int(mine.sum()), dtype=int)
+        return Segments([name], rows, self.demo[mine], empty, start, count, self.ends[mine])
+
     def index(self, segments: np.ndarray, n: int) -> np.ndarray:
         """Rows ``(G, n)`` of ``segments`` (each of ``n`` rows)."""
         return self.start[segments, None] + np.arange(n)
@@ -223,6 +234,15 @@ class Rigidity:
     length: np.ndarray
     angle: np.ndarray
     travel: np.ndarray
+    samples: Segments | None = field(default=None, compare=False, repr=False)
+    """The objects' samples in the end effector's frame (:meth:`Segments.collect`)."""
+
+    def grasps(self, held: str) -> Segments | None:
+        """The samples of ``held`` in the end effector's frame, if measured here (what
+        :func:`demonstrated_grasps`, :func:`grasp_prior` and the denoising collect)."""
+        if self.samples is None or held not in self.objects:
+            return None
+        return self.samples.only(held)
 
 
 @dataclass(frozen=True)
@@ -272,7 +292,7 @@ class HeldDetection:
         lengths, angles = _deviations(samples)
         length[samples.demo[some], samples.obj[some]] = lengths[some]
         angle[samples.demo[some], samples.obj[some]] = angles[some]
-        return Rigidity(objects, length, angle, travel)
+        return Rigidity(objects, length, angle, travel, samples)
 
     def movable(self, demos: DemonstrationSet) -> list[str]:
         """The objects that may be held: those travelling about :attr:`min_travel` or
@@ -404,12 +424,16 @@ class GraspPrior:
         return np.concatenate([position, rotation], axis=-1)
 
 
-def grasp_prior(demos: DemonstrationSet, gripper: str, held: str) -> GraspPrior | None:
+def grasp_prior(
+    demos: DemonstrationSet, gripper: str, held: str, samples: Segments | None = None
+) -> GraspPrior | None:
     """Statistics of the grasp of ``held`` by ``gripper`` over the raw demonstrations.
 
     ``None`` with fewer than two demonstrations that show both for two samples.
+    ``samples``: ``Segments.collect(demos, [held], gripper)`` if already collected.
     """
-    samples = Segments.collect(demos, [held], gripper)
+    if samples is None:
+        samples = Segments.collect(demos, [held], gripper)
     mean, residual, scatter = grasp_statistics(samples)
     kept = np.flatnonzero(samples.count >= 2)  # in demonstration order
     if len(kept) < 2:
@@ -498,14 +522,21 @@ class DemonstratedGrasp:
 
 
 def demonstrated_grasps(
-    demos: DemonstrationSet, held: dict[str, str | None], detection: HeldDetection
+    demos: DemonstrationSet,
+    held: dict[str, str | None],
+    detection: HeldDetection,
+    collected: dict[str, Segments] | None = None,
 ) -> list[DemonstratedGrasp]:
-    """One :class:`DemonstratedGrasp` per end effector that holds an object in ``demos``."""
+    """One :class:`DemonstratedGrasp` per end effector that holds an object in ``demos``.
+
+    ``collected``: end effector -> ``Segments.collect(demos, [held object], it)``, for
+    those already collected.
+    """
     out = []
     for gripper, obj in held.items():
         if obj is None:
             continue
-        samples = Segments.collect(demos, [obj], gripper)
+        samples = (collected or {}).get(gripper) or Segments.collect(demos, [obj], gripper)
         means: list = [None] * len(samples.count)
         for segments, rows in samples.groups(min_count=1):
             for i, s in enumerate(segments.tolist()):

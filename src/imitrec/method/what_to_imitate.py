@@ -258,16 +258,28 @@ class WhatToImitate(Estimator):
             self.demonstrations_ = demos
             self.entity_names_ = demos.entity_names
             self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
+        # the held objects' samples in their grippers' frames, as the rigidity collected them
+        collected = {
+            gripper: found
+            for gripper, obj in self.held_.items()
+            if obj is not None
+            and demos is demonstrations
+            and (found := rigidity[gripper].grasps(obj)) is not None
+        }
         self.grasps_ = (
-            [] if demos.has_openings else demonstrated_grasps(demos, self.held_, detection)
+            []
+            if demos.has_openings
+            else demonstrated_grasps(demos, self.held_, detection, collected)
         )
         self.grasp_priors_ = {}
         if self.grasp_prior:
             for gripper, obj in self.held_.items():
                 if obj is not None:
-                    self.grasp_priors_[gripper] = estimate_grasp_prior(demos, gripper, obj)
+                    self.grasp_priors_[gripper] = estimate_grasp_prior(
+                        demos, gripper, obj, collected.get(gripper)
+                    )
         if self.denoise:
-            demos = denoise(demos, self.held_, detection)
+            demos = denoise(demos, self.held_, detection, collected)
         self.round_: RoundObjects = round_objects(demos, self.held_, detect=self.round_objects)
         demos = self.round_.demonstrations(demos)
         self.demonstrations_ = demos
