@@ -13,6 +13,8 @@ into a transform, :func:`pose_from_transform` turns it back.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial.transform import RigidTransform, Rotation
 
@@ -291,7 +293,7 @@ def weighted_mean_matrix(matrices: np.ndarray, weights: np.ndarray) -> np.ndarra
         weights = weights / weights.sum()
         out = np.zeros(matrices.shape[1:])
         out[..., :3, 3] = np.einsum("k,k...i->...i", weights, matrices[..., :3, 3])
-        shaped = np.broadcast_to(weights[:, None], (k, int(np.prod(trailing))))
+        shaped = np.broadcast_to(weights[:, None], (k, math.prod(trailing)))
     else:
         weights = np.broadcast_to(weights, (k, *trailing))
         weights = weights / weights.sum(axis=0)

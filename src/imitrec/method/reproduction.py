@@ -284,7 +284,9 @@ def smooth_track_matrix(track: np.ndarray, times: np.ndarray, sigma: float) -> n
     out = np.empty_like(track)
     out[..., :3, 3] = gaussian_filter1d(track[..., :3, 3], samples, axis=-2, mode="nearest")
     rotations = track[..., :3, :3]
-    quats = Rotation.from_matrix(rotations.reshape(-1, 3, 3)).as_quat()
+    # products of rotation matrices (the warp): orthonormal to rounding, far inside scipy's
+    # 1e-12 test, so its check (ten times the conversion) is skipped: the same bits
+    quats = Rotation.from_matrix(rotations.reshape(-1, 3, 3), assume_valid=True).as_quat()
     quats = quats.reshape(rotations.shape[:-2] + (4,))
     turns = np.einsum("...ij,...ij->...i", quats[..., 1:, :], quats[..., :-1, :]) < 0
     flips = np.cumsum(turns, axis=-1) % 2 == 1
