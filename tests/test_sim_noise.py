@@ -101,3 +101,29 @@ def test_noise_is_configurable_on_the_scenario():
     case = scenario.test_case(np.random.default_rng(14))
     for name, pose in case.scene.poses.items():
         assert pose == pytest.approx(case.truth.poses[name], abs=1e-12)
+
+
+def test_observe_is_perturb_entity_by_entity_to_the_bit():
+    """observe draws each entity's noise in order and perturbs every rotation in one
+    batch: the same values as :func:`perturb` one entity after the other, seeded over
+    many tracks (a sample or many, every kind, missing poses)."""
+    noise = MarkerNoise()
+    kinds = {"torso": "frame", "gripper": "end_effector", "cup": "object", "plate": "object"}
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        length = int(rng.integers(1, 30))
+        tracks = {}
+        for name in kinds:
+            xyz = rng.uniform(-1, 1, size=(length, 3))
+            track = pose_from_xyz_yaw(xyz, rng.uniform(-3, 3, size=length))
+            tracks[name] = track[0] if length == 1 and name == "cup" else track
+        tracks["plate"][0, :3] = np.nan  # not seen at the first sample
+        one = np.random.default_rng([seed, 1])
+        expected = {
+            name: perturb(track, *noise.sigmas(kinds[name]), one).reshape(np.shape(track))
+            for name, track in tracks.items()
+        }
+        observed = observe(tracks, kinds, noise, np.random.default_rng([seed, 1]))
+        assert list(observed) == list(expected)
+        for name in tracks:
+            np.testing.assert_array_equal(observed[name], expected[name])

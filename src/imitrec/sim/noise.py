@@ -90,8 +90,21 @@ def observe(
     ``frame``).  Entities are processed in the order of ``tracks`` so that the draws
     are reproducible.
     """
-    out = {}
-    for name, track in tracks.items():
+    names = list(tracks)
+    poses = [np.asarray(tracks[name], dtype=float).reshape(-1, 7) for name in names]
+    positions, omegas = [], []
+    for name, track in zip(names, poses, strict=True):  # each entity's draws, in order
         position_sigma, rotation_sigma = noise.sigmas(kinds[name])
-        out[name] = perturb(track, position_sigma, rotation_sigma, rng).reshape(np.shape(track))
-    return out
+        positions.append(track[:, :3] + rng.normal(0.0, position_sigma, size=(len(track), 3)))
+        omegas.append(rng.normal(0.0, np.deg2rad(rotation_sigma), size=(len(track), 3)))
+    if not names:
+        return {}
+    # every entity's rotations perturbed in one batch (the same values as one by one)
+    stacked = np.concatenate(poses)
+    rotation = Rotation.from_quat(stacked[:, 3:]) * Rotation.from_rotvec(np.concatenate(omegas))
+    observed = np.concatenate([np.concatenate(positions), rotation.as_quat()], axis=1)
+    ends = np.cumsum([len(track) for track in poses])[:-1]
+    return {
+        name: part.reshape(np.shape(tracks[name]))
+        for name, part in zip(names, np.split(observed, ends), strict=True)
+    }
