@@ -127,3 +127,30 @@ def test_the_oracle_of_a_rule_bound_object_finds_its_candidate():
     decision = oracle.reproduce(cases[0].scene)
     assert decision.rules == {"X": "color=red"}
     assert scenario.success(cases[0], decision.goal)
+
+
+def test_baselines_on_one_set_detect_its_held_objects_once(monkeypatch):
+    """Within one_detection the baselines fitted on one set share its held objects and
+    grasps (detected once), the same as each fitted alone; outside, every fit detects."""
+    from imitrec.baselines import common
+    from imitrec.method.held import HeldDetection
+
+    scenario = get_scenario("place_on_coaster")
+    pool = scenario.demonstration_pool(np.random.default_rng([0, 0]))
+    demos = subset(pool, subset_indices(0, scenario.pool_size, 5, 0))
+    methods = ("nearest", "tpgmm", "all-features")
+    alone = [make_estimator(m, scenario, {}).fit(demos) for m in methods]
+    calls = []
+    detect = HeldDetection.detect
+    monkeypatch.setattr(HeldDetection, "detect", lambda *a, **k: calls.append(1) or detect(*a, **k))
+    with common.one_detection():
+        shared = [make_estimator(m, scenario, {}).fit(demos) for m in methods]
+    assert len(calls) == 1
+    for a, b in zip(alone, shared, strict=True):
+        assert a.held_ == b.held_ == {"gripper": "cup"}
+        assert len(a.grasps_) == len(b.grasps_) >= 1
+        for x, y in zip(a.grasps_, b.grasps_, strict=True):
+            assert repr(x) == repr(y)
+    make_estimator("nearest", scenario, {}).fit(demos)
+    make_estimator("nearest", scenario, {}).fit(demos)
+    assert len(calls) == 3

@@ -10,6 +10,9 @@ two give the same decisions.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import numpy as np
 
 from ..errors import InputError, place
@@ -19,6 +22,42 @@ from ..method.held import HeldDetection, demonstrated_grasps
 from ..method.reproduction import grasp_in_scene, warp
 from ..poses import compose, matrix_from_pose, pose_is_missing
 from ..scene import DemonstrationSet, Scene, scene_poses
+
+#: ``[demonstrations, held, grasps]`` of the last set :func:`held_and_grasps` looked at
+#: within :func:`one_detection`, and how many such blocks are open.
+_LAST_HELD: list = [None, {}, []]
+_SHARING = [0]
+
+
+@contextmanager
+def one_detection() -> Iterator[None]:
+    """Within the block, the baselines fitted one after another on the same set (the
+    evaluation fits every method on one subset, without changing it) detect its held
+    objects and grasps once (:func:`held_and_grasps`)."""
+    _SHARING[0] += 1
+    try:
+        yield
+    finally:
+        _SHARING[0] -= 1
+        if not _SHARING[0]:
+            _LAST_HELD[:] = [None, {}, []]
+
+
+def held_and_grasps(demos: DemonstrationSet) -> tuple[dict[str, str | None], list]:
+    """The held object of every end effector (:meth:`HeldDetection.detect`) and the
+    demonstrated grasps (:func:`demonstrated_grasps`; none for a whole task's step).
+
+    Within :func:`one_detection`, the last set's are kept and given again (as copies)
+    for the same object.
+    """
+    if _SHARING[0] and _LAST_HELD[0] is demos:
+        return dict(_LAST_HELD[1]), list(_LAST_HELD[2])
+    detection = HeldDetection()
+    held = detection.detect(demos)
+    grasps = [] if demos.has_openings else demonstrated_grasps(demos, held, detection)
+    if _SHARING[0]:
+        _LAST_HELD[:] = [demos, held, grasps]
+    return dict(held), list(grasps)
 
 
 class Baseline(Estimator):
@@ -36,11 +75,7 @@ class Baseline(Estimator):
         self.demonstrations_ = demos
         self.entity_names_ = demos.entity_names
         self.entity_index_ = {n: i for i, n in enumerate(self.entity_names_)}
-        detection = HeldDetection()
-        self.held_ = detection.detect(demos)
-        self.grasps_ = (
-            [] if demos.has_openings else demonstrated_grasps(demos, self.held_, detection)
-        )
+        self.held_, self.grasps_ = held_and_grasps(demos)
         self.gripper_ = next(n for n, e in demos.entities.items() if e.kind == "end_effector")
         names = [d.name for d in demos.demonstrations]
         #: Each demonstration's place among the names sorted (ties go to the smallest).

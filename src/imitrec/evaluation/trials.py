@@ -203,9 +203,10 @@ def timed_chunks(chunks: list[tuple]) -> list[tuple[float, list]]:
     ``oracle`` chunk with a ``robust`` one of the same parameters (those an oracle
     takes) is not fitted again: its estimator is derived from robust's
     (:meth:`~imitrec.baselines.oracle.Oracle.from_fitted`, the same decisions as
-    fitting it), so the seconds of robust's chunk hold the shared fit.
+    fitting it), so the seconds of robust's chunk hold the shared fit.  The baselines
+    detect the subset's held objects once (:func:`~imitrec.baselines.common.one_detection`).
     """
-    from ..sim import get_scenario
+    from ..baselines.common import one_detection
 
     robust_params = {
         _plain(args[2]) for args in chunks if args[1] == "robust" and _plain(args[2]) is not None
@@ -218,28 +219,37 @@ def timed_chunks(chunks: list[tuple]) -> list[tuple[float, list]]:
     demos: dict[tuple, DemonstrationSet] = {}  # the subset's demonstrations, taken once
     robust: dict[tuple, Any] = {}  # robust fitted on the subset, by parameters
     out = []
-    for args in chunks:
-        started = time.perf_counter()
-        scenario_name, method, params, pool, indices = args[:5]
-        taken = tuple(indices.tolist())
-        if taken not in demos:
-            demos[taken] = subset(pool, indices)
-        fitted = None
-        try:
-            if method == "robust" and _plain(params) in shared:
-                scenario = get_scenario(scenario_name)
-                fitted = make_estimator(method, scenario, params).fit(demos[taken])
-                robust[taken, _plain(params)] = fitted
-            elif method == "oracle" and (taken, _plain(_oracle_params(params))) in robust:
-                from ..baselines.oracle import Oracle
-
-                base = robust[taken, _plain(_oracle_params(params))]
-                fitted = Oracle.from_fitted(base, *get_scenario(scenario_name).oracle)
-        except InputError:  # run_chunk finds it again: no decisions
-            fitted = None
-        rows = run_chunk(*args, fitted=fitted, demos=demos[taken])
-        out.append((time.perf_counter() - started, rows))
+    with one_detection():
+        for args in chunks:
+            out.append(_timed_chunk(args, demos, robust, shared))
     return out
+
+
+def _timed_chunk(args: tuple, demos: dict, robust: dict, shared: set) -> tuple[float, list]:
+    """One chunk of :func:`timed_chunks` (``demos``, ``robust``: what the chunks before took
+    and fitted; ``shared``: robust's parameters an oracle chunk shares)."""
+    from ..sim import get_scenario
+
+    started = time.perf_counter()
+    scenario_name, method, params, pool, indices = args[:5]
+    taken = tuple(indices.tolist())
+    if taken not in demos:
+        demos[taken] = subset(pool, indices)
+    fitted = None
+    try:
+        if method == "robust" and _plain(params) in shared:
+            scenario = get_scenario(scenario_name)
+            fitted = make_estimator(method, scenario, params).fit(demos[taken])
+            robust[taken, _plain(params)] = fitted
+        elif method == "oracle" and (taken, _plain(_oracle_params(params))) in robust:
+            from ..baselines.oracle import Oracle
+
+            base = robust[taken, _plain(_oracle_params(params))]
+            fitted = Oracle.from_fitted(base, *get_scenario(scenario_name).oracle)
+    except InputError:  # run_chunk finds it again: no decisions
+        fitted = None
+    rows = run_chunk(*args, fitted=fitted, demos=demos[taken])
+    return time.perf_counter() - started, rows
 
 
 def packed_chunks(pool: bytes, cases: bytes, chunks: list[tuple]) -> list[tuple[float, list]]:
