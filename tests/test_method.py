@@ -273,3 +273,25 @@ def test_a_demonstration_without_its_frame_at_the_end_is_not_reproduced():
     decision = WhatToImitate().fit(demos).reproduce(scene)
     assert decision.demonstration != nearest
     assert np.isfinite(decision.goal["cup"]).all()
+
+
+@pytest.mark.parametrize("scenario", ["new_red_cup", "place_on_coaster"])
+def test_candidate_scores_bind_each_role_as_binding_in_scene_does(scenario):
+    """The parts a candidate's scores share across scenes (made once) give every
+    candidate the binding and rules :meth:`binding_in_scene` gives it in the scene --
+    the rule-bound ones the scene's object."""
+    from imitrec.methods import make_method
+    from imitrec.sim import get_scenario
+
+    sim = get_scenario(scenario)
+    model = make_method("robust").fit(sim.demonstration_pool(np.random.default_rng(0)))
+    for t in range(3):
+        scored = model.score(sim.test_case(np.random.default_rng([5, t])).scene)
+        scores = model.candidate_scores(scored)
+        assert [s.score for s in scores] == scored["beta"][scored["ranking"]].tolist()
+        for c, score in zip(scored["ranking"].tolist(), scores, strict=True):
+            binding, rules = model.binding_in_scene(model.candidates_[c], scored)
+            assert (score.binding, score.rules) == (binding, rules)
+            assert [f.name for f in score.features] == [
+                model.feature_names_[i] for i in model.candidate_columns_[c]
+            ]
