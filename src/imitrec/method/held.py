@@ -103,10 +103,7 @@ class Segments:
             demo_of += [d] * len(present)
             obj_of += present
             counts.append(both.sum(axis=1))
-            first = np.argmax(own, axis=1)
-            last = own.shape[1] - 1 - np.argmax(own[:, ::-1], axis=1)
-            seen = np.take_along_axis(stacked[..., :3], np.stack([first, last], 1)[..., None], 1)
-            ends.append(np.where(own.any(axis=1)[:, None, None], seen, np.nan))
+            ends.append(first_and_last_seen(stacked[..., :3], own))
         if not tracks:
             empty = np.zeros(0, dtype=int)
             return cls(objects, np.zeros((0, 7)), empty, empty, empty, empty, np.zeros((0, 2, 3)))
@@ -164,6 +161,15 @@ class Segments:
 #: Quaternions a batch of :func:`grasp_statistics` may pad its segments to (segments
 #: times the longest one's samples); beyond it the segments go in several batches.
 PADDED_QUATERNIONS = 2_000_000
+
+
+def first_and_last_seen(positions: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """Where each track is first and last seen: positions ``(k, T, 3)`` and where they
+    are seen ``(k, T)`` -> ``(k, 2, 3)``; NaN for a track never seen."""
+    first = np.argmax(seen, axis=1)
+    last = seen.shape[1] - 1 - np.argmax(seen[:, ::-1], axis=1)
+    ends = np.take_along_axis(positions, np.stack([first, last], 1)[..., None], 1)
+    return np.where(seen.any(axis=1)[:, None, None], ends, np.nan)
 
 
 def grasp_statistics(samples: Segments) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -311,10 +317,8 @@ class HeldDetection:
                 continue
             stacked = np.stack([demo.poses[objects[o]][:, :3] for o in present])  # (k, T, 3)
             own = ~np.isnan(stacked).any(axis=-1)
-            first = np.argmax(own, axis=1)
-            last = own.shape[1] - 1 - np.argmax(own[:, ::-1], axis=1)
-            rows = np.arange(len(present))
-            moved = np.sqrt(((stacked[rows, last] - stacked[rows, first]) ** 2).sum(axis=-1))
+            ends = first_and_last_seen(stacked, own)
+            moved = np.sqrt(((ends[:, 1] - ends[:, 0]) ** 2).sum(axis=-1))
             np.fmax.at(travel, present, moved)
         return [
             o
