@@ -401,10 +401,14 @@ class WhatToImitate(Estimator):
                     out[name] = found
         return out
 
+    def _theta_arrays(self) -> CandidateArrays:
+        """``Theta`` (:attr:`candidates_`) as rows of :attr:`candidate_arrays_`, in its order
+        (an oracle adds its true candidate to ``Theta``, so it is taken anew each time)."""
+        return self.candidate_arrays_.take(np.array([c.row for c in self.candidates_], dtype=int))
+
     def _fit_features(self) -> None:
         demos = self.demonstrations_
-        # Theta as rows of the candidate arrays (an oracle adds its true candidate)
-        theta = self.candidate_arrays_.take(np.array([c.row for c in self.candidates_], dtype=int))
+        theta = self._theta_arrays()
         ids = theta.feature_ids()
         features = theta.index.features(ids)
         self.features_ = features
@@ -507,7 +511,7 @@ class WhatToImitate(Estimator):
     def _fit_context(self) -> None:
         """Context features: every other object's pose relative to each candidate frame."""
         demos = self.demonstrations_
-        theta = self.candidate_arrays_.take(np.array([c.row for c in self.candidates_], dtype=int))
+        theta = self._theta_arrays()
         index = theta.index
         objects = [
             n for n, e in demos.entities.items() if e.kind == "object" and n not in self.rules_
