@@ -138,3 +138,45 @@ def expected_goals(scene: Scene) -> dict[str, np.ndarray]:
         "carry": cup_goal[:3],
         "withdraw": compose(compose(cup_goal, inverse(GRASP)), WITHDRAW)[:3],
     }
+
+
+# ------------------------------------------------------------------ recordings as they come
+
+
+def stopped_at(demo: Demonstration, last: int) -> Demonstration:
+    """``demo`` as a recording stopped at sample ``last`` (included)."""
+    keep = slice(0, last + 1)
+    return Demonstration(
+        demo.name,
+        demo.times[keep].copy(),
+        {name: track[keep].copy() for name, track in demo.poses.items()},
+        {name: opening[keep].copy() for name, opening in demo.openings.items()},
+    )
+
+
+def with_reset_start(
+    demo: Demonstration,
+    samples: int = 10,
+    opening: float | None = None,
+    falling: dict[str, float] | None = None,
+    fall_samples: int = 3,
+) -> Demonstration:
+    """``demo`` after ``samples`` samples of a simulator's reset: the hand still where it
+    starts, the fingers at ``opening`` (opened to the demonstration's first opening at
+    the end of the reset), and each object of ``falling`` dropping from that height
+    onto where it lies over the first ``fall_samples`` samples (settling)."""
+    first = {name: track[0] for name, track in demo.poses.items()}
+    head = {name: np.repeat(pose[None], samples, axis=0) for name, pose in first.items()}
+    for name, drop in (falling or {}).items():
+        lift = np.zeros(samples)
+        lift[:fall_samples] = drop * (1 - np.arange(fall_samples) / fall_samples) ** 2
+        head[name] = head[name].copy()
+        head[name][:, 2] += lift
+    openings = {}
+    for name, values in demo.openings.items():
+        start = np.full(samples, values[0] if opening is None else opening)
+        start[-1] = values[0]
+        openings[name] = np.concatenate([start, values])
+    times = np.concatenate([np.arange(samples) * PERIOD, demo.times + samples * PERIOD])
+    poses = {name: np.concatenate([head[name], track]) for name, track in demo.poses.items()}
+    return Demonstration(demo.name, times, poses, openings)

@@ -219,10 +219,14 @@ def test_a_missing_field_is_named():
         demonstrations_from_dict(doc, "tiny.json")
 
 
-def test_too_few_demonstrations():
+def test_one_demonstration_is_a_file_and_none_is_not():
+    # robosuite's Panda recordings hold one demonstration each: a file of one is read
+    # (imitrec join puts such files together); fitting still needs two
     doc = tiny_document()
     doc["demonstrations"] = doc["demonstrations"][:1]
-    with pytest.raises(InputError, match=r"tiny\.json: demonstrations: too few demonstrations"):
+    assert len(demonstrations_from_dict(doc, "tiny.json").demonstrations) == 1
+    doc["demonstrations"] = []
+    with pytest.raises(InputError, match=r"tiny\.json: demonstrations: "):
         demonstrations_from_dict(doc, "tiny.json")
 
 

@@ -400,7 +400,6 @@ FILE_ERRORS = [
     (None, {"mask": "test"}, "--mask: no mask 'test' (masks: train, valid)"),
     (None, {"demos": "demo_9"}, "--demos: no demonstration 'demo_9'"),
     (None, {"demos": "7-9"}, "--demos: no demonstration numbered 7-9 (the file holds 4: demo_0"),
-    (None, {"demos": "2"}, "only 1 demonstration; a demonstrations file needs at least 2"),
 ]
 
 

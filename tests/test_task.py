@@ -142,7 +142,9 @@ def test_a_demonstration_with_another_sequence_is_named(whole_task):
         task_events(demos)
     message = str(caught.value)
     assert "demonstrations[6]" in message and "'odd-one' shows grasp at" in message
-    assert message.count("grasp") == 4 and "'demo-01' shows grasp at" in message
+    assert message.count("grasp at") == 3 and "'demo-01' shows grasp at" in message
+    # the others may have stopped early, but a step needs two demonstrations
+    assert "its step 3 would be learnt from it alone" in message
 
 
 def test_a_demonstration_without_openings_among_others_is_named(whole_task):
@@ -393,3 +395,12 @@ def test_events_that_leave_a_step_without_motion_are_an_error(whole_task):
     with pytest.raises(InputError, match=r"'d0': step 2 ends where it starts \(sample 2, 2.00 s\)"):
         task_events(demos, sharp)
     assert task_events(demos) == [[], []]  # the default rule sees a one-sample spike only
+
+
+def test_a_recording_that_stops_during_the_release_shows_it():
+    opening = square([(0.08, 20), (0.04, 37), (0.06, 1), (0.08, 2)])  # stops 0.2 s into it
+    detection = EventDetection()
+    assert kinds(detection.detect(opening, TIMES, "gripper")) == ["grasp"]
+    events, ending = detection.detect_ending(opening, TIMES, "gripper")
+    assert kinds(events) == ["grasp"] and ending.kind == "release" and ending.at_end
+    assert ending.index == 57  # the last sample at or below the middle (cleaned: 0.06)

@@ -470,8 +470,8 @@ def demonstrations_from_dict(data: Any, source: str = "<demonstrations>") -> Dem
                 openings.setdefault(name, np.full(len(demo.samples), np.nan))[s] = value
         times = np.array([sample.time for sample in demo.samples])
         demos.append(Demonstration(demo.name, times, tracks, openings))
-    if len(demos) < 2:
-        raise InputError(source, "demonstrations", f"too few demonstrations ({len(demos)}; need 2)")
+    if not demos:
+        raise InputError(source, "demonstrations", "no demonstration")
     for name in orientation.omitted:
         entities[name] = replace(entities[name], oriented=False)
     return DemonstrationSet(model.action, model.frame, entities, demos, source)

@@ -190,7 +190,8 @@ def scene_poses(demos: DemonstrationSet, scene: Scene) -> np.ndarray:
     return scene.stacked(demos.entity_names)
 
 
-def _demonstration_index(demos: DemonstrationSet, name: str) -> int:
+def demonstration_index(demos: DemonstrationSet, name: str) -> int:
+    """The position of demonstration ``name`` in ``demos``; InputError (``--demo``) if none."""
     names = [d.name for d in demos.demonstrations]
     if name not in names:
         from .errors import InputError
@@ -203,25 +204,26 @@ def _demonstration_index(demos: DemonstrationSet, name: str) -> int:
     return names.index(name)
 
 
-def start_scene(demos: DemonstrationSet, name: str) -> Scene:
-    """The start state of demonstration ``name`` as a :class:`Scene` (its first sample).
+def start_scene(demos: DemonstrationSet, name: str, sample: int = 0) -> Scene:
+    """The start state of demonstration ``name`` as a :class:`Scene` (its first sample,
+    or ``sample``: where it starts once its objects settled).
 
     Every entity seen there keeps its pose; the end effectors' openings at the start
     come along where recorded.  :class:`~imitrec.errors.InputError` for an unknown name.
     """
-    demo = demos.demonstrations[_demonstration_index(demos, name)]
+    demo = demos.demonstrations[demonstration_index(demos, name)]
     poses = {
-        entity: track[0].copy()
+        entity: track[sample].copy()
         for entity, track in demo.poses.items()
-        if np.isfinite(track[0]).all()
+        if np.isfinite(track[sample]).all()
     }
-    openings = {e: float(x[0]) for e, x in demo.openings.items() if np.isfinite(x[0])}
+    openings = {e: float(x[sample]) for e, x in demo.openings.items() if np.isfinite(x[sample])}
     return Scene(demos.frame, poses, openings=openings, source=f"{demos.source}: {name}")
 
 
 def without_demonstration(demos: DemonstrationSet, name: str) -> DemonstrationSet:
     """``demos`` less demonstration ``name`` (for leave-one-out); at least two must remain."""
-    k = _demonstration_index(demos, name)
+    k = demonstration_index(demos, name)
     rest = demos.demonstrations[:k] + demos.demonstrations[k + 1 :]
     if len(rest) < 2:
         from .errors import InputError

@@ -30,14 +30,30 @@ def make_scene_command(
 
     For trying a method on a start state it knows, and for leave-one-out by hand with
     --rest. The scene holds every entity seen at the start (static ones included) and
-    the end effectors' openings there, if recorded.
+    the end effectors' openings there, if recorded. In a whole task, objects that
+    settle at the start (fall onto the table before the gripper moves) are taken once
+    they rest, and a note says so.
     """
+    import sys
+
     from ..files import load_demonstrations, save_demonstrations, scene_to_dict, write_atomic
-    from ..scene import start_scene, without_demonstration
+    from ..scene import demonstration_index, start_scene, without_demonstration
+    from ..task.steps import settled_start
 
     data = load_demonstrations(demos)
     name = demo if demo is not None else data.demonstrations[0].name
-    scene = start_scene(data, name)
+    d = demonstration_index(data, name)
+    sample, settled = settled_start(data, d)
+    scene = start_scene(data, name, sample)
+    if settled:
+        time = data.demonstrations[d].times[sample] - data.demonstrations[d].times[0]
+        print(
+            f"imitrec: note: {demos}: {name!r}: {', '.join(map(repr, settled))} "
+            f"{'settles' if len(settled) == 1 else 'settle'} before the gripper moves: the "
+            f"scene is taken once {'it rests' if len(settled) == 1 else 'they rest'}, at "
+            f"{time:.2f} s (sample {sample})",
+            file=sys.stderr,
+        )
     others = without_demonstration(data, name) if rest is not None else None
     text = readable(scene_to_dict(scene))
     if output is None:

@@ -622,8 +622,9 @@ def import_hdf5(
     Returns
     -------
     DemonstrationSet
-        At least two demonstrations, uniquely named (``<file stem>-<name>`` when
-        several files are given), with openings where the map names them.
+        One demonstration or more (robosuite's Panda files hold one; join files with
+        ``imitrec join``), uniquely named (``<file stem>-<name>`` when several files
+        are given), with openings where the map names them.
 
     Raises
     ------
@@ -668,14 +669,8 @@ def import_hdf5(
                     demos.append(demo)
                 if progress:
                     progress(source, done, len(names))
-    if len(demos) < 2:
-        source = str(paths[0]) if len(paths) == 1 else ", ".join(map(str, paths))
-        raise InputError(
-            source,
-            "",
-            f"only {len(demos)} demonstration; a demonstrations file needs at least 2 "
-            "(choose more with --mask or --demos, or cut them with --split)",
-        )
+    if not demos:  # pragma: no cover - every selection and split above refuses to be empty
+        raise InputError(", ".join(map(str, paths)), "", "no demonstration")
     return DemonstrationSet(
         action if action is not None else mapping.action,
         mapping.frame_name,

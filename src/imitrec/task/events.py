@@ -37,7 +37,7 @@ in ``docs/whole-tasks.md``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -59,12 +59,16 @@ class Event:
         closed sample of a release).
     time : float
         Its time, seconds.
+    at_end : bool
+        True for a change the recording ended in
+        (:meth:`EventDetection.detect_ending`): the step after it is not shown.
     """
 
     kind: EventKind
     end_effector: str
     index: int
     time: float
+    at_end: bool = False
 
     @property
     def grip(self) -> str:
@@ -125,6 +129,15 @@ class EventDetection:
             Consecutive states: samples ``first:stop``, and whether the gripper is
             closed in them (steps 3-4 of the rule).
         """
+        return self._states(opening, times)[0]
+
+    def _states(
+        self, opening: np.ndarray, times: np.ndarray
+    ) -> tuple[list[tuple[int, int, bool]], int | None]:
+        """:meth:`states`, and the first sample of a change the recording ended in: the
+        last stretch of the hysteresis (step 3), in the other state than the last state
+        kept, dropped by the dwell (step 4) because the recording ended before it
+        lasted ``min_dwell`` (None if there is none)."""
         delta = self.threshold(opening)
         switches, closed = _hysteresis(opening, delta)
         bounds = [0, *switches, len(opening)]
@@ -152,7 +165,11 @@ class EventDetection:
             else:  # its neighbours are in the same state: one state now
                 states[shortest - 1][1] = states[shortest + 1][1]
                 del states[shortest : shortest + 2]
-        return [(int(a), int(b), bool(c)) for a, b, c in states]
+        last_raw = len(switches)
+        ending = None
+        if closed[last_raw] != states[-1][2] and switches and switches[-1] > states[-1][0]:
+            ending = int(switches[-1])
+        return [(int(a), int(b), bool(c)) for a, b, c in states], ending
 
     def detect(self, opening: np.ndarray, times: np.ndarray, end_effector: str) -> list[Event]:
         """The grasps and releases in one demonstration's opening ``(T,)``, in order.
@@ -160,10 +177,41 @@ class EventDetection:
         ``opening`` may hold NaN where it was not given; with fewer than two given
         samples there is no event.
         """
+        return self.detect_ending(opening, times, end_effector)[0]
+
+    def detect_ending(
+        self, opening: np.ndarray, times: np.ndarray, end_effector: str
+    ) -> tuple[list[Event], Event | None]:
+        """:meth:`detect`, and the change the recording ended in, if any.
+
+        A recording that stops during a release (or a grasp) ends in a state that
+        lasts less than ``min_dwell``: the dwell (step 4) merges it as a twitch.
+        That change is returned apart (``None`` if there is none), placed as the
+        others are, for the task layer to take when the demonstrations that go on
+        show it (:func:`~imitrec.task.steps.task_events`).
+        """
         cleaned = clean_opening(opening, self.median_window)
         if cleaned is None:
-            return []
-        states = self.states(cleaned, times)
+            return [], None
+        states, ending = self._states(cleaned, times)
+        events = self._events(cleaned, times, states, end_effector)
+        last_event = None
+        if ending is not None and ending - states[-1][0] >= 1:
+            first = states[-1][0]
+            tail = [(first, ending, states[-1][2]), (ending, len(cleaned), not states[-1][2])]
+            found = self._events(cleaned, times, tail, end_effector)
+            if found and found[0].index > (events[-1].index if events else -1):
+                last_event = replace(found[0], at_end=True)
+        return events, last_event
+
+    def _events(
+        self,
+        cleaned: np.ndarray,
+        times: np.ndarray,
+        states: list[tuple[int, int, bool]],
+        end_effector: str,
+    ) -> list[Event]:
+        """The event between every two consecutive ``states`` (step 5)."""
         events = []
         last = len(cleaned) - 1
         for before, after in zip(states, states[1:], strict=False):

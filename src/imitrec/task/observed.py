@@ -30,6 +30,7 @@ from ..errors import InputError
 from ..method.held import DemonstratedGrasp, HeldDetection, demonstrated_grasps
 from ..poses import pose_is_missing, relative_pose
 from ..scene import DemonstrationSet, Scene
+from .events import clean_opening
 
 
 @dataclass(frozen=True)
@@ -45,18 +46,25 @@ class Fingers:
         The demonstrations' opening during the step.
     other : float or None
         The opening of the nearest step in the other state (None if no step is).
+    starts : tuple of float
+        For the first step, the openings the demonstrations start at (a gripper
+        reset between open and closed, opened by the person): a scene at one of
+        them is a start too.  Empty for later steps.
     """
 
     end_effector: str
     closed: bool
     level: float
     other: float | None
+    starts: tuple[float, ...] = ()
 
     def agrees(self, opening: float) -> bool:
-        """Whether an observed ``opening`` is this step's state rather than the other."""
+        """Whether an observed ``opening`` is this step's state (or one of the
+        demonstrations' starts) rather than the other."""
         if self.other is None:
             return True
-        return abs(opening - self.level) <= abs(opening - self.other)
+        nearest = min(abs(opening - level) for level in (self.level, *self.starts))
+        return nearest <= abs(opening - self.other)
 
 
 @dataclass(frozen=True)
@@ -79,6 +87,7 @@ def step_starts(
     openings: list[dict[str, float]],
     parts: list[DemonstrationSet],
     held: list[dict[str, str | None]],
+    starts: dict[str, tuple[float, ...]] | None = None,
     detection: HeldDetection | None = None,
 ) -> list[StepStart]:
     """What the scene of each step's start must show (see the module docstring).
@@ -93,6 +102,9 @@ def step_starts(
         Every step of every demonstration.
     held : list of dict
         Per step, end effector -> its held object or None.
+    starts : dict of str to tuple of float, optional
+        End effector -> the openings the demonstrations start at
+        (:func:`start_openings`), accepted at the first step's start.
     """
     detection = detection or HeldDetection()
     names = sorted({name for step in openings for name in step})
@@ -120,10 +132,27 @@ def step_starts(
             ]
             nearest = min(others, key=lambda j: (abs(j - k), j), default=None)
             other = None if nearest is None else openings[nearest][name]
-            fingers.append(Fingers(name, closed[name][k], openings[k][name], other))
+            begins = tuple((starts or {}).get(name, ())) if k == 0 else ()
+            fingers.append(Fingers(name, closed[name][k], openings[k][name], other, begins))
         carried = {g: h for g, h in held[k].items() if h is not None and h in part.entities}
         out.append(StepStart(fingers, demonstrated_grasps(part, carried, detection)))
     return out
+
+
+def start_openings(demos: DemonstrationSet, shown: list) -> dict[str, tuple[float, ...]]:
+    """End effector -> the openings the demonstrations start at: each one's first
+    sample, and the sample its first step starts at once the objects settled
+    (``shown``, :func:`~imitrec.task.steps.shown_steps`; empty: the first sample only),
+    gaps and spikes cleaned as for the events (:func:`~imitrec.task.events.clean_opening`).
+    """
+    out: dict[str, list[float]] = {}
+    for d, demo in enumerate(demos.demonstrations):
+        first = shown[d].start if d < len(shown) else 0
+        for name, opening in demo.openings.items():
+            cleaned = clean_opening(opening)
+            if cleaned is not None:
+                out.setdefault(name, []).extend([float(cleaned[0]), float(cleaned[first])])
+    return {name: tuple(sorted(set(values))) for name, values in out.items()}
 
 
 def check_start(start: StepStart, scene: Scene, number: int, held: dict[str, str | None]) -> None:

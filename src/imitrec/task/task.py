@@ -23,10 +23,10 @@ from ..poses import compose, pose_is_missing, relative_pose
 from ..scene import DemonstrationSet, Scene
 from .approach import Approach
 from .events import EventDetection
-from .observed import check_start, step_starts
+from .observed import check_start, start_openings, step_starts
 from .plan import Plan, Step
 from .resting import RestingHeights
-from .steps import segment, task_events
+from .steps import segment, shown_steps, task_events
 
 
 class Task:
@@ -53,7 +53,12 @@ class Task:
         The sequence of events every demonstration shows: ``(kind, end_effector)``
         with ``kind`` ``"grasp"`` or ``"release"``; step ``k`` ends at event ``k``.
     demonstration_events_ : list of list of Event
-        Each demonstration's events (samples and times).
+        Each demonstration's events (samples and times); one that stops early has
+        the first events of the task only.
+    shown_ : list of Shown
+        Per demonstration, the steps it shows whole and where its first step starts
+        (after the objects settled); empty for a task of one step
+        (:func:`~imitrec.task.steps.shown_steps`).
     held_ : list of dict of str to str or None
         Per step, end effector -> the object it holds (the step's held detection).
     grips_ : list of {"close", "open"} or None
@@ -110,8 +115,10 @@ class Task:
         events = task_events(demos, self.detection)
         parts = segment(demos, self.detection, events)
         self.demonstration_events_ = events
-        self.events_ = [(e.kind, e.end_effector) for e in events[0]]
-        self.grips_ = [e.grip for e in events[0]] + [None]
+        longest = max(events, key=len)
+        self.events_ = [(e.kind, e.end_effector) for e in longest]
+        self.grips_ = [e.grip for e in longest] + [None]
+        self.shown_ = shown_steps(demos, events) if len(parts) > 1 else []
         # last step first: a step that ends with a grasp learns which object it closes
         # on from the object the next step holds (DemonstrationSet.grasped)
         steps: list = [None] * len(parts)
@@ -145,7 +152,9 @@ class Task:
         # what a predicted scene says of the fingers: the opening during each step
         self.openings_ = [step_openings(part) for part in parts]
         # what an observed scene must show to start each step (reproduce checks it)
-        self.starts_ = step_starts(self.events_, self.openings_, parts, held)
+        self.starts_ = step_starts(
+            self.events_, self.openings_, parts, held, start_openings(demos, self.shown_)
+        )
         self.demonstrations_ = demos
         return self
 

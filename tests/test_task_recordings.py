@@ -1,0 +1,186 @@
+"""Whole tasks from recordings as they come, through the command line: recordings that
+stop early, a gripper reset half-open, objects that settle (imitrec.task.steps,
+imitrec.task.settling, imitrec.task.observed)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from factories import write_demonstrations, write_scene
+from taskfactory import (
+    ON_CUP,
+    expected_goals,
+    pick_and_place,
+    pick_and_place_scene,
+    stopped_at,
+    with_reset_start,
+)
+from test_cli_reproduce import run
+
+from imitrec.files import load_scene
+
+#: Samples of the factory's demonstration: the grasp closes at 20-25, the carry runs
+#: to 51, the release opens at 51-56, the withdrawal ends at 71.
+MID_CARRY, MID_RELEASE = 40, 54
+#: The held object and the grip of every step of the whole task.
+WHOLE = [(None, "close"), ("cup", "open"), (None, None)]
+
+
+def plan(capsys, *argv) -> dict:
+    code, out, err = run(capsys, "reproduce", *argv)
+    assert (code, err) == (0, ""), err
+    return json.loads(out)
+
+
+def goal(step: dict, name: str) -> np.ndarray:
+    return np.array(step["goal"][name]["position"])
+
+
+@pytest.fixture(scope="module")
+def stopping(tmp_path_factory):
+    """Eight demonstrations: two stop while carrying the cup, one during the release."""
+    folder = tmp_path_factory.mktemp("stopping")
+    demos = pick_and_place(np.random.default_rng(41), n=8)
+    recordings = list(demos.demonstrations)
+    recordings[1] = stopped_at(recordings[1], MID_CARRY)
+    recordings[4] = stopped_at(recordings[4], MID_CARRY)
+    recordings[6] = stopped_at(recordings[6], MID_RELEASE)
+    path = write_demonstrations(folder / "demos.json", replace(demos, demonstrations=recordings))
+    scene = write_scene(folder / "scene.json", pick_and_place_scene(np.random.default_rng(42)))
+    return path, scene
+
+
+def test_recordings_that_stop_early_plan_every_step(capsys, stopping):
+    demos, scene = stopping
+    steps = plan(capsys, demos, scene)["steps"]
+    assert [(s["held"], s["grip"]) for s in steps] == WHOLE
+    expected = expected_goals(load_scene(scene))
+    assert np.linalg.norm(goal(steps[0], "gripper") - expected["reach"]) < 0.005
+    assert np.linalg.norm(goal(steps[1], "cup") - expected["carry"]) < 0.005
+    assert np.linalg.norm(goal(steps[2], "gripper") - expected["withdraw"]) < 0.03
+    # the later steps learn from the demonstrations that show them
+    assert "demo-02" not in {steps[1]["demonstration"], steps[2]["demonstration"]}
+
+
+def test_explain_says_which_demonstrations_stop_early(capsys, stopping):
+    demos, scene = stopping
+    code, out, err = run(capsys, "reproduce", demos, scene, "--explain")
+    assert code == 0, err
+    text = " ".join(out.split())
+    # the one that stops during the release shows the carry: its release is seen
+    assert (
+        "Step 2 is learnt from the 6 of 8 demonstrations that show it: 'demo-02' and "
+        "'demo-05' stop before its end." in text
+    )
+    assert (
+        "Step 3 is learnt from the 5 of 8 demonstrations that show it: 'demo-02', "
+        "'demo-05' and 'demo-07' stop before its end." in text
+    )
+
+
+def test_a_step_only_one_recording_shows_is_refused(tmp_path, capsys):
+    demos = pick_and_place(np.random.default_rng(43), n=3)
+    recordings = [stopped_at(d, MID_CARRY) for d in demos.demonstrations[:2]]
+    recordings.append(demos.demonstrations[2])
+    path = write_demonstrations(tmp_path / "demos.json", replace(demos, demonstrations=recordings))
+    scene = write_scene(tmp_path / "scene.json", pick_and_place_scene(np.random.default_rng(1)))
+    code, _, err = run(capsys, "reproduce", path, scene)
+    assert code == 2 and err.count("\n") == 1
+    assert "demonstrations[2]: 'demo-03' shows grasp at" in err
+    assert "its step 2 would be learnt from it alone" in err
+
+
+@pytest.fixture(scope="module")
+def reset(tmp_path_factory):
+    """Six demonstrations: four start with the fingers reset half-open (0.04) for 1 s,
+    the cup standing; two start open.  Their first scene, from make-scene."""
+    folder = tmp_path_factory.mktemp("reset")
+    demos = pick_and_place(np.random.default_rng(44), n=6)
+    recordings = [
+        with_reset_start(d, opening=0.04) if k % 3 else d
+        for k, d in enumerate(demos.demonstrations)
+    ]
+    return write_demonstrations(folder / "demos.json", replace(demos, demonstrations=recordings))
+
+
+def test_a_half_open_start_is_no_event_and_a_scene_there_is_a_start(capsys, tmp_path, reset):
+    code, out, err = run(capsys, "make-scene", reset, "--demo", "demo-02")
+    assert code == 0 and err == ""
+    assert json.loads(out)["opening"]["gripper"] == pytest.approx(0.04, abs=0.002)
+    scene = tmp_path / "start.json"
+    scene.write_text(out, encoding="utf-8")
+    steps = plan(capsys, reset, scene)["steps"]
+    assert [(s["held"], s["grip"]) for s in steps] == WHOLE
+    # a gripper already closed at the start is still no start
+    document = json.loads(out)
+    document["opening"]["gripper"] = ON_CUP
+    scene.write_text(json.dumps(document), encoding="utf-8")
+    code, _, err = run(capsys, "reproduce", reset, scene)
+    assert code == 2 and "opening.gripper (step 1)" in err and "shows it closed" in err
+
+
+def test_a_release_of_an_object_carried_from_the_start_stays_an_event(capsys, tmp_path):
+    # demonstrations that start holding the cup and put it down: release, then withdraw
+    demos = pick_and_place(np.random.default_rng(45), n=4)
+    carried = [stopped_at(d, 71) for d in demos.demonstrations]
+    carried = [
+        replace(
+            d,
+            times=d.times[22:] - d.times[22],
+            poses={n: t[22:] for n, t in d.poses.items()},
+            openings={n: o[22:] for n, o in d.openings.items()},
+        )
+        for d in carried
+    ]
+    path = write_demonstrations(tmp_path / "demos.json", replace(demos, demonstrations=carried))
+    code, out, err = run(capsys, "make-scene", path)
+    scene = tmp_path / "scene.json"
+    scene.write_text(out, encoding="utf-8")
+    steps = plan(capsys, path, scene)["steps"]
+    assert [(s["held"], s["grip"]) for s in steps] == [("cup", "open"), (None, None)]
+
+
+@pytest.fixture(scope="module")
+def settling(tmp_path_factory):
+    """Five demonstrations whose coaster falls 3 cm onto the table in the first 0.3 s of a
+    1 s reset, while the hand waits."""
+    folder = tmp_path_factory.mktemp("settling")
+    demos = pick_and_place(np.random.default_rng(46), n=5)
+    recordings = [with_reset_start(d, falling={"coaster": 0.03}) for d in demos.demonstrations]
+    return write_demonstrations(folder / "demos.json", replace(demos, demonstrations=recordings))
+
+
+def test_make_scene_takes_the_start_once_objects_settle_and_says_so(capsys, settling):
+    from imitrec.files import load_demonstrations
+
+    code, out, err = run(capsys, "make-scene", settling, "--demo", "demo-03")
+    assert code == 0
+    assert err.startswith(f"imitrec: note: {settling}: 'demo-03': 'coaster' settles before the ")
+    assert "the scene is taken once it rests, at 0." in err and err.count("\n") == 1
+    rested = load_demonstrations(settling).demonstrations[2].poses["coaster"][-1]
+    z = json.loads(out)["poses"]["coaster"]["position"][2]
+    assert abs(z - rested[2]) < 0.005  # not 3 cm in the air
+
+
+def test_settling_objects_do_not_define_the_start_and_explain_says_so(capsys, tmp_path, settling):
+    scene = write_scene(tmp_path / "scene.json", pick_and_place_scene(np.random.default_rng(47)))
+    steps = plan(capsys, settling, scene)["steps"]
+    expected = expected_goals(load_scene(scene))
+    assert np.linalg.norm(goal(steps[1], "cup") - expected["carry"]) < 0.005
+    code, out, _ = run(capsys, "reproduce", settling, scene, "--explain")
+    text = " ".join(out.split())
+    assert "In 'demo-01', 'coaster' settles before the gripper moves: its first step starts" in text
+
+
+def test_a_scene_of_recordings_without_settling_is_their_first_sample(capsys, reset):
+    from imitrec.files import load_demonstrations
+
+    code, out, err = run(capsys, "make-scene", reset, "--demo", "demo-01")
+    assert (code, err) == (0, "")
+    first = load_demonstrations(reset).demonstrations[0]
+    document = json.loads(out)
+    assert document["opening"]["gripper"] == pytest.approx(first.openings["gripper"][0])
+    assert document["poses"]["cup"]["position"] == pytest.approx(first.poses["cup"][0, :3])
