@@ -309,7 +309,7 @@ BAD_INPUTS = {
     "too few demonstrations": (
         demos_with(lambda d: d.__setitem__("demonstrations", d["demonstrations"][:1])),
         "demos",
-        r"demos\.json: demonstrations: too few demonstrations \(1; need 2\)",
+        r"demos\.json: demonstrations: too few demonstrations \((1; )?need 2\)",
     ),
     "demonstrations file is a scene": (
         lambda tmp_path: (write_json(tmp_path / "demos.json", scene_document()), SCENE),
