@@ -6,10 +6,17 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: demo example test lint docs bench clean
 
+# the robosuite extra without what robosuite's simulation never imports (see pyproject.toml):
+# mink's cap on numpy (< 2) would change the numpy every test runs on.  These are what it
+# imports: numba (and its llvmlite), cv2 (headless: no display here) and termcolor.
+ROBOSUITE := robosuite==1.5.2 numba==0.68.1 llvmlite==0.50.0 opencv-python-headless==5.1.0.95 \
+	termcolor==3.4.0
+
 $(STAMP): pyproject.toml Makefile
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[dev,docs,bags,hdf5,sim,dask]'
+	$(BIN)/pip install --quiet --no-deps $(ROBOSUITE)
 	touch $(STAMP)
 
 # pbdlib's real drawings ship with the repository (examples/pbdlib, MIT licence)

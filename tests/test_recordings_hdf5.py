@@ -468,7 +468,7 @@ def test_bad_states_and_models(tmp_path, truths, capsys):
 def test_command_line_usage_errors(recorded, tmp_path, capsys):
     root, file = recorded
     code, _, err = run(capsys, "import-hdf5", file)
-    assert code == 2 and "give --map MAP and -o DEMOS (or --list-keys" in err
+    assert code == 2 and "give -o DEMOS, and --map MAP unless the files are robosuite" in err
     map_file = write_map(tmp_path, OBS_MAP)
     for option, expected in (("--rate", "must be more than 0 "), ("--dt", "must be positive")):
         code, _, err = run(capsys, "import-hdf5", file, "-m", map_file, "-o", "x.json", option, "0")

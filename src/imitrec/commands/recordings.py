@@ -230,7 +230,9 @@ def import_hdf5_command(
             "-m",
             help="Map file (YAML or JSON): the reference frame and, per entity, its kind and "
             "where its pose is (obs keys, slices such as object[3:7], a MuJoCo body or site), "
-            "the quaternion order (xyzw or wxyz) and the end effector's opening.",
+            "the quaternion order (xyzw or wxyz) and the end effector's opening. Not needed "
+            "for robosuite's recordings of Lift, Stack, PickPlaceCan, PickPlaceBread, "
+            "NutAssemblySquare and NutAssemblyRound (any robosuite version, Panda or Sawyer).",
             show_default=False,
         ),
     ] = None,
@@ -306,6 +308,7 @@ def import_hdf5_command(
     needed): observation keys, or MuJoCo bodies and sites posed from the recorded states."""
     from ..recordings.hdf5 import Hdf5Options, import_hdf5
     from ..recordings.hdf5 import list_keys as describe
+    from ..recordings.hdf5 import robosuite_map
     from ..recordings.hdf5_mapping import load_hdf5_map
 
     if rate is not None:
@@ -327,12 +330,16 @@ def import_hdf5_command(
         for file in files:
             print(describe(file, options))
         return
-    if map_file is None or output is None:
+    if output is None:
         raise InputError(
-            "import-hdf5", "", "give --map MAP and -o DEMOS (or --list-keys to see the keys)"
+            "import-hdf5",
+            "",
+            "give -o DEMOS, and --map MAP unless the files are robosuite recordings "
+            "(or --list-keys to see the keys)",
         )
     _check_output(output)
-    mapping = load_hdf5_map(map_file)
+    # a robosuite recording needs no map (its environment's is built in); --map overrides
+    mapping = load_hdf5_map(map_file) if map_file is not None else robosuite_map(files, options)
     _apply_split(options, split)
     _import_and_save(
         lambda **report: import_hdf5(files, mapping, options, action=action, **report),

@@ -48,8 +48,10 @@ from .cutting import (
     Warn,
     demonstrations_from_recording,
 )
-from .hdf5_mapping import Hdf5Map, KeyRef, PoseSource, parse_key
+from .hdf5_mapping import Hdf5Map, KeyRef, PoseSource, hdf5_map_from_dict, parse_key
 from .robosuite import StateKinematics, model_without_assets
+from .robosuite_files import FRAME as FRAME_NAME
+from .robosuite_files import Layout, RecordingInfo, find_layout, recording_info
 from .tracks import PoseTrack, ValueTrack
 
 #: Quaternion norms further than this from 1 are refused (a wrong slice, most likely).
@@ -591,6 +593,78 @@ def _opening(reader: _Reader, src, kinematics, qpos, world, entity: str, warn) -
     return values
 
 
+# --------------------------------------------------------------------------- robosuite's files
+
+
+def robosuite_layout(
+    path: str | Path, options: Hdf5Options | None = None
+) -> tuple[RecordingInfo, Layout] | None:
+    """What a robosuite recording is and where its entities are, or None if not one.
+
+    The layout is looked up in the model of the first demonstration chosen
+    (:func:`~.robosuite_files.find_layout`); see :mod:`.robosuite_files`.
+
+    Raises
+    ------
+    InputError
+        For a robosuite recording of an environment without a built-in map, or
+        whose model lacks the bodies it should have.
+    """
+    options = options or Hdf5Options()
+    source = str(path)
+    with open_file(path) as file:
+        info = recording_info(_data(file, source).attrs)
+        if info is None:
+            return None
+        first = select_demonstrations(file, source, options)[0]
+        kinematics = _Models().kinematics(file, source, first, options)
+    mujoco, model = kinematics.mujoco, kinematics.model
+
+    def has(kind):
+        return lambda name: mujoco.mj_name2id(model, kind, name) >= 0
+
+    where = f"data/{first}: model ({info.environment})"
+    layout = find_layout(
+        info.environment, has(mujoco.mjtObj.mjOBJ_BODY), has(mujoco.mjtObj.mjOBJ_SITE), source, where
+    )
+    return info, layout
+
+
+def robosuite_map(paths: Sequence[str | Path], options: Hdf5Options | None = None) -> Hdf5Map:
+    """The map of robosuite recordings, for ``import-hdf5`` without ``--map``.
+
+    Every file must be a robosuite recording of the same environment whose
+    models name the same bodies.
+
+    Raises
+    ------
+    InputError
+        If a file is not a robosuite recording (give ``--map``), or the files differ.
+    """
+    if not paths:
+        raise InputError("import-hdf5", "", "no file given")
+    first: tuple[str, Layout] | None = None
+    for path in paths:
+        found = robosuite_layout(path, options)
+        if found is None:
+            raise InputError(
+                str(path),
+                "data",
+                "not a robosuite recording (no env or env_info attribute): give --map MAP "
+                "(--list-keys shows what the file holds)",
+            )
+        if first is None:
+            first = (str(path), found[1])
+        elif found[1] != first[1]:
+            raise InputError(
+                str(path),
+                "data",
+                f"a robosuite {found[1].environment} recording with other bodies than "
+                f"{first[0]}'s ({first[1].environment}): import them separately",
+            )
+    return hdf5_map_from_dict(first[1].hdf5_map(), f"{first[0]} (robosuite {first[1].environment})")
+
+
 # --------------------------------------------------------------------------- every file
 
 
@@ -712,6 +786,7 @@ def list_keys(path: str | Path, options: Hdf5Options | None = None) -> str:
         dt, why = file_time_step(file, source)
         if env:
             lines.append(f"environment: {env}")
+        info = recording_info(data.attrs)
         lines.append(
             f"time step: {dt:g} s ({why})" if dt else "time step: none in the file (give --dt)"
         )
@@ -747,4 +822,24 @@ def list_keys(path: str | Path, options: Hdf5Options | None = None) -> str:
                 lines += [f"  {line}" for line in StateKinematics(model, source, where).describe()]
             except InputError as error:
                 lines.append(f"MuJoCo model ({where}): {error.what}")
+    if info is not None:
+        lines.append(_robosuite_lines(path, info, options))
     return "\n".join(lines)
+
+
+def _robosuite_lines(path, info: RecordingInfo, options: Hdf5Options) -> str:
+    """What ``--list-keys`` says of a robosuite recording: its built-in map, or why none."""
+    robot = f", {info.robot}" if info.robot else ""
+    version = f", robosuite {info.version}" if info.version else ""
+    head = f"robosuite recording: {info.environment}{robot}{version}"
+    try:
+        found = robosuite_layout(path, options)
+    except InputError as error:
+        return f"{head}: no built-in map ({error.what})"
+    layout = found[1]
+    objects = ", ".join(f"{e} (body {b})" for e, b in layout.objects.items())
+    return (
+        f"{head}: no map needed\n"
+        f"  frame {FRAME_NAME} (body {layout.base}); gripper (site {layout.grip_site}, opening "
+        f"between {layout.fingers[0]} and {layout.fingers[1]}); {objects}"
+    )
