@@ -306,9 +306,8 @@ def import_hdf5_command(
 ) -> None:
     """Demonstrations from robomimic-style HDF5 files and robosuite recordings (no robosuite
     needed): observation keys, or MuJoCo bodies and sites posed from the recorded states."""
-    from ..recordings.hdf5 import Hdf5Options, import_hdf5
+    from ..recordings.hdf5 import Hdf5Options, import_hdf5, robosuite_map
     from ..recordings.hdf5 import list_keys as describe
-    from ..recordings.hdf5 import robosuite_map
     from ..recordings.hdf5_mapping import load_hdf5_map
 
     if rate is not None:

@@ -625,7 +625,11 @@ def robosuite_layout(
 
     where = f"data/{first}: model ({info.environment})"
     layout = find_layout(
-        info.environment, has(mujoco.mjtObj.mjOBJ_BODY), has(mujoco.mjtObj.mjOBJ_SITE), source, where
+        info.environment,
+        has(mujoco.mjtObj.mjOBJ_BODY),
+        has(mujoco.mjtObj.mjOBJ_SITE),
+        source,
+        where,
     )
     return info, layout
 
