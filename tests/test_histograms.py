@@ -10,8 +10,8 @@ from imitrec.method.histograms import (
     Quantisation,
     conditional_column,
     conditional_entropy,
+    end_bin_labels,
     log_likelihood,
-    same_bin_matrix,
     smoothed_weights,
     unseen_as_outcomes,
     weighted_entropy,
@@ -25,7 +25,7 @@ def entropy_of(start_bins, end_bins, query_bins):
     start = np.asarray(start_bins, dtype=float)[:, None]
     end = np.asarray(end_bins, dtype=float)[:, None]
     members, fallback = conditional_column(start, end, np.array([query_bins], dtype=float))
-    return conditional_entropy(members, same_bin_matrix(end))[0], bool(fallback[0])
+    return conditional_entropy(members, end_bin_labels(end))[0], bool(fallback[0])
 
 
 # -------------------------------------------------------------- quantisation
@@ -123,7 +123,7 @@ def test_entropy_from_values_through_the_quantisation():
     end = np.array([[0.101], [0.099], [0.2]])
     kinds = np.array([LENGTH])
     start_bins, end_bins = Q.bins(start, kinds), Q.bins(end, kinds)
-    same = same_bin_matrix(end_bins)
+    same = end_bin_labels(end_bins)
     for query, expected, fell_back in (
         (0.009, 0.0, False),  # bin 0: ends 5, 5
         (0.059, 0.0, False),  # bin 3: end 10
@@ -140,7 +140,7 @@ def test_entropies_are_vectorised_over_features_and_queries():
     queries = np.array([[0, 1], [1, 0]], dtype=float)
     members, fallback = conditional_column(start, end, queries)
     assert members.shape == (2, 3, 2)
-    h = conditional_entropy(members, same_bin_matrix(end))
+    h = conditional_entropy(members, end_bin_labels(end))
     # query [0, 1]: feature 0 column {0, 1} ends 2, 3 -> ln 2; feature 1 column {1, 2} ends 2, 2
     # query [1, 0]: feature 0 column {2} -> 0; feature 1 column {0} -> 0
     np.testing.assert_allclose(h, [[np.log(2), 0.0], [0.0, 0.0]], atol=1e-15)
@@ -165,15 +165,51 @@ def test_unseen_as_outcomes_puts_every_feature_on_every_demonstration():
     nan = np.nan
     end_bins = np.array([[0, 0], [1, 0], [nan, 1], [nan, 1], [nan, 2], [nan, 2]], dtype=float)
     valid = ~np.isnan(end_bins)
-    same = same_bin_matrix(end_bins)
+    labels = end_bin_labels(end_bins)
     members = valid.copy()  # the fallback: the whole end distribution
-    plain = weighted_entropy(smoothed_weights(members, valid, 0.0), same)
+    plain = weighted_entropy(smoothed_weights(members, valid, 0.0), labels)
     np.testing.assert_allclose(plain, [np.log(2), np.log(3)])
-    support, fair_same = unseen_as_outcomes(valid, same)
+    support, fair_labels = unseen_as_outcomes(valid, labels)
     assert support.all()
-    fair = weighted_entropy(smoothed_weights(support, support, 0.0), fair_same)
+    fair = weighted_entropy(smoothed_weights(support, support, 0.0), fair_labels)
     np.testing.assert_allclose(fair, [np.log(6), np.log(3)])
     assert fair[0] > fair[1] and plain[0] < plain[1]
     # unseen ends are unlike each other and unlike every seen end
-    assert not fair_same[2, 3, 0] and fair_same[2, 2, 0] and not fair_same[0, 2, 0]
-    np.testing.assert_array_equal(fair_same[:, :, 1], same[:, :, 1])
+    column = fair_labels[:, 0]
+    assert len(set(column[2:])) == 4 and not set(column[2:]) & set(column[:2])
+    np.testing.assert_array_equal(fair_labels[:, 1], labels[:, 1])
+
+
+def test_end_bin_labels_say_which_ends_share_a_bin():
+    """The labels are the relation "ends in the same bin" of every pair, per feature."""
+    rng = np.random.default_rng(4)
+    end_bins = rng.integers(-2, 3, (40, 7)).astype(float)
+    end_bins[rng.random(end_bins.shape) < 0.2] = np.nan
+    labels = end_bin_labels(end_bins)
+    same = end_bins[:, None, :] == end_bins[None, :, :]
+    np.testing.assert_array_equal(
+        labels[:, None, :] == labels[None, :, :], same | np.eye(40, dtype=bool)[:, :, None]
+    )
+    assert not set(labels[:, 0]) & set(labels[:, 1])  # features never share a label
+    assert labels.max() < labels.size
+
+
+def test_weighted_entropy_is_the_product_with_the_pairwise_matrix_to_the_bit():
+    """The bin sums are those of ``weights`` times the 0/1 matrix of ends in the same bin
+    (what the method computed before, ``D^2 F`` numbers), bit for bit, with and without
+    leading axes of scenes."""
+    rng = np.random.default_rng(8)
+    for d, f, lead in ((30, 5, ()), (200, 17, (3,)), (64, 2, (2, 2))):
+        end_bins = rng.integers(0, 4, (d, f)).astype(float)
+        end_bins[rng.random((d, f)) < 0.1] = np.nan
+        valid = ~np.isnan(end_bins)
+        weights = rng.random((*lead, d, f)) * valid
+        weights /= weights.sum(axis=-2, keepdims=True)
+        same = (end_bins[:, None, :] == end_bins[None, :, :]).astype(float)
+        mass = np.einsum("...ei,dei->...di", weights, same)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            terms = np.where(weights > 0, weights * np.log(mass), 0.0)
+        expected = -terms.sum(axis=-2)
+        expected = np.where(expected < 1e-12, 0.0, expected)
+        got = weighted_entropy(weights, end_bin_labels(end_bins))
+        assert got.tobytes() == expected.tobytes()

@@ -47,7 +47,7 @@ from imitrec.method.held import GraspPrior, HeldDetection, grasp_prior
 from imitrec.method.histograms import (
     conditional_column,
     conditional_entropy,
-    same_bin_matrix,
+    end_bin_labels,
     smoothed_weights,
     weighted_entropy,
 )
@@ -102,7 +102,7 @@ def toy_columns():
 
 def test_smoothing_gives_a_single_demonstration_column_entropy():
     start_bins, end_bins, members, fallback = toy_columns()
-    same = same_bin_matrix(end_bins)
+    same = end_bin_labels(end_bins)
     valid = np.ones_like(start_bins, dtype=bool)
     # the column at start bin 0 holds demonstration 0 only
     assert members[:, 0].tolist() == [True, False, False] and not fallback[0]
@@ -126,7 +126,7 @@ def test_smoothing_keeps_zero_entropy_where_every_end_is_the_same_bin():
     for a in (0.5, 1.0, 10.0):
         weights = smoothed_weights(members, valid, a)
         np.testing.assert_allclose(weights.sum(axis=0), 1.0)
-        entropy = weighted_entropy(weights, same_bin_matrix(end_bins))
+        entropy = weighted_entropy(weights, end_bin_labels(end_bins))
         assert entropy[0] == pytest.approx(0.0, abs=1e-12)
 
 

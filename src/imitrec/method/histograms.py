@@ -18,7 +18,8 @@ The angle bin centred on 0 deg is bin 0 and the bins wrap around the circle.
 
 The histograms are never stored as 2-D arrays: with a handful of demonstrations
 they are almost empty, and the column of Eq. (6) is the set of demonstrations
-whose start bin equals ``bin(s*)``.  Everything is vectorised over features.
+whose start bin equals ``bin(s*)``.  Everything is vectorised over features, and
+memory is linear in the demonstrations (end bins as labels, :func:`end_bin_labels`).
 """
 
 from __future__ import annotations
@@ -103,19 +104,35 @@ class Quantisation:
         return out
 
 
-def same_bin_matrix(end_bins: np.ndarray) -> np.ndarray:
-    """``same[d, d', i]``: demonstrations ``d`` and ``d'`` end in the same bin of feature ``i``.
+def end_bin_labels(end_bins: np.ndarray) -> np.ndarray:
+    """Which demonstrations end in the same bin of a feature, as one label per end.
 
     Parameters
     ----------
     end_bins : ndarray, shape (D, F)
+        Bins of the demonstrations' end values (NaN where missing).
 
     Returns
     -------
-    ndarray of bool, shape (D, D, F)
-        Depends on the demonstrations only, so it is computed once in ``fit``.
+    ndarray of int64, shape (D, F)
+        ``labels[d, i] == labels[e, i]`` exactly when demonstrations ``d`` and ``e``
+        end in the same bin of feature ``i``; labels of different features never
+        coincide, and a missing end is a bin of its own.  Every label is below
+        ``D F``.  Depends on the demonstrations only, so it is computed once in ``fit``
+        (``D F`` numbers: the relation of every pair of demonstrations, ``D^2 F``, is
+        never formed).
     """
-    return end_bins[:, None, :] == end_bins[None, :, :]
+    end_bins = np.asarray(end_bins, dtype=float)
+    d, f = end_bins.shape
+    by_feature = np.ascontiguousarray(end_bins.T)  # (F, D)
+    order = np.argsort(by_feature, axis=1, kind="stable")  # NaN last
+    ordered = np.take_along_axis(by_feature, order, axis=1)
+    starts = np.ones((f, d), dtype=bool)
+    # a new bin wherever the sorted value changes; NaN != NaN, so each missing end is one
+    starts[:, 1:] = ordered[:, 1:] != ordered[:, :-1]
+    labels = np.empty((f, d), dtype=np.int64)
+    np.put_along_axis(labels, order, np.cumsum(starts, axis=None).reshape(f, d) - 1, axis=1)
+    return labels.T.copy()
 
 
 def conditional_column(start_bins: np.ndarray, end_bins: np.ndarray, query_bins: np.ndarray):
@@ -146,7 +163,7 @@ def conditional_column(start_bins: np.ndarray, end_bins: np.ndarray, query_bins:
     return members, fallback
 
 
-def conditional_entropy(members: np.ndarray, same: np.ndarray) -> np.ndarray:
+def conditional_entropy(members: np.ndarray, labels: np.ndarray) -> np.ndarray:
     """Entropy ``H_i`` of the conditional end distribution, Eq. (7), natural log.
 
     With ``n`` member demonstrations and ``c_d`` of them sharing demonstration
@@ -157,8 +174,8 @@ def conditional_entropy(members: np.ndarray, same: np.ndarray) -> np.ndarray:
     ----------
     members : ndarray of bool, shape (..., D, F)
         From :func:`conditional_column`.
-    same : ndarray of bool or float, shape (D, D, F)
-        From :func:`same_bin_matrix` (or as 0 and 1: :func:`weighted_entropy`).
+    labels : ndarray of int, shape (D, F)
+        From :func:`end_bin_labels`.
 
     Returns
     -------
@@ -168,29 +185,43 @@ def conditional_entropy(members: np.ndarray, same: np.ndarray) -> np.ndarray:
     members = np.asarray(members, dtype=bool)
     n = members.sum(axis=-2)
     weights = members / np.maximum(n, 1)[..., None, :]  # all 0 where there is no member
-    return np.where(n > 0, weighted_entropy(weights, same), np.nan) + 0.0
+    return np.where(n > 0, weighted_entropy(weights, labels), np.nan) + 0.0
 
 
-def weighted_entropy(weights: np.ndarray, same: np.ndarray) -> np.ndarray:
+def weighted_entropy(weights: np.ndarray, labels: np.ndarray) -> np.ndarray:
     """Entropy of an end distribution given as weights on demonstrations.
 
     Demonstration ``d`` carries probability ``w_d`` on its end bin, so a bin's
-    probability is ``P_d = sum_e same[d, e] w_e`` and
+    probability is ``P_d = sum_{e in d's bin} w_e`` and
     ``H = -sum_bins P ln P = -sum_d w_d ln P_d`` (Eq. 7).
 
     Parameters
     ----------
     weights : ndarray, shape (..., D, F)
         Non-negative, summing to 1 over ``D`` for every feature.
-    same : ndarray of bool or float, shape (D, D, F)
-        From :func:`same_bin_matrix`; as float64 0 and 1 (``same.astype(float)``), it is
-        not converted again (a fitted model converts it once: ``D^2 F`` numbers).
+    labels : ndarray of int, shape (D, F)
+        The end bins, from :func:`end_bin_labels`.
 
     Returns
     -------
     ndarray, shape (..., F)
+
+    Notes
+    -----
+    Memory and work are linear in the demonstrations (``... D F``).  Each bin's
+    probability is summed over its demonstrations in their order, starting from 0
+    (one :func:`numpy.bincount` over every bin of every feature and scene): the
+    same sums, to the bit, as the product of the weights with the 0/1 matrix of
+    demonstrations ending in the same bin that this replaces.
     """
-    mass = np.einsum("...ei,dei->...di", weights, np.asarray(same, dtype=np.float64))
+    weights = np.asarray(weights, dtype=np.float64)
+    labels = np.asarray(labels)
+    d, f = labels.shape
+    bins = int(labels.max(initial=-1)) + 1
+    flat = weights.reshape(-1, d, f)
+    index = labels + (np.arange(len(flat), dtype=np.int64) * bins)[:, None, None]
+    sums = np.bincount(index.ravel(), weights=flat.ravel(), minlength=len(flat) * bins)
+    mass = sums[index].reshape(weights.shape)
     with np.errstate(divide="ignore", invalid="ignore"):
         terms = np.where(weights > 0, weights * np.log(mass), 0.0)
     # rounding leaves +-1e-16 where the distribution is a single bin: that is 0
@@ -230,39 +261,39 @@ def smoothed_weights(members: np.ndarray, valid: np.ndarray, smoothing: float) -
     return (members + smoothing * prior) / np.where(denominator > 0, denominator, 1.0)
 
 
-def unseen_as_outcomes(valid: np.ndarray, same: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def unseen_as_outcomes(valid: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Every demonstration as evidence: one not seen counts as an outcome of its own.
 
     The entropy of Eq. (7) estimated from ``n`` demonstrations is at most ``ln n``, so
     a feature of an entity that is missing from some demonstrations (a plate in two
     of five) looks more certain than one seen in all of them, by its support alone.
     This estimator puts every feature on the same ``D`` demonstrations: one in which
-    the feature has no value (at its start or end) is taken to end in a bin of its
-    own, unlike every other -- the least committal guess about where it would have
-    ended, and the limit of a Dirichlet-process prior with a vague base measure, under
-    which an unseen outcome almost surely falls in a new bin.  So a missing
-    demonstration weighs exactly like one that disagrees with all the others; a
-    feature seen in every demonstration is unchanged.
+    the feature has no end value is taken to end in a bin of its own, unlike every
+    other -- the least committal guess about where it would have ended, and the limit
+    of a Dirichlet-process prior with a vague base measure, under which an unseen
+    outcome almost surely falls in a new bin.  So a missing demonstration weighs
+    exactly like one that disagrees with all the others; a feature seen in every
+    demonstration is unchanged.  (One seen at its end but not at its start keeps its
+    end bin.)
 
     Parameters
     ----------
     valid : ndarray of bool, shape (D, F)
         Demonstrations with both a start and an end value.
-    same : ndarray of bool, shape (D, D, F)
-        From :func:`same_bin_matrix`.
+    labels : ndarray of int, shape (D, F)
+        From :func:`end_bin_labels`.
 
     Returns
     -------
     support : ndarray of bool, shape (D, F)
         Every demonstration (the ``valid`` argument of :func:`smoothed_weights`
         and the members of the fallback of :func:`conditional_column`).
-    same : ndarray of bool, shape (D, D, F)
-        ``same`` with each unseen end in a bin of its own (its own diagonal entry).
+    labels : ndarray of int, shape (D, F)
+        The end bins, each missing end in a bin of its own (as
+        :func:`end_bin_labels` already numbers them).
     """
     valid = np.asarray(valid, dtype=bool)
-    d = valid.shape[0]
-    own = np.eye(d, dtype=bool)[:, :, None] & ~valid[:, None, :]
-    return np.ones_like(valid), same | own
+    return np.ones_like(valid), labels
 
 
 def log_likelihood(entropies: np.ndarray, axis: int = -1) -> np.ndarray:

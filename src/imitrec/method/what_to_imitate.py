@@ -42,7 +42,7 @@ from .histograms import (
     Quantisation,
     conditional_column,
     conditional_entropy,
-    same_bin_matrix,
+    end_bin_labels,
     smoothed_weights,
     unseen_as_outcomes,
     weighted_entropy,
@@ -426,7 +426,6 @@ class WhatToImitate(Estimator):
         self._times: dict[tuple[str, int], np.ndarray] = {}  # (end effector, k) -> times
         self._arrays: dict[int, DecisionArrays] = {}  # c -> what deciding c reads, on first use
         self._parts: list[tuple] | None = None  # see _score_parts
-        self._same: tuple | None = None  # see _same_bins
         self.tracks_ = {  # end effector -> its track in every demonstration, as matrices
             name: [matrix_from_pose(d.poses[name]) for d in demos.demonstrations]
             for name, e in demos.entities.items()
@@ -455,10 +454,11 @@ class WhatToImitate(Estimator):
         self.valid_ = ~np.isnan(self.start_values_) & ~np.isnan(self.end_values_)
         self.start_bins_ = self.quantisation_.bins(self.start_values_, self.kinds_)
         self.end_bins_ = self.quantisation_.bins(self.end_values_, self.kinds_)
-        self.same_end_ = same_bin_matrix(self.end_bins_)
-        self.support_, self.same_support_ = self.valid_, self.same_end_
+        self.end_labels_ = end_bin_labels(self.end_bins_)
+        self.support_ = self.valid_
+        self.seen_ = self.valid_.any(axis=0)  # the features some demonstration saw
         if self.fair_support:
-            self.support_, self.same_support_ = unseen_as_outcomes(self.valid_, self.same_end_)
+            self.support_, self.end_labels_ = unseen_as_outcomes(self.valid_, self.end_labels_)
         self.spread_ = start_spread(
             self.start_values_, self.kinds_, self.quantisation_.widths(self.kinds_)
         )
@@ -599,20 +599,11 @@ class WhatToImitate(Estimator):
         members, fallback = conditional_column(self.start_bins_, self.end_bins_, query_bins)
         if self.fair_support:  # the fallback is the end distribution over every demonstration
             members = np.where(fallback[..., None, :], self.support_, members)
-        same, seen = self._same_bins()
         if self.smoothing > 0 or self.fair_support:
             weights = smoothed_weights(members, self.support_, self.smoothing)
-            entropy = np.where(seen, weighted_entropy(weights, same), np.nan)
+            entropy = np.where(self.seen_, weighted_entropy(weights, self.end_labels_), np.nan)
             return entropy, fallback
-        return conditional_entropy(members, same), fallback
-
-    def _same_bins(self) -> tuple[np.ndarray, np.ndarray]:
-        """``same_support_`` (or ``same_end_``) as float64 ``(D, D, F)``, converted once, and
-        the features ``(F,)`` some demonstration saw."""
-        if self._same is None:
-            same = self.same_support_ if self.smoothing > 0 or self.fair_support else self.same_end_
-            self._same = (same.astype(np.float64), self.valid_.any(axis=0))
-        return self._same
+        return conditional_entropy(members, self.end_labels_), fallback
 
     def score(self, scene: Scene):
         """Entropies and scores of every candidate of ``Theta`` for a new scene.
