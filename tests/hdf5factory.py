@@ -78,6 +78,7 @@ class Truth:
     gap: np.ndarray  # (T,): finger opening; left at +gap/2, right at -gap/2
     cube: np.ndarray  # (T, 7) in the world
     dt: float
+    clock: np.ndarray | None = None  # (T,): the time column, if not k * dt (jitter)
 
     @property
     def steps(self) -> int:
@@ -85,7 +86,7 @@ class Truth:
 
     @property
     def times(self) -> np.ndarray:
-        return np.arange(self.steps) * self.dt
+        return np.arange(self.steps) * self.dt if self.clock is None else self.clock
 
     def arm_pose(self) -> np.ndarray:
         local = _pose(
@@ -144,6 +145,7 @@ def write(
     ``model_file`` attribute (``model="attribute"``), a file of ``models/``
     (``"folder"``), or none.
     """
+    path.parent.mkdir(parents=True, exist_ok=True)
     with h5py.File(path, "w") as file:
         data = file.create_group("data")
         if control_freq is not None:

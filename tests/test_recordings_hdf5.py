@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 import sys
 from pathlib import Path
 
@@ -285,6 +286,90 @@ def test_states_frames_between_and_the_time_column(tmp_path, truths, capsys):
     assert pose_error(demos.demonstrations[0].poses["cube"], truths[0].cube) < TIGHT
 
 
+def _jittered(truths):
+    """The truths with robosuite's Sawyer time column: steps of 0.010 to 0.024 s."""
+    rng = np.random.default_rng(3)
+    out = []
+    for truth in truths:
+        steps = rng.choice([0.010, 0.012, 0.024], size=truth.steps - 1, p=[0.7, 0.2, 0.1])
+        out.append(replace(truth, clock=np.concatenate([[0.01], 0.01 + np.cumsum(steps)])))
+    return out
+
+
+def test_a_time_column_with_jitter_is_used_as_it_is(tmp_path, truths, capsys):
+    # no control_freq, states [time, qpos, qvel] with the Sawyer's jitter: no --dt needed
+    jittered = _jittered(truths)
+    file = hf.write(tmp_path / "raw.hdf5", jittered, control_freq=None, env_key="env_info")
+    for data in (STATES_MAP, OBS_MAP):  # read from the states or from observations
+        demos, err = imported(capsys, tmp_path, file, data)
+        assert "warning" not in err  # nothing interpolated, no gap
+        for demo, truth in zip(demos.demonstrations, jittered, strict=True):
+            np.testing.assert_allclose(demo.times, truth.times - truth.times[0], atol=1e-12)
+            assert pose_error(demo.poses["cube"], truth.cube) < TIGHT
+    code, out, _ = run(capsys, "import-hdf5", file, "--list-keys")
+    assert "time step: 0.01-0.024 s (the time column of states, kept as it is)" in out
+    # --rate resamples from the samples' own times
+    demos, _ = imported(capsys, tmp_path, file, STATES_MAP, "--rate", "10")
+    truth, demo = jittered[0], demos.demonstrations[0]
+    assert np.allclose(np.diff(demo.times)[:-1], 0.1)
+    middle = len(demo.times) // 2
+    expected = np.interp(demo.times[middle], truth.times - truth.times[0], truth.cube[:, 0])
+    assert abs(demo.poses["cube"][middle, 0] - expected) < 1e-6
+
+
+def test_two_robots_with_a_map_each_and_files_of_one_demonstration(tmp_path, truths, capsys):
+    # the same scene recorded by two "robots" whose models name the gripper differently
+    first = hf.write(tmp_path / "a" / "demo.hdf5", truths[:2], obs=False)
+    second = hf.write(tmp_path / "b" / "demo.hdf5", truths[2:3], obs=False)
+    other = json.loads(json.dumps(STATES_MAP))
+    other["entities"]["gripper"]["opening"] = {"between": ["left_tip", "right_tip"]}
+    maps = [write_map(tmp_path, STATES_MAP, "a.yaml"), write_map(tmp_path, other, "b.yaml")]
+    out = tmp_path / "both.json"
+    argv = ["import-hdf5", first, second, "-m", maps[0], "-m", maps[1], "-o", out]
+    code, _, err = run(capsys, *argv)
+    assert code == 0, err
+    demos = load_demonstrations(out)
+    # robosuite calls every file demo.hdf5: the folders tell them apart
+    assert [d.name for d in demos.demonstrations] == ["a-demo_0", "a-demo_1", "b-demo_0"]
+    assert pose_error(demos.demonstrations[2].poses["cube"], truths[2].cube) < TIGHT
+    # a file of a single demonstration is written, and joined with another
+    single = tmp_path / "single.json"
+    code, _, err = run(capsys, "import-hdf5", second, "-m", maps[1], "-o", single)
+    assert code == 0 and "wrote 1 demonstrations" in err
+    pair = tmp_path / "pair.json"
+    code, _, err = run(capsys, "import-hdf5", first, "-m", maps[0], "-o", pair)
+    joined = tmp_path / "joined.json"
+    code, _, err = run(capsys, "join", pair, single, "-o", joined)
+    assert code == 0, err
+    # the names repeat (demo_0 in both): each is prefixed with its file's stem
+    names = [d.name for d in load_demonstrations(joined).demonstrations]
+    assert names == ["pair-demo_0", "pair-demo_1", "single-demo_0"]
+    np.testing.assert_array_equal(
+        load_demonstrations(joined).demonstrations[2].poses["cube"],
+        load_demonstrations(single).demonstrations[0].poses["cube"],
+    )
+
+
+def test_maps_and_files_that_disagree_are_named(tmp_path, truths, capsys):
+    file = hf.write(tmp_path / "demo.hdf5", truths[:2], obs=False)
+    renamed = json.loads(json.dumps(STATES_MAP))
+    renamed["entities"]["block"] = renamed["entities"].pop("cube")
+    maps = [write_map(tmp_path, STATES_MAP, "a.yaml"), write_map(tmp_path, renamed, "b.yaml")]
+    out = tmp_path / "out.json"
+    code, _, err = run(capsys, "import-hdf5", file, file, "-m", maps[0], "-m", maps[1], "-o", out)
+    assert code == 2 and err.count("\n") == 1 and not out.exists()
+    assert err.startswith(f"imitrec: {maps[1]}: entities: names 'block', which {maps[0]} does not")
+    code, _, err = run(capsys, "import-hdf5", file, "-m", maps[0], "-m", maps[1], "-o", out)
+    assert code == 2 and "2 maps for 1 files: give one, or one per file" in err
+    one = tmp_path / "one.json"
+    two = tmp_path / "two.json"
+    assert run(capsys, "import-hdf5", file, "-m", maps[0], "-o", one)[0] == 0
+    assert run(capsys, "import-hdf5", file, "-m", maps[1], "-o", two)[0] == 0
+    code, _, err = run(capsys, "join", one, two, "-o", out)
+    assert code == 2 and err.count("\n") == 1 and not out.exists()
+    assert err.startswith(f"imitrec: {two}: entities: has 'block', which {one} has not; lacks 'cube'")
+
+
 def test_list_keys_shows_what_a_map_needs(recorded, capsys):
     root, file = recorded
     code, out, err = run(capsys, "import-hdf5", file, "--list-keys")
@@ -393,9 +478,11 @@ FILE_ERRORS = [
         "data/demo_0/obs/robot0_gripper_qpos: has 3 columns and the opening 0 weights",
     ),
     (
-        lambda f: f["data"].attrs.__delitem__("env_args"),
+        lambda f: [f["data"].attrs.__delitem__("env_args")]
+        + [f["data"][n].__delitem__("states") for n in list(f["data"])],
         {},
-        "data: holds no time step (no control_freq in the attributes env_args or env_info)",
+        "data: holds no time step (no control_freq in the attributes env_args or env_info, "
+        "no time column in states)",
     ),
     (None, {"mask": "test"}, "--mask: no mask 'test' (masks: train, valid)"),
     (None, {"demos": "demo_9"}, "--demos: no demonstration 'demo_9'"),

@@ -1,4 +1,5 @@
-"""``imitrec import-bag``, ``import-hdf5`` and ``import-pbdlib``: demonstrations from recordings.
+"""``imitrec import-bag``, ``import-hdf5``, ``import-pbdlib`` and ``join``: demonstrations from
+recordings, and demonstrations files put together.
 
 Heavy imports (numpy, rosbags) happen inside the commands so ``imitrec --help``
 stays fast.  Bad input raises :class:`~imitrec.errors.InputError`, which
@@ -224,7 +225,7 @@ def import_hdf5_command(
         ),
     ],
     map_file: Annotated[
-        Path | None,
+        list[Path] | None,
         typer.Option(
             "--map",
             "-m",
@@ -232,7 +233,9 @@ def import_hdf5_command(
             "where its pose is (obs keys, slices such as object[3:7], a MuJoCo body or site), "
             "the quaternion order (xyzw or wxyz) and the end effector's opening. Not needed "
             "for robosuite's recordings of Lift, Stack, PickPlaceCan, PickPlaceBread, "
-            "NutAssemblySquare and NutAssemblyRound (any robosuite version, Panda or Sawyer).",
+            "NutAssemblySquare and NutAssemblyRound (any robosuite version, Panda or Sawyer). "
+            "Give it once for every file, or once per file, in the files' order (recordings "
+            "of different robots: the maps name the same entities).",
             show_default=False,
         ),
     ] = None,
@@ -306,7 +309,7 @@ def import_hdf5_command(
 ) -> None:
     """Demonstrations from robomimic-style HDF5 files and robosuite recordings (no robosuite
     needed): observation keys, or MuJoCo bodies and sites posed from the recorded states."""
-    from ..recordings.hdf5 import Hdf5Options, import_hdf5, robosuite_map
+    from ..recordings.hdf5 import Hdf5Options, import_hdf5, robosuite_maps
     from ..recordings.hdf5 import list_keys as describe
     from ..recordings.hdf5_mapping import load_hdf5_map
 
@@ -336,15 +339,60 @@ def import_hdf5_command(
             "give -o DEMOS, and --map MAP unless the files are robosuite recordings "
             "(or --list-keys to see the keys)",
         )
+    if map_file and len(map_file) not in (1, len(files)):
+        raise InputError(
+            "--map", "", f"{len(map_file)} maps for {len(files)} files: give one, or one per file"
+        )
     _check_output(output)
-    # a robosuite recording needs no map (its environment's is built in); --map overrides
-    mapping = load_hdf5_map(map_file) if map_file is not None else robosuite_map(files, options)
+    # a robosuite recording needs no map (its environment's is built in, one per file:
+    # two robots' recordings in one command); --map overrides
+    if map_file:
+        maps = [load_hdf5_map(path) for path in map_file]
+        names = [str(path) for path in map_file]
+    else:
+        maps, names = robosuite_maps(files, options)
     _apply_split(options, split)
     _import_and_save(
-        lambda **report: import_hdf5(files, mapping, options, action=action, **report),
+        lambda **report: import_hdf5(
+            files, maps, options, action=action, map_names=names, **report
+        ),
         output,
         quiet,
     )
+
+
+@app.command("join")
+def join_command(
+    files: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Demonstrations files (imitrec/demonstrations@1) with the same frame and "
+            "entities, e.g. one per robot or per recording session.",
+            show_default=False,
+        ),
+    ],
+    output: Annotated[
+        Path,
+        typer.Option(
+            "--output", "-o", help="Demonstrations file to write (JSON).", show_default=False
+        ),
+    ],
+    action: Annotated[
+        str | None,
+        typer.Option(help="Name of the action (default: the first file's)."),
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No summary line.")] = False,
+) -> None:
+    """Demonstrations files put into one: the same frame and entities (kinds, properties);
+    names that repeat are prefixed with their file's stem (or folder)."""
+    from ..files import load_demonstrations, save_demonstrations
+    from ..recordings.join import join_demonstrations
+
+    _check_output(output)
+    demos = join_demonstrations([load_demonstrations(f) for f in files], action)
+    save_demonstrations(demos, output)
+    if not quiet:
+        _summary(demos, output)
 
 
 @app.command("import-pbdlib")

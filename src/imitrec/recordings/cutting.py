@@ -60,6 +60,9 @@ class CutOptions:
         For ``split="ranges"``; times relative to the recording's start.
     ranges_source : str
         The ranges file, for messages.
+    times : ndarray, shape (T,), or None
+        The recording's own sample times, kept instead of a regular grid of ``rate``
+        (a recording whose time column has jitter, imported without ``--rate``).
     """
 
     rate: float = 10.0
@@ -70,6 +73,15 @@ class CutOptions:
     min_motion_duration: float = 0.5
     ranges: list[TimeRange] = field(default_factory=list)
     ranges_source: str = "<ranges>"
+    times: np.ndarray | None = None
+
+    def grid(self, start: float, end: float) -> np.ndarray:
+        """The sample times from ``start`` to ``end``: :attr:`times` inside them, or
+        :func:`sample_grid` at :attr:`rate`."""
+        if self.times is None:
+            return sample_grid(start, end, self.rate)
+        inside = (self.times >= start - 1e-9) & (self.times <= end + 1e-9)
+        return np.asarray(self.times[inside], dtype=float)
 
 
 class _Source(Protocol):
@@ -136,6 +148,9 @@ class Recording:
         In map order.
     openings : dict of str to ValueTrack
         The opening of every end effector whose opening was recorded (none: empty).
+    times : ndarray, shape (T,), or None
+        The times every entity was sampled at, where they all were at once (the
+        steps of an HDF5 demonstration); None for a bag.
     """
 
     source: str
@@ -143,6 +158,7 @@ class Recording:
     duration: float
     tracks: dict[str, EntityTrack]
     openings: dict[str, ValueTrack] = field(default_factory=dict)
+    times: np.ndarray | None = None
 
 
 def sample_grid(start: float, end: float, rate: float) -> np.ndarray:
@@ -251,7 +267,7 @@ def demonstrations_from_recording(
         windows = [_Window(recording.name, first, last)]
     out = []
     for window in windows:
-        grid = sample_grid(window.start, window.end, options.rate)
+        grid = options.grid(window.start, window.end)
         poses = {n: t.at(grid, options.max_gap) for n, t in recording.tracks.items()}
         _report_gaps(recording, window, options, warn)
         out.append(
@@ -266,8 +282,9 @@ def _openings(recording: Recording, grid: np.ndarray, options: CutOptions) -> di
 
 
 def _report_gaps(recording: Recording, window: _Window, options: CutOptions, warn) -> None:
-    """Warn about bridged and unbridged gaps of every entity inside ``window``."""
-    if warn is None:
+    """Warn about bridged and unbridged gaps of every entity inside ``window`` (none when
+    every sample is kept at its own time: nothing is interpolated)."""
+    if warn is None or options.times is not None:
         return
     notice = 2.0 / options.rate
     for name, track in recording.tracks.items():
@@ -309,7 +326,7 @@ def _standstill(recording, mapping, options, known, warn) -> list[Demonstration]
     it, trimmed to the samples at which every entity is known.
     """
     first, last = known[0][0], known[-1][1]
-    grid = sample_grid(first, last, options.rate)
+    grid = options.grid(first, last)
     poses = {n: t.at(grid, options.max_gap) for n, t in recording.tracks.items()}
     openings = _openings(recording, grid, options)
     effectors = [n for n, e in mapping.entities.items() if e.kind == "end_effector"]

@@ -48,7 +48,14 @@ from .cutting import (
     Warn,
     demonstrations_from_recording,
 )
-from .hdf5_mapping import Hdf5Map, KeyRef, PoseSource, hdf5_map_from_dict, parse_key
+from .hdf5_mapping import (
+    Hdf5Map,
+    KeyRef,
+    PoseSource,
+    check_maps_agree,
+    hdf5_map_from_dict,
+    parse_key,
+)
 from .robosuite import StateKinematics, model_without_assets
 from .robosuite_files import FRAME as FRAME_NAME
 from .robosuite_files import Layout, RecordingInfo, find_layout, recording_info
@@ -494,22 +501,26 @@ def read_demonstration(
                 for other in entity.opening.between:
                     frames.append((kinematics.frame_kind(other, f"{reader.where}: opening"), other))
         world = kinematics.poses(qpos, frames, f"{reader.where}: model")
-        if dt is None:
-            dt = _states_time_step(states, source, reader.place("states"))
+    times = None
+    if dt is None and isinstance(reader.group.get("states"), reader.h5py.Dataset):
+        times = _states_times(reader.dataset("states"))
     poses = {
         entity: _pose(reader, mapping, src, world) for entity, src in mapping.sources().items()
     }
     steps = reader.steps[0] if reader.steps else 0
     if steps < 2:
         raise InputError(source, reader.where, f"has {steps} step; a demonstration needs 2")
-    if dt is None:
+    if dt is None and times is None:
         raise InputError(
             source,
             "data",
-            "holds no time step (no control_freq in the attributes env_args or env_info): "
-            "give --dt (robosuite's default control_freq is 20 Hz: --dt 0.05)",
+            "holds no time step (no control_freq in the attributes env_args or env_info, "
+            "no time column in states): give --dt, seconds per step",
         )
-    times = np.arange(steps) * dt
+    if times is None:
+        times = np.arange(steps) * dt
+    else:
+        dt = float(np.median(np.diff(times)))
     frame = mapping.frame_source
     if frame is not None:
         frame_poses = poses.pop(mapping.frame_name)
@@ -528,15 +539,43 @@ def read_demonstration(
         if src.opening is not None:
             values = _opening(reader, src, kinematics, qpos, world, entity, warn)
             openings[entity] = ValueTrack(times, values)
-    return Recording(source, name, float(times[-1]), tracks, openings), dt
+    return Recording(source, name, float(times[-1]), tracks, openings, times), dt
 
 
-def _states_time_step(states: np.ndarray, source: str, where: str) -> float | None:
-    """The constant step of the time column of robosuite states, or None."""
-    steps = np.diff(states[:, 0])
-    if len(steps) and steps.min() > 0 and np.ptp(steps) <= 1e-6 * steps.mean():
-        return float(steps.mean())
-    return None
+def _states_times(states: np.ndarray) -> np.ndarray | None:
+    """Seconds from the first step ``(T,)``: the time column of robosuite states
+    ``(T, 1 + nq + nv)`` as it is (jitter and all), or None if it does not increase."""
+    if states.ndim != 2 or states.shape[1] < 1 or len(states) < 2:
+        return None
+    column = states[:, 0]
+    if not (np.diff(column) > 0).all():
+        return None
+    return column - column[0]
+
+
+def _time_column_text(group) -> str:
+    """The ``time step:`` line of :func:`list_keys` for a demonstration without
+    ``control_freq``: its states' time column, or none."""
+    states = group.get("states")
+    try:
+        times = _states_times(np.asarray(states[()], dtype=float)) if states is not None else None
+    except (TypeError, ValueError, OSError):
+        times = None
+    if times is None:
+        return "time step: none in the file (give --dt)"
+    steps = np.diff(times)
+    if regular(times):
+        return f"time step: {steps.mean():g} s (the time column of states)"
+    return (
+        f"time step: {steps.min():.3g}-{steps.max():.3g} s (the time column of states, "
+        "kept as it is)"
+    )
+
+
+def regular(times: np.ndarray) -> bool:
+    """Whether ``times`` ``(T,)`` are steps of one length (to a millionth of it)."""
+    steps = np.diff(times)
+    return bool(len(steps) and np.ptp(steps) <= 1e-6 * steps.mean())
 
 
 def _pose(reader: _Reader, mapping: Hdf5Map, src: PoseSource, world) -> np.ndarray:
@@ -669,17 +708,55 @@ def robosuite_map(paths: Sequence[str | Path], options: Hdf5Options | None = Non
     return hdf5_map_from_dict(first[1].hdf5_map(), f"{first[0]} (robosuite {first[1].environment})")
 
 
+def robosuite_maps(
+    paths: Sequence[str | Path], options: Hdf5Options | None = None
+) -> tuple[list[Hdf5Map], list[str]]:
+    """The map of each robosuite recording (:func:`robosuite_map` per file), and how
+    messages name them: recordings of two robots (a Sawyer's and a Panda's Lift) in one
+    import, their maps naming the same entities (:func:`~.hdf5_mapping.check_maps_agree`).
+
+    Raises
+    ------
+    InputError
+        If a file is not a robosuite recording (give ``--map``).
+    """
+    if not paths:
+        raise InputError("import-hdf5", "", "no file given")
+    maps, names = [], []
+    for path in paths:
+        maps.append(robosuite_map([path], options))
+        found = robosuite_layout(path, options)
+        names.append(f"{path} (robosuite {found[1].environment})")
+    return maps, names
+
+
 # --------------------------------------------------------------------------- every file
+
+
+def file_labels(paths: Sequence[str | Path]) -> list[str]:
+    """What each file's demonstrations are prefixed with when several are imported:
+    its stem, or, where stems repeat (robosuite names every file ``demo.hdf5``), its
+    folder's name and then its stem as needed to tell them apart."""
+    paths = [Path(p) for p in paths]
+    stems = [p.stem for p in paths]
+    if len(set(stems)) == len(stems):
+        return stems
+    for depth in range(1, max(len(p.parent.parts) for p in paths) + 1):
+        labels = ["-".join(p.parent.parts[-depth:]) for p in paths]
+        if len(set(labels)) == len(labels):
+            return labels
+    return [str(p) for p in paths]
 
 
 def import_hdf5(
     paths: Sequence[str | Path],
-    mapping: Hdf5Map,
+    mapping: Hdf5Map | Sequence[Hdf5Map],
     options: Hdf5Options | None = None,
     *,
     action: str | None = None,
     warn: Warn | None = None,
     progress: Progress | None = None,
+    map_names: Sequence[str] | None = None,
 ) -> DemonstrationSet:
     """Demonstrations from HDF5 files, as ``imitrec import-hdf5`` makes them.
 
@@ -687,8 +764,11 @@ def import_hdf5(
     ----------
     paths : sequence of str or Path
         robomimic-layout files (``data/demo_N/...``).
-    mapping : Hdf5Map
-        Which key, body or site is which entity (see :mod:`.hdf5_mapping`).
+    mapping : Hdf5Map or sequence of Hdf5Map
+        Which key, body or site is which entity (see :mod:`.hdf5_mapping`): one map
+        for every file, or one per file (files of different robots), which must name
+        the same entities, of the same kinds and properties, in the same frame
+        (:func:`~.hdf5_mapping.check_maps_agree`).
     options : Hdf5Options, optional
     action : str, optional
         The action's name; default the map's ``action``.
@@ -696,6 +776,8 @@ def import_hdf5(
         Receives one line per problem that does not stop the import.
     progress : callable, optional
         ``progress(source, done, total)`` as demonstrations are read.
+    map_names : sequence of str, optional
+        The maps' files, for messages (default ``map 1``, ``map 2``, ...).
 
     Returns
     -------
@@ -712,9 +794,18 @@ def import_hdf5(
     options = options or Hdf5Options()
     if not paths:
         raise InputError("import-hdf5", "", "no file given")
+    maps = [mapping] if isinstance(mapping, Hdf5Map) else list(mapping)
+    if len(maps) > 1:
+        if len(maps) != len(paths):
+            raise InputError(
+                "--map", "", f"{len(maps)} maps for {len(paths)} files: give one, or one per file"
+            )
+        check_maps_agree(maps, list(map_names or [f"map {i + 1}" for i in range(len(maps))]))
+    maps = maps * len(paths) if len(maps) == 1 else maps
+    labels = file_labels(paths)
     demos: list[Demonstration] = []
     origin: dict[str, str] = {}
-    for path in paths:
+    for path, mapping, label in zip(paths, maps, labels, strict=True):
         source = str(path)
         with open_file(path) as file:
             names = select_demonstrations(file, source, options)
@@ -731,11 +822,13 @@ def import_hdf5(
                     file, source, name, mapping, dt, options, models, warn
                 )
                 cut = replace(options, rate=options.rate or 1.0 / step)
+                if options.rate is None and not regular(recording.times):
+                    cut.times = recording.times  # every step at its own time
                 for demo in demonstrations_from_recording(
                     recording, mapping, cut, warn, prefix_range_names=True
                 ):
                     if len(paths) > 1:
-                        demo.name = f"{Path(source).stem}-{demo.name}"
+                        demo.name = f"{label}-{demo.name}"
                     if demo.name in origin:
                         raise InputError(
                             source,
@@ -750,9 +843,9 @@ def import_hdf5(
     if not demos:  # pragma: no cover - every selection and split above refuses to be empty
         raise InputError(", ".join(map(str, paths)), "", "no demonstration")
     return DemonstrationSet(
-        action if action is not None else mapping.action,
-        mapping.frame_name,
-        mapping.entity_objects(),
+        action if action is not None else maps[0].action,
+        maps[0].frame_name,
+        maps[0].entity_objects(),
         demos,
     )
 
@@ -791,9 +884,7 @@ def list_keys(path: str | Path, options: Hdf5Options | None = None) -> str:
         if env:
             lines.append(f"environment: {env}")
         info = recording_info(data.attrs)
-        lines.append(
-            f"time step: {dt:g} s ({why})" if dt else "time step: none in the file (give --dt)"
-        )
+        lines.append(f"time step: {dt:g} s ({why})" if dt else _time_column_text(data[names[0]]))
         masks = file.get("mask")
         if isinstance(masks, h5py.Group) and len(masks):
             counts = [f"{m} ({len(np.atleast_1d(masks[m][()]))})" for m in sorted(masks.keys())]

@@ -347,6 +347,45 @@ def hdf5_map_from_dict(data, source: str = "<map>") -> Hdf5Map:
     return model
 
 
+def check_maps_agree(maps: list[Hdf5Map], names: list[str]) -> None:
+    """InputError unless every map names the same entities, of the same kinds and
+    properties, in a frame of the same name as the first (maps of different robots
+    put into one demonstrations file)."""
+    first, reference = maps[0], names[0]
+    for mapping, name in zip(maps[1:], names[1:], strict=True):
+        if mapping.frame_name != first.frame_name:
+            raise InputError(
+                name,
+                "frame",
+                f"{mapping.frame_name!r}, but {reference} has {first.frame_name!r}: the "
+                "demonstrations of one file share one frame",
+            )
+        mine, theirs = set(mapping.entities), set(first.entities)
+        if mine != theirs:
+            extra, missing = sorted(mine - theirs), sorted(theirs - mine)
+            what = "; ".join(
+                part
+                for part in (
+                    f"names {', '.join(map(repr, extra))}, which {reference} does not"
+                    if extra
+                    else "",
+                    f"lacks {', '.join(map(repr, missing))} of {reference}" if missing else "",
+                )
+                if part
+            )
+            raise InputError(name, "entities", f"{what}: the maps must name the same entities")
+        for entity, source in mapping.entities.items():
+            other = first.entities[entity]
+            for field in ("kind", "properties"):
+                if getattr(source, field) != getattr(other, field):
+                    raise InputError(
+                        name,
+                        f"entities.{entity}.{field}",
+                        f"{getattr(source, field)!r}, but {reference} gives "
+                        f"{getattr(other, field)!r}",
+                    )
+
+
 def load_hdf5_map(path: str | Path) -> Hdf5Map:
     """Read and validate an ``import-hdf5`` map (JSON, or YAML by its ending)."""
     return hdf5_map_from_dict(read_document(path), str(path))
