@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -367,7 +367,9 @@ def test_maps_and_files_that_disagree_are_named(tmp_path, truths, capsys):
     assert run(capsys, "import-hdf5", file, "-m", maps[1], "-o", two)[0] == 0
     code, _, err = run(capsys, "join", one, two, "-o", out)
     assert code == 2 and err.count("\n") == 1 and not out.exists()
-    assert err.startswith(f"imitrec: {two}: entities: has 'block', which {one} has not; lacks 'cube'")
+    assert err.startswith(
+        f"imitrec: {two}: entities: has 'block', which {one} has not; lacks 'cube'"
+    )
 
 
 def test_list_keys_shows_what_a_map_needs(recorded, capsys):
@@ -478,8 +480,10 @@ FILE_ERRORS = [
         "data/demo_0/obs/robot0_gripper_qpos: has 3 columns and the opening 0 weights",
     ),
     (
-        lambda f: [f["data"].attrs.__delitem__("env_args")]
-        + [f["data"][n].__delitem__("states") for n in list(f["data"])],
+        lambda f: (
+            [f["data"].attrs.__delitem__("env_args")]
+            + [f["data"][n].__delitem__("states") for n in list(f["data"])]
+        ),
         {},
         "data: holds no time step (no control_freq in the attributes env_args or env_info, "
         "no time column in states)",
