@@ -66,19 +66,28 @@ def pick_and_place_demonstration(
     opening_noise: float = 0.0003,
     close_samples: int = 4,
     regrip: bool = False,
+    nudge: float = 0.0,
 ) -> Demonstration:
     """One demonstration of the whole task (about 7 s at 10 Hz).
 
     ``close_samples`` is how long the fingers take to close (a slow close with many);
     ``regrip`` loosens the fingers for 0.2 s halfway through the carry and closes
-    them again (a brief re-grip, no event).
+    them again (a brief re-grip, no event); ``nudge`` (metres) is how far the fingers
+    push the cup along their way in over the last 6 samples of the reach, before they
+    close on it where it stopped (a person teleoperating a robot often does).
     """
     cup, coaster = random_cup(rng), random_coaster(rng)
-    at_cup = compose(cup, inverse(GRASP))
+    gripper_start = random_gripper_start(rng)
+    pushed = cup.copy()
+    if nudge:
+        way = cup[:3] - gripper_start[:3]
+        way[2] = 0.0
+        pushed[:3] += nudge * way / np.linalg.norm(way)
+    at_cup = compose(pushed, inverse(GRASP))
     cup_goal = compose(coaster, CUP_ON_COASTER)
     at_coaster = compose(cup_goal, inverse(GRASP))
     away = compose(at_coaster, WITHDRAW)
-    reach = straight_track(random_gripper_start(rng), at_cup, 20)
+    reach = straight_track(gripper_start, at_cup, 20)
     carry = straight_track(at_cup, at_coaster, 25)
     withdraw = straight_track(at_coaster, away, 15)
     gripper = np.concatenate(
@@ -99,6 +108,10 @@ def pick_and_place_demonstration(
     samples = len(gripper)
     held_from, held_to = len(reach) + close_samples + 1, len(reach) + close_samples + 2 + len(carry)
     cup_track = still(cup, samples)
+    if nudge:  # pushed over the reach's last 6 samples, then still where it was grasped
+        share = np.linspace(0.0, 1.0, 6)[:, None]
+        cup_track[len(reach) - 6 : len(reach), :3] = cup[:3] + share * (pushed[:3] - cup[:3])
+        cup_track[len(reach) :] = pushed
     cup_track[held_from:held_to] = compose(gripper[held_from:held_to], GRASP)
     cup_track[held_to:] = cup_goal
     poses = {

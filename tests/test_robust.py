@@ -761,3 +761,29 @@ def test_goals_a_symmetry_apart_are_not_averaged_into_neither():
         relative = relative_pose(decision.goal["gripper"], scene.poses["fork"])
         turned = abs(wrap_angle(yaw_of(relative[3:]) - yaw_of(REACH[3:])))
         assert min(turned, np.pi - turned) < np.deg2rad(5), np.rad2deg(turned)
+
+
+@pytest.mark.parametrize("tilt_reward", [False, True])
+def test_without_tilt_reward_the_added_tilts_are_judged_but_not_rewarded(tilt_reward):
+    """Eq. (10)'s L counts a candidate's own features with ``tilt_reward=False``: the roll
+    and pitch ``tilt`` adds see the orientation (their entropy counts) but, constant for
+    everything upright in every frame, would reward templates for their size alone."""
+    import math
+    from pathlib import Path
+
+    from imitrec.files import load_demonstrations, load_scene
+    from imitrec.methods import make_method
+
+    examples = Path(__file__).parents[1] / "examples"
+    demos = load_demonstrations(examples / "place_cup_on_coaster.json")
+    model = make_method("robust", tilt_reward=tilt_reward).fit(demos)
+    candidates = model.reproduce(load_scene(examples / "scene.json")).candidates
+    tilted = 0
+    for c in candidates:
+        tilts = sum(f.name.startswith(("rel_roll", "rel_pitch", "pos_roll", "pos_pitch"))
+                    for f in c.features)  # fmt: skip
+        tilted += tilts
+        rewarded = c.dimensions if tilt_reward else c.dimensions - tilts
+        expected = -2 * c.log_likelihood - 0.5 * rewarded * math.log(len(demos.demonstrations))
+        assert c.score == pytest.approx(expected, abs=1e-9)
+    assert tilted > 0

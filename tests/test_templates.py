@@ -11,6 +11,7 @@ from imitrec.method.features import Feature, FeatureIndex
 from imitrec.method.templates import (
     Candidate,
     FeatureSpec,
+    added_tilts,
     default_templates,
     expand_braces,
     in_grasped_frames,
@@ -254,3 +255,23 @@ def test_a_feature_is_one_object_per_id_and_ids_sort_as_features():
     )
     np.testing.assert_array_equal(np.stack(index.parts(ids)), [function, entity, reference])
     assert index.features(index.in_order(np.unique(ids))) == sorted(set(features))
+
+
+def test_added_tilts_are_the_roll_and_pitch_with_tilt_added_not_a_templates_own():
+    own = template(["rel_{x,y,yaw,roll}(held|X)"], ["X"], name="own_roll")
+    plain = template(["rel_{x,y,yaw}(held|X)", "rel_{x,yaw}(gripper|X)"], ["X"], name="plain")
+    arrays = with_tilt(
+        instantiate_all([own, plain], ["gripper"], ["cup", "plate"], {"gripper": "cup"}, "torso")
+    )
+    added = added_tilts(arrays)
+    for c, candidate in enumerate(arrays.candidates()):
+        marked = [
+            f
+            for f, a in zip(candidate.features, added[c][: candidate.dimensions], strict=True)
+            if a
+        ]
+        if candidate.template.name == "own_roll":  # it names a tilt: every feature is its own
+            assert marked == []
+        else:  # the two tilts of each yaw, nothing else
+            assert sorted(f.function for f in marked) == ["pitch", "pitch", "roll", "roll"]
+            assert candidate.dimensions - len(marked) == 5

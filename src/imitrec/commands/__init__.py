@@ -77,12 +77,19 @@ def fit_estimator(
 ):
     """The fitted estimator for ``demonstrations``: the method itself, or for
     demonstrations with openings a :class:`~imitrec.task.Task` of it (one per step)."""
+    from ..consistency import check_demonstrations, moved_without_being_held
+
+    check_demonstrations(demonstrations)
     estimator = build_method(method, alpha, bin_length, bin_angle, experts, quiet)
     if demonstrations.has_openings:
         from ..task import Task
 
         return Task(estimator).fit(demonstrations)
-    return estimator.fit(demonstrations)
+    estimator.fit(demonstrations)
+    warning = moved_without_being_held(demonstrations, getattr(estimator, "held_", {}))
+    if warning and not quiet:
+        warn(warning)
+    return estimator
 
 
 def is_task(estimator) -> bool:
@@ -110,11 +117,28 @@ def check_step(estimator, step: int) -> None:
         raise InputError("--step", "", f"{what}; got {step}")
 
 
-def decide(estimator, scene, step: int = 1):
-    """The decision for ``scene``, or for a :class:`~imitrec.task.Task` the plan from ``step``."""
+def decide(estimator, scene, step: int = 1, demonstrations=None):
+    """The decision for ``scene``, or for a :class:`~imitrec.task.Task` the plan from ``step``.
+
+    Given the ``demonstrations`` (as loaded), the scene is first checked against them
+    (:func:`~imitrec.consistency.check_scene`: unit, quaternion order), and a decision
+    made without the object every demonstration's own choice uses is warned about
+    (:func:`~imitrec.consistency.fallback_warning`).
+    """
+    if demonstrations is not None:
+        from ..consistency import check_scene
+
+        check_scene(demonstrations, scene)
     if is_task(estimator):
         return estimator.reproduce(scene, step=step)
-    return estimator.reproduce(scene)
+    decision = estimator.reproduce(scene)
+    if demonstrations is not None:
+        from ..consistency import fallback_warning
+
+        warning = fallback_warning(estimator, scene, decision)
+        if warning:
+            warn(warning)
+    return decision
 
 
 #: The shared options, by the hyper-parameter each one sets.

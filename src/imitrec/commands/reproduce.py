@@ -110,7 +110,7 @@ def reproduce(
 
         lines = []
         for item in iter_scenes(scene):
-            result = decide(estimator, item, step)
+            result = decide(estimator, item, step, demonstrations)
             explain_result(estimator, result, item)
             lines.append(decision_line(result))
         if output is not None:
@@ -120,7 +120,7 @@ def reproduce(
         setup = (demos, method, alpha, bin_length, bin_angle, experts, step, chosen)
         texts = _decide_in_parallel(setup, scene, jobs)
     else:
-        texts = decision_texts(estimator, scene, step, chosen)
+        texts = decision_texts(estimator, scene, step, chosen, demonstrations)
     with closing(texts):  # a pool's chunks after the first bad line are cancelled at once
         if output is None:
             for text in texts:
@@ -152,7 +152,9 @@ def decision_line(result, fields: tuple[str, ...] | None = None) -> bytes:
 CHUNK = 250
 
 
-def decision_texts(estimator, scene: str, step: int, fields=None) -> Iterator[bytes]:
+def decision_texts(
+    estimator, scene: str, step: int, fields=None, demonstrations=None
+) -> Iterator[bytes]:
     """The decisions' lines for ``scene`` (a scene file, a JSON Lines file or ``-``), in order.
 
     Yields text (UTF-8) as it is decided: a JSON Lines file in chunks of :data:`CHUNK` lines
@@ -165,7 +167,7 @@ def decision_texts(estimator, scene: str, step: int, fields=None) -> Iterator[by
     from ..files import is_scene_stream, load_scene, scene_lines
 
     if not is_scene_stream(scene):
-        yield decision_line(decide(estimator, load_scene(scene), step), fields)
+        yield decision_line(decide(estimator, load_scene(scene), step, demonstrations), fields)
         return
     source, lines = scene_lines(scene)
     if scene == "-":

@@ -12,6 +12,14 @@ demonstration do not move at all:
   grasp over the demonstration.
 
 With ``T`` samples the noise of those poses drops by about ``sqrt(T)``.
+
+An object *pushed* without being held (the fingers nudge a cube 1-2 cm before they
+close on it, as people teleoperating a robot often do) passes both tolerances, but
+it is not at rest: its mean lies between where it stood and where it was grasped,
+and a grasp learnt relative to that mean misses the object.  With ``nudges`` (the
+``robust`` option of that name) a track whose rest position shifts between its first
+and its last quarter by more than its own sample-to-sample noise allows
+(:func:`shifted`) is left as recorded.
 """
 
 from __future__ import annotations
@@ -44,17 +52,54 @@ def mean_poses(tracks: np.ndarray) -> np.ndarray:
     return pose_from_matrix(weighted_mean_matrix(matrices, np.ones(len(matrices))))
 
 
+#: :func:`shifted`'s threshold on the chi-square (3 degrees of freedom) of the shift:
+#: of 100,000 tracks at rest with Gaussian noise of 3 mm, 1 of 60 samples and 13 of 20
+#: samples exceed it (they are then only left as recorded, the paper's treatment); a
+#: push halfway through 60 samples is found 78 times in 100 at 1 cm, always at 1.5 cm.
+SHIFT_CHI2 = 60.0
+
+
+def shifted(positions: np.ndarray) -> np.ndarray:
+    """Tracks ``(G, N, 3)`` whose rest position moves: ``(G,)`` bool.
+
+    The mean positions of the first and the last quarter of the samples are compared
+    with the noise of one sample, estimated from the differences between successive
+    samples (``1.4826 * median |p[t+1] - p[t]| / sqrt 2`` per axis: a push of a few
+    samples barely moves the median).  A track is shifted when the squared
+    difference of the two means, over its variance, exceeds :data:`SHIFT_CHI2`; a
+    track without noise (a simulator's exact poses) is shifted when the two differ at
+    all.  Tracks of fewer than 4 samples are never shifted.
+    """
+    positions = np.asarray(positions, dtype=float)
+    g, n = positions.shape[:2]
+    if n < 4:
+        return np.zeros(g, dtype=bool)
+    m = n // 4
+    shift = positions[:, -m:].mean(axis=1) - positions[:, :m].mean(axis=1)  # (G, 3)
+    steps = np.abs(np.diff(positions, axis=1))
+    sigma = 1.4826 * np.median(steps, axis=1) / np.sqrt(2.0)  # (G, 3) one sample's noise
+    variance = 2.0 * sigma**2 / m  # of the difference of two means of m samples, per axis
+    squared = shift**2
+    noisy = variance > 0
+    # per axis shift^2 / variance; an axis without noise counts as infinite if it moved
+    still = np.where(squared > 0, np.inf, 0.0)
+    ratio = np.where(noisy, squared / np.where(noisy, variance, 1.0), still)
+    return ratio.sum(axis=-1) > SHIFT_CHI2
+
+
 def denoise(
     demos: DemonstrationSet,
     held: dict[str, str | None],
     detection: HeldDetection,
     collected: dict[str, Segments] | None = None,
+    nudges: bool = False,
 ) -> DemonstrationSet:
     """A copy of ``demos`` with static objects averaged and held objects re-attached.
 
     Every track of the same number of samples is averaged in the same batch.
     ``collected``: end effector -> ``Segments.collect(demos, [held object], it)``, for
-    those already collected.
+    those already collected.  ``nudges``: objects pushed without being held
+    (:func:`shifted`) are not averaged.
     """
     held_objects = {obj: gripper for gripper, obj in held.items() if obj is not None}
     poses = [dict(demo.poses) for demo in demos.demonstrations]
@@ -79,6 +124,8 @@ def denoise(
         centred = positions - positions.mean(axis=1, keepdims=True)
         rms = np.sqrt((centred**2).sum(axis=-1).mean(axis=-1))
         still = (rms < detection.tolerance_length) & shorter[segments]
+        if nudges:
+            still &= ~shifted(positions)
         if still.any():
             still_segments.append(segments[still])
             means.append(mean_poses(rows[still]))

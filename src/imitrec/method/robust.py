@@ -22,6 +22,11 @@ defaults.  What each one fixes (measured in the README and the report):
   (:mod:`imitrec.method.regression`).
 * ``denoise=True`` -- marker noise on objects at rest and on the held object is
   averaged out over each demonstration (:mod:`imitrec.method.denoising`).
+* ``nudges=True`` -- an object pushed before the grasp (a cube nudged 1-2 cm, as in
+  robosuite's teleoperated Lift recordings) passed the test of objects at rest and was
+  averaged, its end pose put between where it stood and where it was grasped; an
+  object whose rest position shifts beyond its noise is left as recorded
+  (:func:`~imitrec.method.denoising.shifted`).
 * ``drop_unobserved_yaw`` stays off: dropping the yaw of a point without
   orientation (pbdlib's drawings) measured no gain once the bins are scaled.
 * ``round_objects=True`` -- a bowl's marker yaw is arbitrary: objects whose
@@ -29,6 +34,12 @@ defaults.  What each one fixes (measured in the README and the report):
   the robot's axes (or the gripper's heading) (:mod:`imitrec.method.round_objects`).
 * ``tilt=True`` -- the features see roll and pitch as well as yaw, so that pouring
   and an upright carry differ.
+* ``tilt_reward`` stays True (not yet changed): with False, the roll and pitch ``tilt``
+  adds are judged (their entropy counts) but not rewarded in Eq. (10) -- constant for
+  everything upright, they reward templates with more poses for their size alone (a cup
+  to go opposite a knife went to the robot's frame); measured, False also costs
+  ``task_stack_blocks`` about one point at 5 demonstrations, so it is not robust's yet
+  (:func:`~imitrec.method.templates.added_tilts`).
 * ``fair_support=True`` -- an entropy from 2 demonstrations is at most ln 2, one from 5
   reaches ln 5: a relation to an object missing from some demonstrations (a plate in a
   third of them) looked more certain by its support alone; a demonstration that did
@@ -97,6 +108,8 @@ class RobustWhatToImitate(WhatToImitate):
         grasped_frame: bool = True,
         resting_heights: bool = True,
         grasp_approach: bool = True,
+        tilt_reward: bool = True,
+        nudges: bool = True,
     ):
         self.resting_heights = resting_heights
         self.grasp_approach = grasp_approach
@@ -120,4 +133,6 @@ class RobustWhatToImitate(WhatToImitate):
             fair_support=fair_support,
             property_roles=property_roles,
             grasped_frame=grasped_frame,
+            tilt_reward=tilt_reward,
+            nudges=nudges,
         )

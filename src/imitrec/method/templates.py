@@ -497,6 +497,23 @@ def with_tilt(candidates: CandidateArrays) -> CandidateArrays:
     )
 
 
+def added_tilts(candidates: CandidateArrays) -> np.ndarray:
+    """Where the candidates' features ``(N, W)`` are tilts :func:`with_tilt` added.
+
+    A ``roll`` or ``pitch`` feature is added unless the candidate's template names a
+    tilt itself (``rel_roll(held|X)`` in a template of your own): then all of its
+    features are its own.
+    """
+    index = candidates.index
+    function, _, _ = index.parts(candidates.features)
+    tilts = [index.function[name] for name in TILT_FUNCTIONS if name in index.function]
+    own = np.array(
+        [any(spec.function in TILT_FUNCTIONS for spec in t.features) for t in candidates.templates],
+        dtype=bool,
+    )
+    return candidates.present & np.isin(function, tilts) & ~own[candidates.template][:, None]
+
+
 def in_grasped_frames(candidates: CandidateArrays, grasped: dict[str, str]) -> CandidateArrays:
     """The candidates of an action that ends with the gripper closing on an object.
 

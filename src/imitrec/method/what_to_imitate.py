@@ -61,7 +61,14 @@ from .reproduction import (
 )
 from .round_objects import RoundObjects, round_objects, scene_unoriented_problem, without_headings
 from .selection import DEFAULT_ALPHA, model_selection_score, ranking
-from .templates import Candidate, CandidateArrays, in_grasped_frames, instantiate_all, with_tilt
+from .templates import (
+    Candidate,
+    CandidateArrays,
+    added_tilts,
+    in_grasped_frames,
+    instantiate_all,
+    with_tilt,
+)
 
 POSE_KINDS = ("x", "y", "z", "yaw")
 
@@ -165,6 +172,19 @@ class WhatToImitate(Estimator):
         gripper's candidates whose every frame is the grasped object
         (:func:`~imitrec.method.templates.in_grasped_frames`).  Nothing changes for
         demonstrations without a grasp at their end.
+    tilt_reward : bool
+        True (every feature counts in ``L`` of Eq. 10, as in the paper, and in
+        ``robust`` for now); False: the ``roll`` and ``pitch`` that ``tilt`` adds
+        (:func:`~imitrec.method.templates.added_tilts`) count in the likelihood but not
+        in ``L``.  For everything standing upright they are constant in every frame,
+        so rewarding them rewarded templates for their number of poses alone (a cup
+        opposite a knife was placed in the robot's frame at 10 demonstrations).
+    nudges : bool
+        Improvement, off in the paper (which does not denoise): with ``denoise``, an
+        object pushed without being held -- its rest position shifts beyond its noise
+        (:func:`~imitrec.method.denoising.shifted`), a cube nudged before the grasp --
+        is left as recorded instead of averaged, so that its end pose is where it
+        was grasped.
 
     Attributes
     ----------
@@ -207,6 +227,8 @@ class WhatToImitate(Estimator):
         fair_support: bool = False,
         property_roles: bool = False,
         grasped_frame: bool = False,
+        tilt_reward: bool = True,
+        nudges: bool = False,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
@@ -227,6 +249,8 @@ class WhatToImitate(Estimator):
         self.fair_support = fair_support
         self.property_roles = property_roles
         self.grasped_frame = grasped_frame
+        self.tilt_reward = tilt_reward
+        self.nudges = nudges
 
     # ------------------------------------------------------------------ fit
 
@@ -279,7 +303,7 @@ class WhatToImitate(Estimator):
                         demos, gripper, obj, collected.get(gripper)
                     )
         if self.denoise:
-            demos = denoise(demos, self.held_, detection, collected)
+            demos = denoise(demos, self.held_, detection, collected, nudges=self.nudges)
         self.round_: RoundObjects = round_objects(demos, self.held_, detect=self.round_objects)
         demos = self.round_.demonstrations(demos)
         self.demonstrations_ = demos
@@ -473,6 +497,10 @@ class WhatToImitate(Estimator):
             row[:n] for row, n in zip(self.column_matrix_, dimensions.tolist(), strict=True)
         ]
         self.dimensions_ = self.column_mask_.sum(axis=1)
+        # L of Eq. (10): without the tilts with_tilt added, unless they are rewarded too
+        self.rewarded_dimensions_ = self.dimensions_
+        if not self.tilt_reward:
+            self.rewarded_dimensions_ = self.dimensions_ - added_tilts(theta).sum(axis=1)
         to_fit = np.array([self.entity_index_[n] for n in theta.index.entity_names], dtype=int)
         self.entity_mask_ = np.zeros((len(self.candidates_), len(self.entity_names_)), dtype=bool)
         self.entity_mask_[:, to_fit] = theta.bound()
@@ -689,7 +717,7 @@ class WhatToImitate(Estimator):
                     valid[row, c] = False
         log_likelihood = np.where(valid, -per_candidate.sum(axis=-1), np.nan)
         beta = model_selection_score(
-            log_likelihood, self.dimensions_, self.n_demonstrations_, self.alpha
+            log_likelihood, self.rewarded_dimensions_, self.n_demonstrations_, self.alpha
         )
         batch = {
             "poses": poses,
@@ -700,7 +728,7 @@ class WhatToImitate(Estimator):
             "fallback": fallback,
             "log_likelihood": log_likelihood,
             "beta": beta,
-            "ranking": ranking(beta, self.dimensions_, self.order_),
+            "ranking": ranking(beta, self.rewarded_dimensions_, self.order_),
             "valid": valid,
             "resolved": resolved,
         }
