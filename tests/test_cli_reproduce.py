@@ -494,9 +494,12 @@ def test_without_the_coaster_only_the_robot_frame_explains_the_scene(capsys, tmp
     del scene["poses"]["coaster"]
     path = write_json(tmp_path / "scene.json", scene)
     code, stdout, stderr = run(capsys, "reproduce", DEMOS, path)
-    assert (code, stderr) == (0, "")
+    assert code == 0
     decision = json.loads(stdout)
     assert decision["template"] == "gripper_and_held_relative_to_robot"
+    # decided, with one line saying it is the fallback (imitrec.consistency)
+    assert stderr.count("\n") == 1 and "'coaster' is not in the scene" in stderr
+    assert "decided by the fallback gripper_and_held_relative_to_robot" in stderr
     assert all("coaster" not in c["binding"].values() for c in decision["candidates"])
     # with experts that only know relations to objects, nothing explains it
     experts = tmp_path / "experts.yaml"

@@ -77,7 +77,7 @@ def fit_estimator(
 ):
     """The fitted estimator for ``demonstrations``: the method itself, or for
     demonstrations with openings a :class:`~imitrec.task.Task` of it (one per step)."""
-    from ..consistency import check_demonstrations, moved_without_being_held
+    from ..consistency import check_demonstrations
 
     check_demonstrations(demonstrations)
     estimator = build_method(method, alpha, bin_length, bin_angle, experts, quiet)
@@ -85,11 +85,19 @@ def fit_estimator(
         from ..task import Task
 
         return Task(estimator).fit(demonstrations)
-    estimator.fit(demonstrations)
+    return estimator.fit(demonstrations)
+
+
+def warn_after(demonstrations, estimator) -> None:
+    """The warnings about the demonstrations that are said once the decisions are
+    written (so that an error is never preceded by one): a single-motion file that
+    looks like a whole task without openings
+    (:func:`~imitrec.consistency.moved_without_being_held`)."""
+    from ..consistency import moved_without_being_held
+
     warning = moved_without_being_held(demonstrations, getattr(estimator, "held_", {}))
-    if warning and not quiet:
+    if warning:
         warn(warning)
-    return estimator
 
 
 def is_task(estimator) -> bool:

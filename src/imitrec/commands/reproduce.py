@@ -23,6 +23,7 @@ from . import (
     decide,
     fit_estimator,
     is_task,
+    warn_after,
 )
 
 
@@ -115,6 +116,7 @@ def reproduce(
             lines.append(decision_line(result))
         if output is not None:
             write_atomic(output, b"".join(lines) or b"\n")
+        warn_after(demonstrations, estimator)
         return
     if jobs > 1 and scene != "-" and is_scene_stream(scene):
         setup = (demos, method, alpha, bin_length, bin_angle, experts, step, chosen)
@@ -126,8 +128,9 @@ def reproduce(
             for text in texts:
                 sys.stdout.write(text.decode("utf-8"))
                 sys.stdout.flush()
-            return
-        write_atomic_chunks(output, texts)  # "\n" for no scene: an empty document
+        else:
+            write_atomic_chunks(output, texts)  # "\n" for no scene: an empty document
+    warn_after(demonstrations, estimator)
 
 
 def parse_fields(text: str | None) -> tuple[str, ...] | None:
