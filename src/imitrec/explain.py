@@ -178,6 +178,11 @@ def _versus_runner_up(estimator, decision) -> str:
     by_entropy = 2 * (chosen.log_likelihood - other.log_likelihood)  # -2 ln p, lower better
     by_features = alpha * np.log(n) * (chosen.dimensions - other.dimensions)
     gap = f"β {chosen.score:.2f} against {other.score:.2f} for {other.label()}"
+    from .method.contact import tie_sentence
+
+    by_contact = tie_sentence(estimator, decision)
+    if by_contact:
+        return by_contact
     if chosen.score == other.score:
         return f"; it ties with {other.label()} (β {chosen.score:.2f}) and comes first by order"
     if by_features >= by_entropy:

@@ -27,6 +27,11 @@ defaults.  What each one fixes (measured in the README and the report):
   averaged, its end pose put between where it stood and where it was grasped; an
   object whose rest position shifts beyond its noise is left as recorded
   (:func:`~imitrec.method.denoising.shifted`).
+* ``contact_ties=True`` -- with fixed objects and few demonstrations several relations
+  explain the demonstrations equally, and the paper's tie-break (library and declaration
+  order) could express a nut's goal relative to the other nut; ties now go to the frame
+  nearest to where the mover ends (:mod:`imitrec.method.contact`), and ``--explain``
+  says the demonstrations could not tell them apart.
 * ``drop_unobserved_yaw`` stays off: dropping the yaw of a point without
   orientation (pbdlib's drawings) measured no gain once the bins are scaled.
 * ``round_objects=True`` -- a bowl's marker yaw is arbitrary: objects whose
@@ -110,6 +115,7 @@ class RobustWhatToImitate(WhatToImitate):
         grasp_approach: bool = True,
         tilt_reward: bool = True,
         nudges: bool = True,
+        contact_ties: bool = True,
     ):
         self.resting_heights = resting_heights
         self.grasp_approach = grasp_approach
@@ -135,4 +141,5 @@ class RobustWhatToImitate(WhatToImitate):
             grasped_frame=grasped_frame,
             tilt_reward=tilt_reward,
             nudges=nudges,
+            contact_ties=contact_ties,
         )

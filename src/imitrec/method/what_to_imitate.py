@@ -30,6 +30,7 @@ from ..poses import (
     wrap_angle,
 )
 from ..scene import DemonstrationSet, Scene, scene_poses
+from .contact import by_contact, contact_distances
 from .decision import CandidateScore, Decision, FeatureScore, LazyCandidates, LazyTrajectory
 from .denoising import denoise
 from .experts import ExpertContext, rating_matrix
@@ -185,6 +186,14 @@ class WhatToImitate(Estimator):
         (:func:`~imitrec.method.denoising.shifted`), a cube nudged before the grasp --
         is left as recorded instead of averaged, so that its end pose is where it
         was grasped.
+    contact_ties : bool
+        Improvement, off in the paper (whose ties go by the library's and the
+        declarations' order): candidates that explain the demonstrations equally
+        (the same entropy per feature as the best candidate's, to 1e-9: Eq. 10 then
+        prefers one only for its number of features) are ranked by how near their frames
+        are to where the mover -- the held object, or the gripper -- ends in the
+        demonstrations (:mod:`imitrec.method.contact`): the peg the nut ends on before
+        the other nut or the robot.
 
     Attributes
     ----------
@@ -229,6 +238,7 @@ class WhatToImitate(Estimator):
         grasped_frame: bool = False,
         tilt_reward: bool = True,
         nudges: bool = False,
+        contact_ties: bool = False,
     ):
         self.alpha = alpha
         self.bin_length = bin_length
@@ -251,6 +261,7 @@ class WhatToImitate(Estimator):
         self.grasped_frame = grasped_frame
         self.tilt_reward = tilt_reward
         self.nudges = nudges
+        self.contact_ties = contact_ties
 
     # ------------------------------------------------------------------ fit
 
@@ -505,6 +516,8 @@ class WhatToImitate(Estimator):
         self.entity_mask_ = np.zeros((len(self.candidates_), len(self.entity_names_)), dtype=bool)
         self.entity_mask_[:, to_fit] = theta.bound()
         self.order_ = np.arange(len(self.candidates_))
+        # ties of Eq. (10) to the frames nearest where the mover ends (contact_ties)
+        self.contact_ = contact_distances(self) if self.contact_ties else None
         ruled = [n in self.rules_ or n in self.aliases_ for n in theta.index.entity_names]
         self.rule_candidates_ = [  # candidates with a rule entity and another object role
             (
@@ -719,6 +732,9 @@ class WhatToImitate(Estimator):
         beta = model_selection_score(
             log_likelihood, self.rewarded_dimensions_, self.n_demonstrations_, self.alpha
         )
+        ranked = ranking(beta, self.rewarded_dimensions_, self.order_)
+        if self.contact_ is not None:
+            ranked = by_contact(ranked, log_likelihood, self.dimensions_, self.contact_)
         batch = {
             "poses": poses,
             "matrices": matrices,
@@ -728,7 +744,7 @@ class WhatToImitate(Estimator):
             "fallback": fallback,
             "log_likelihood": log_likelihood,
             "beta": beta,
-            "ranking": ranking(beta, self.rewarded_dimensions_, self.order_),
+            "ranking": ranked,
             "valid": valid,
             "resolved": resolved,
         }

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..estimator import ErrorHandling, batch_results
+from ..method.contact import grasped_by_contact
 from ..method.decision import Decision
 from ..poses import compose, pose_is_missing, relative_pose
 from ..scene import DemonstrationSet, Scene
@@ -128,6 +129,8 @@ class Task:
         for k in reversed(range(len(parts))):
             part = parts[k]
             grasped = grasped_objects(self.events_, k, held[k + 1] if k + 1 < len(parts) else {})
+            if not grasped and k + 1 < len(parts) and self._by_contact():
+                grasped = grasped_by_contact(self.events_, k, parts[k + 1])
             if grasped:
                 part = parts[k] = replace(part, grasped=grasped)
             estimator = self._new_estimator()
@@ -157,6 +160,12 @@ class Task:
         )
         self.demonstrations_ = demos
         return self
+
+    def _by_contact(self) -> bool:
+        """Whether the steps' method decides by contact (``contact_ties``, ``robust``):
+        then a step that ends with a grasp the next step's held test does not confirm
+        learns its object from :func:`~imitrec.method.contact.grasped_by_contact`."""
+        return bool(getattr(self._new_estimator(), "contact_ties", False))
 
     def reproduce(self, scene: Scene, step: int = 1) -> Plan:
         """The plan from step ``step`` (1-based) to the last, for ``scene``.
