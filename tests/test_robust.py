@@ -787,3 +787,34 @@ def test_without_tilt_reward_the_added_tilts_are_judged_but_not_rewarded(tilt_re
         expected = -2 * c.log_likelihood - 0.5 * rewarded * math.log(len(demos.demonstrations))
         assert c.score == pytest.approx(expected, abs=1e-9)
     assert tilted > 0
+
+
+@pytest.mark.slow
+def test_pbdlib_drawings_in_eights_keep_the_target_frame_alone_without_tilt_reward():
+    """pbdlib-python's tp_hmm_reg uses 8 drawings: on every 8 of reach_target's 9, each
+    left out in turn (72 decisions), robust takes the target frame alone; with
+    ``tilt_reward=False`` ahead of any fusion with the start frame by more than 1 in beta
+    (measured 2.26, as before ``tilt`` came in), with the added tilts rewarded (robust's
+    default) by less (measured 0.31: one drawing from being fused)."""
+    from pathlib import Path
+
+    from imitrec.evaluation.leave_one_out import start_scene
+    from imitrec.evaluation.trials import subset
+    from imitrec.methods import make_method
+    from imitrec.recordings import import_pbdlib
+
+    path = Path(__file__).parents[1] / "examples" / "pbdlib" / "reach_target.npy"
+    demos = import_pbdlib(path)
+    margins = {True: [], False: []}
+    for drop in range(9):
+        eight = subset(demos, [i for i in range(9) if i != drop])
+        for k in range(8):
+            rest = subset(eight, [i for i in range(8) if i != k])
+            for rewarded, found in margins.items():
+                model = make_method("robust", tilt_reward=rewarded).fit(rest)
+                decision = model.reproduce(start_scene(eight, k))
+                chosen = (decision.template, decision.binding["X"])
+                assert chosen == ("gripper_relative_to_X", "frame_1")
+                fused = min(c.score for c in decision.candidates if "_and_Y" in c.template)
+                found.append(fused - decision.candidates[0].score)
+    assert min(margins[False]) > 1.0 > min(margins[True]), (min(margins[False]), min(margins[True]))
