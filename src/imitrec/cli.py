@@ -36,6 +36,7 @@ def _register() -> None:
         leave_one_out,  # noqa: F401
         recordings,  # noqa: F401
         reproduce,  # noqa: F401
+        robosuite,  # noqa: F401
         scenes,  # noqa: F401
         show,  # noqa: F401
         simulate,  # noqa: F401

@@ -1,0 +1,172 @@
+"""A plan executed in robosuite through OSC_POSE, step by step, judged by robosuite.
+
+For each step of the task, the robot looks at the scene as it is now
+(:meth:`.simulation.View.scene`: poses in the base frame and the opening) and asks
+the fitted :class:`~imitrec.task.Task` for the plan from that step
+(``task.reproduce(scene, step=k)``, the loop closed as the whole-task docs
+describe); then, at robosuite's 20 control steps a second:
+
+1. **follow** the step's gripper trajectory, commanding at each control step the
+   trajectory's pose at that time (OSC_POSE delta actions, :func:`.simulation.servo_action`),
+   the fingers open while reaching and closed while carrying;
+2. **converge** on the step's goal (within :data:`REACHED` metres and radians, at most
+   :data:`CONVERGE_STEPS` steps);
+3. the **grip** command at the step's end: close (:data:`CLOSE_STEPS` steps) or open
+   (:data:`OPEN_STEPS`).
+
+A step that ends with a grasp is checked by robosuite's own grasp test
+(``env._check_grasp``) on the object the next step carries; a step the plan refuses
+(the scene cannot start it) fails there.  After the last step the command is held
+for :data:`HOLD_STEPS` steps and the episode is judged by ``env._check_success()``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from ..errors import InputError
+from ..recordings.robosuite_files import GRIPPER
+from .simulation import CONTROL_FREQ, View, grasping, servo_action, success
+
+REACHED = (0.004, 0.05)
+CONVERGE_STEPS = 30
+CLOSE_STEPS = 15
+OPEN_STEPS = 10
+HOLD_STEPS = 10
+
+OPEN, CLOSE = -1.0, 1.0
+
+
+@dataclass
+class Episode:
+    """One episode's outcome.
+
+    Attributes
+    ----------
+    success : bool
+        robosuite's ``_check_success()`` at the end.
+    failed_step : int or None
+        The first step (1-based) that failed: its grasp missed, or the plan refused
+        it; the last step if only the final check failed; None on success.
+    reason : str
+        Why it failed (empty on success).
+    control_steps : int
+        robosuite steps taken.
+    seconds : float
+        CPU seconds of the whole episode (planning and simulation).
+    plan_seconds : list of float
+        CPU seconds of each ``reproduce`` call.
+    """
+
+    success: bool
+    failed_step: int | None
+    reason: str
+    control_steps: int
+    seconds: float
+    plan_seconds: list[float] = field(default_factory=list)
+
+
+Frame = Callable[[str, object], None]
+
+
+class Executor:
+    """Carries out a fitted task's plans in one robosuite environment.
+
+    Parameters
+    ----------
+    env : robosuite environment, reset
+    task : imitrec.task.Task
+        Fitted on demonstrations imported from this environment's recordings.
+    on_frame : callable, optional
+        ``on_frame(label, env)`` at each step's start and end (pictures), and
+        ``on_frame("", env)`` after every control step (video).
+    """
+
+    def __init__(self, env, task, on_frame: Frame | None = None):
+        self.env = env
+        self.view = View(env)
+        self.task = task
+        self.on_frame = on_frame
+        self.steps = 0
+
+    def _act(self, target: np.ndarray, grip: float) -> None:
+        self.env.step(servo_action(self.view.gripper(), target, grip))
+        self.steps += 1
+        if self.on_frame:
+            self.on_frame("", self.env)
+
+    def follow(self, times: np.ndarray, poses: np.ndarray, grip: float) -> None:
+        """Command the trajectory's pose at every control step's time, then hold the end."""
+        if len(times) < 2:
+            return
+        rotations = Slerp(times, Rotation.from_quat(poses[:, 3:]))
+        clock = np.arange(1, int(np.ceil((times[-1] - times[0]) * CONTROL_FREQ)) + 1)
+        at = np.minimum(times[0] + clock / CONTROL_FREQ, times[-1])
+        positions = np.stack([np.interp(at, times, poses[:, i]) for i in range(3)], axis=1)
+        quats = rotations(at).as_quat()
+        for position, quat in zip(positions, quats, strict=True):
+            self._act(np.concatenate([position, quat]), grip)
+
+    def converge(self, goal: np.ndarray, grip: float) -> None:
+        """Servo on ``goal`` until within :data:`REACHED` (at most :data:`CONVERGE_STEPS`)."""
+        for _ in range(CONVERGE_STEPS):
+            here = self.view.gripper()
+            turn = Rotation.from_quat(goal[3:]) * Rotation.from_quat(here[3:]).inv()
+            if np.linalg.norm(goal[:3] - here[:3]) <= REACHED[0] and turn.magnitude() <= REACHED[1]:
+                return
+            self._act(goal, grip)
+
+    def hold(self, goal: np.ndarray, grip: float, count: int) -> None:
+        for _ in range(count):
+            self._act(goal, grip)
+
+    def run(self) -> Episode:
+        """Plan and carry out every step of the task from the scene as it is now."""
+        start = time.process_time()
+        count = len(self.task.steps_)
+        planning: list[float] = []
+
+        def failed(k: int, reason: str) -> Episode:
+            seconds = time.process_time() - start
+            return Episode(False, k, reason, self.steps, seconds, planning)
+
+        goal = self.view.gripper()
+        grip = OPEN
+        for k in range(1, count + 1):
+            scene = self.view.scene()
+            began = time.process_time()
+            try:
+                plan = self.task.reproduce(scene, step=k)
+            except InputError as error:
+                return failed(k, f"the plan refused the scene: {error.what}")
+            planning.append(time.process_time() - began)
+            step = plan.steps[0]
+            decision = step.decision
+            if self.on_frame:
+                self.on_frame(f"step {k} start", self.env)
+            grip = CLOSE if step.held is not None else OPEN
+            self.follow(np.asarray(decision.times), np.asarray(decision.trajectory[GRIPPER]), grip)
+            goal = np.asarray(decision.goal[GRIPPER])
+            self.converge(goal, grip)
+            if step.grip == "close":
+                grip = CLOSE
+                self.hold(goal, grip, CLOSE_STEPS)
+            elif step.grip == "open":
+                grip = OPEN
+                self.hold(goal, grip, OPEN_STEPS)
+            if self.on_frame:
+                self.on_frame(f"step {k} end", self.env)
+            if step.grip == "close" and k < count:
+                held = self.task.held_[k].get(GRIPPER)
+                body = self.view.layout.objects.get(held) if held else None
+                if body is not None and not grasping(self.env, body):
+                    return failed(k, f"the grasp of {held!r} missed (robosuite's grasp check)")
+        self.hold(goal, grip, HOLD_STEPS)
+        if success(self.env):
+            return Episode(True, None, "", self.steps, time.process_time() - start, planning)
+        return failed(count, "robosuite's _check_success() is false at the end")
