@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo example test lint docs bench clean
+.PHONY: demo example test lint docs bench clean robosuite
 
 # the robosuite extra without what robosuite's simulation never imports (see pyproject.toml):
 # mink's cap on numpy (< 2) would change the numpy every test runs on.  These are what it
@@ -24,6 +24,9 @@ PBDLIB := examples/pbdlib/reach_target.npy
 
 demo: $(STAMP)  ## the main job: the paper's evaluation (section V) -> report/report.md
 	$(BIN)/imitrec paper -o report --physics --ablation --pbdlib $(PBDLIB)
+
+robosuite: $(STAMP)  ## the robosuite section alone: record, import, run every method -> report-robosuite/
+	$(BIN)/imitrec robosuite report -o report-robosuite
 
 example: $(STAMP)  ## the shipped example, explained
 	$(BIN)/imitrec reproduce examples/place_cup_on_coaster.json examples/scene.json --explain

@@ -55,6 +55,7 @@ nav:
   - Baselines: baselines.md
   - From your robot: recordings.md
   - From datasets: datasets.md
+  - In robosuite: robosuite.md
   - The simulator: simulator.md
   - Physics and pictures: physics.md
   - Performance: performance.md

@@ -252,3 +252,18 @@ def test_run_refuses_demonstrations_of_another_task_and_bad_counts(suite, tmp_pa
     assert code == 2 and "demonstrations of Lift, not of Stack" in err
     code, _, err = run(capsys, "robosuite", "run", "Lift", file, "--demos", "5")
     assert code == 2 and "5 demonstrations asked for; the file holds 3 (give 2 to 3)" in err
+
+
+@pytest.mark.slow
+def test_the_report_section_collects_imports_runs_and_draws(suite, tmp_path):
+    from imitrec.robosuite.report import robosuite_section
+
+    lines, document = robosuite_section(
+        tmp_path, environments=["Lift"], methods=["nearest"], counts=(2,), episodes=1, jobs=1
+    )
+    assert lines[0].startswith("## robosuite")
+    assert any(line.startswith("| Lift | `nearest` | 2 | ") for line in lines)
+    assert document["cells"][0]["episodes"] == 1
+    assert (tmp_path / "robosuite" / "robosuite-success.png").exists()
+    assert (tmp_path / "robosuite" / "Lift-nearest-2.png").exists()
+    assert (tmp_path / "robosuite" / "Lift.hdf5").exists()

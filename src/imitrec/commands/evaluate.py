@@ -232,9 +232,22 @@ def paper_command(
         "--task-physics-trials",
         help="With --physics: how many whole-task trials of paper and robust run in MuJoCo.",
     ),
+    robosuite: bool = typer.Option(
+        False,
+        "--robosuite",
+        help="Add the robosuite section (imitrec[robosuite]): every environment recorded, "
+        "imported and run by every method in robosuite, judged by its own check.",
+    ),
+    robosuite_episodes: int = typer.Option(
+        10, "--robosuite-episodes", help="With --robosuite: episodes per cell."
+    ),
     jobs: int = JOBS,
 ) -> None:
     """Reproduce the paper's whole evaluation (section V): tables and figures in DIR."""
+    if robosuite:
+        from ..robosuite import require
+
+        require("imitrec paper --robosuite")  # before the long run, not after it
     from ..evaluation.report import write_report
 
     method_list = [m.strip() for m in methods.split(",")] if methods else None
@@ -253,4 +266,8 @@ def paper_command(
         task_trials=task_trials,
         task_physics_trials=task_physics_trials,
     )
+    if robosuite:
+        from ..robosuite.report import append_section
+
+        append_section(path, episodes=robosuite_episodes, jobs=n_workers(jobs))
     typer.echo(f"wrote {path}")

@@ -231,3 +231,53 @@ def run_command(
     if output is not None:
         write_results(cells, output / "results.json")
         (output / "table.txt").write_text("\n".join(lines) + "\n")
+
+
+@robosuite_app.command("report")
+def report_command(
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="Folder of robosuite.md and robosuite/.")
+    ] = Path("report-robosuite"),
+    episodes: Annotated[int, typer.Option("--episodes", help="Episodes per cell.")] = 10,
+    environments: Annotated[
+        str | None, typer.Option("--environments", help="Comma-separated (default: all six).")
+    ] = None,
+    methods: Annotated[
+        str, typer.Option("--methods", help="Comma-separated methods.")
+    ] = "robust,paper,tpgmm,nearest",
+    jobs: Annotated[int, typer.Option("--jobs", help="Worker processes.")] = 2,
+) -> None:
+    """The robosuite section alone (make robosuite): every environment collected (10
+    demonstrations), imported with no map, and run by every method from 5 and 10
+    demonstrations, judged by robosuite; DIR/robosuite.md, figures and results.json."""
+    import time
+
+    from ..recordings.robosuite_files import ENVIRONMENTS
+    from ..robosuite import require
+    from ..robosuite.episodes import MAX_EPISODES
+    from ..robosuite.report import robosuite_section
+
+    names = [e.strip() for e in (environments or ",".join(ENVIRONMENTS)).split(",") if e.strip()]
+    for name in names:
+        _check_environment(name, "imitrec robosuite report")
+    if not 1 <= episodes <= MAX_EPISODES:
+        raise InputError("--episodes", "", f"must be 1 to {MAX_EPISODES}, got {episodes}")
+    from ..methods import method_names
+
+    chosen = [m.strip() for m in methods.split(",") if m.strip()]
+    for m in chosen:
+        if m not in method_names():
+            raise InputError("--methods", "", f"unknown method {m!r}")
+    require("imitrec robosuite report")
+    output.mkdir(parents=True, exist_ok=True)
+    began = time.time()
+    lines, _ = robosuite_section(
+        output,
+        environments=names,
+        methods=chosen,
+        episodes=episodes,
+        jobs=max(1, jobs),
+        say=lambda line: _say(f"{line} ({time.time() - began:.0f} s)"),
+    )
+    (output / "robosuite.md").write_text("# imitrec in robosuite\n\n" + "\n".join(lines) + "\n")
+    _say(f"wrote {output / 'robosuite.md'} in {time.time() - began:.0f} s")

@@ -16,8 +16,9 @@ describe); then, at robosuite's 20 control steps a second:
 
 A step that ends with a grasp is checked by robosuite's own grasp test
 (``env._check_grasp``) on the object the next step carries; a step the plan refuses
-(the scene cannot start it) fails there.  After the last step the command is held
-for :data:`HOLD_STEPS` steps and the episode is judged by ``env._check_success()``.
+(the scene cannot start it) fails there.  After the last step the fingers open if the
+demonstrations end opening them (:func:`ends_open`), the command is held for
+:data:`HOLD_STEPS` steps and the episode is judged by ``env._check_success()``.
 """
 
 from __future__ import annotations
@@ -72,6 +73,30 @@ class Episode:
 
 
 Frame = Callable[[str, object], None]
+
+
+def ends_open(task) -> bool:
+    """Whether the demonstrations end opening the fingers after the last event.
+
+    robosuite's collect script ends a recording 10 steps (0.5 s) after the task first
+    succeeds; for a task judged after the release (Stack, PickPlace) the fingers have
+    opened in those steps, shorter than the event rule's least dwell, so the release is
+    no event and the last step carries to the end.  True if most demonstrations' last
+    opening is nearer the step's start level of the open gripper (the first step's)
+    than the closed level the last step holds.
+    """
+    if len(task.openings_) < 2 or GRIPPER not in task.openings_[0]:
+        return False
+    closed, opened = task.openings_[-1].get(GRIPPER), task.openings_[0][GRIPPER]
+    if closed is None or closed >= opened:
+        return False
+    last = [
+        d.openings[GRIPPER][-1]
+        for d in task.step_demonstrations_[-1].demonstrations
+        if GRIPPER in d.openings and len(d.openings[GRIPPER])
+    ]
+    middle = (closed + opened) / 2
+    return bool(last) and float(np.median(last)) > middle
 
 
 class Executor:
@@ -166,6 +191,9 @@ class Executor:
                 body = self.view.layout.objects.get(held) if held else None
                 if body is not None and not grasping(self.env, body):
                     return failed(k, f"the grasp of {held!r} missed (robosuite's grasp check)")
+        if grip == CLOSE and ends_open(self.task):
+            grip = OPEN
+            self.hold(goal, grip, OPEN_STEPS)
         self.hold(goal, grip, HOLD_STEPS)
         if success(self.env):
             return Episode(True, None, "", self.steps, time.process_time() - start, planning)
