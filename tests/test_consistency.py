@@ -137,3 +137,22 @@ def test_the_checks_compare_with_the_other_files_not_with_an_absolute_unit():
     assert tilts(np.array(upright)) < 1e-6
     assert tilts(np.array([upright[3], *upright[:3]])) > 50  # wxyz read as xyzw
     assert tilts(np.array([upright[3], *upright[:3]]), "wxyz") < 1e-6
+
+
+def test_no_warning_where_each_demonstration_holds_another_object_or_an_alias_stands_in(
+    tmp_path, capsys
+):
+    """sort_red_block (a different red block held in each demonstration: each is held
+    throughout its own) and new_red_cup (the scene's red_cup_new found by the alias of the
+    demonstrated red cup): decided without a warning."""
+    from imitrec.evaluation.trials import draw, subset
+    from imitrec.files import save_demonstrations, save_scenes
+    from imitrec.sim import get_scenario
+
+    for name in ("sort_red_block", "new_red_cup"):
+        pool, cases = draw(get_scenario(name), 1, 0)
+        demos, scene = tmp_path / f"{name}.json", tmp_path / f"{name}-scene.json"
+        save_demonstrations(subset(pool, range(5)), demos)
+        save_scenes([cases[0].scene], scene)
+        code, _, err = run(capsys, "reproduce", demos, scene, "-o", tmp_path / "out.json")
+        assert (code, err) == (0, ""), name

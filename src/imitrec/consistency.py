@@ -153,28 +153,35 @@ def check_scene(demos: DemonstrationSet, scene: Scene) -> None:
         raise InputError(scene.source, place(scene.where, "poses"), problem)
 
 
-def moved_without_being_held(demos: DemonstrationSet, held: dict[str, str | None]) -> str:
+def moved_without_being_held(demos: DemonstrationSet) -> str:
     """The warning for a single-motion file (no openings) in which an object travels at
-    least 5 cm -- in the file's unit, the held test's ``min_travel`` -- without being the
-    held object: it looks like a whole task recorded without openings.  ``""`` if none."""
+    least the held test's ``min_travel`` (5 cm, in the file's unit) in a demonstration
+    without being held throughout that demonstration (the held test of each
+    demonstration alone, :meth:`~imitrec.method.held.HeldDetection.held_in_each`): it
+    looks like a whole task recorded without openings.  ``""`` if there is none."""
     from .method.held import HeldDetection
 
     if demos.has_openings:
         return ""
-    limit = HeldDetection().min_travel
-    held_objects = {h for h in held.values() if h is not None}
+    detection = HeldDetection()
+    moving = detection.movable(demos)
+    if not moving:
+        return ""
+    held = [set() for _ in demos.demonstrations]
     for name, entity in demos.entities.items():
-        if entity.kind != "object" or name in held_objects:
-            continue
-        for demo in demos.demonstrations:
+        if entity.kind == "end_effector":
+            for d, obj in enumerate(detection.held_in_each(demos, name)):
+                held[d].add(obj)
+    for name in moving:
+        for d, demo in enumerate(demos.demonstrations):
             track = demo.poses.get(name)
-            if track is None:
+            if track is None or name in held[d]:
                 continue
             seen = track[~pose_is_missing(track)]
             if len(seen) < 2:
                 continue
             travel = float(np.max(np.linalg.norm(seen[:, :3] - seen[0, :3], axis=1)))
-            if travel >= limit:
+            if travel >= detection.min_travel:
                 return (
                     f"{demos.source}: {name!r} moves {travel:.3g} in {demo.name!r} without "
                     "being held from start to end: the file looks like a whole task (reach, "
@@ -212,12 +219,20 @@ def fallback_warning(estimator, scene: Scene, decision) -> str:
     share no object."""
     if not hasattr(estimator, "candidates_") or not hasattr(estimator, "score_many"):
         return ""
+    frame = estimator.demonstrations_.frame
+    rules = getattr(estimator, "rules_", {})
+    taken = {n for n, o in estimator.resolve_rules(scene).items() if o is not None}
+
+    def absent(name: str) -> bool:  # a rule's entity, or an object found by its alias, is there
+        return name != frame and name not in scene.poses and name not in rules and name not in taken
+
+    if not any(absent(f) for c in estimator.candidates_ for f in c.frames):
+        return ""  # every frame is there: nothing to compute
     choices = own_choices(estimator)
     if not choices:
         return ""
-    frame = estimator.demonstrations_.frame
-    shared = set.intersection(*(set(c.frames) - {frame} for c in choices))
-    missing = sorted(n for n in shared if n not in scene.poses)
+    shared = set.intersection(*(set(c.frames) for c in choices))
+    missing = sorted(n for n in shared if absent(n))
     if not missing:
         return ""
     templates = sorted({c.template.name for c in choices})

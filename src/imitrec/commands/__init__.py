@@ -95,7 +95,7 @@ def warn_after(demonstrations, estimator) -> None:
     (:func:`~imitrec.consistency.moved_without_being_held`)."""
     from ..consistency import moved_without_being_held
 
-    warning = moved_without_being_held(demonstrations, getattr(estimator, "held_", {}))
+    warning = moved_without_being_held(demonstrations)
     if warning:
         warn(warning)
 
