@@ -53,8 +53,8 @@ def measure(method: str, objects: int, demos: int, templates: int, scenes: int) 
     return {
         "fit_ms": 1e3 * fit,
         "reproduce_ms": 1e3 * statistics.median(latencies),
-        "candidates": len(estimator.candidates_),
-        "features": len(estimator.features_),
+        "candidates": len(estimator.fitted_.theta),
+        "features": len(estimator.fitted_.features.features),
     }
 
 

@@ -52,8 +52,8 @@ def test_reproduce_50_objects_50_demonstrations(benchmark, fifty_by_fifty, metho
     """50 objects, 50 demonstrations, the default libraries; target: median <= 10 ms."""
     demos, scenes = fifty_by_fifty
     estimator = make_method(method).fit(demos)
-    benchmark.extra_info["candidates"] = len(estimator.candidates_)
-    benchmark.extra_info["features"] = len(estimator.features_)
+    benchmark.extra_info["candidates"] = len(estimator.fitted_.theta)
+    benchmark.extra_info["features"] = len(estimator.fitted_.features.features)
     benchmark.extra_info["target"] = "median <= 10 ms"
     cycle = itertools.cycle(scenes)
     benchmark.pedantic(lambda: decide_whole(estimator, next(cycle)), rounds=40, warmup_rounds=2)

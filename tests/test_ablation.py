@@ -49,8 +49,8 @@ def test_variants_switch_each_robust_option_back_to_the_paper_alone():
 
 def test_bin_scale_zero_is_the_paper_bins():
     pool = get_scenario("place_on_coaster").demonstration_pool(np.random.default_rng(0))
-    assert make_method("robust", bin_scale=0).fit(pool).bin_length_ == 0.02
-    assert make_method("robust").fit(pool).bin_length_ != 0.02
+    assert make_method("robust", bin_scale=0).fit(pool).fitted_.features.bin_length == 0.02
+    assert make_method("robust").fit(pool).fitted_.features.bin_length != 0.02
 
 
 @pytest.mark.slow

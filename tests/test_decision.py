@@ -51,8 +51,8 @@ def test_a_decision_read_late_equals_one_read_at_once(place_demos, rng):
 
 def test_feature_values_from_matrices_equal_those_from_poses(place_demos):
     model = WhatToImitate().fit(place_demos)
-    table: FeatureTable = model.table_
-    poses = model.start_poses_.copy()
+    table: FeatureTable = model.fitted_.features.table
+    poses = model.fitted_.features.start_poses.copy()
     poses[0, -1] = np.nan  # a missing entity
     from_poses = table.values(poses)
     from_matrices = table.values_from_matrices(matrix_from_pose(poses))

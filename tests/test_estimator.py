@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 
 import pytest
 
 from imitrec import load_demonstrations
 from imitrec.baselines.oracle import Oracle
-from imitrec.methods import METHODS, make_method, method_names
+from imitrec.methods import make_method, method_class, method_names
 
 DEMOS = Path(__file__).parents[1] / "examples" / "place_cup_on_coaster.json"
 
@@ -33,7 +34,9 @@ def test_get_params_round_trips_through_the_constructor(name):
     assert params == method.get_params(deep=True)
     clone = type(method)(**params)
     assert clone.get_params() == params and repr(clone) == repr(method)
-    assert set(params) <= set(METHODS[name].__init__.__code__.co_varnames)
+    signature = inspect.signature(method_class(name)).parameters
+    assert list(params) == list(signature)
+    assert all(p.kind is p.KEYWORD_ONLY for p in signature.values())
 
 
 def test_set_params_returns_the_estimator_and_refuses_unknown_names():
@@ -50,9 +53,9 @@ def test_set_params_returns_the_estimator_and_refuses_unknown_names():
 def test_set_params_acts_on_the_next_fit():
     demos = load_demonstrations(DEMOS)
     method = make_method("paper").fit(demos)
-    before = method.quantisation_.bin_length
+    before = method.fitted_.features.quantisation.bin_length
     method.set_params(bin_length=0.1).fit(demos)
-    assert method.quantisation_.bin_length == 0.1 != before
+    assert method.fitted_.features.quantisation.bin_length == 0.1 != before
 
 
 def test_oracle_exposes_the_paper_parameters_it_forwards():

@@ -68,14 +68,16 @@ def test_the_papers_rule_rejects_a_static_object_however_certain_it_looks(place_
     everything = WhatToImitate(library=Library(tuple(default_templates()), (EVERYTHING,)))
     scored = everything.fit(demos).score(place_scene(np.random.default_rng(5), with_plate=True))
     for name in ("pos_x(plate)", "pos_y(plate)", "pos_z(plate)", "pos_yaw(plate)"):
-        assert scored["entropy"][everything.feature_names_.index(name)] == 0.0
+        assert scored.entropy[everything.fitted_.features.names.index(name)] == 0.0
     # ... yet no expert recommends it: it is not in Theta.
     model = WhatToImitate().fit(demos)
-    labels = [c.label() for c in model.candidates_]
+    labels = [c.label() for c in model.fitted_.theta]
     assert "object_relative_to_robot(X=plate)" not in labels
     assert "gripper_and_held_relative_to_X(X=coaster)" in labels
-    row = [c.label() for c in model.all_candidates_].index("object_relative_to_robot(X=plate)")
-    assert not model.rating_matrix_[row].any()
+    row = [c.label() for c in model.fitted_.candidates.all].index(
+        "object_relative_to_robot(X=plate)"
+    )
+    assert not model.fitted_.candidates.rating_matrix[row].any()
 
 
 def test_the_papers_rule_needs_a_moved_object(reaching_demos):
@@ -184,13 +186,13 @@ def test_gripper_moves_and_held_object_conditions():
 
 def test_the_default_experts_recommend_the_papers_templates(place_demos, reaching_demos):
     assert [e.name for e in default_experts()] == ["moved-object", "reaching", "rearrangement"]
-    place = [c.label() for c in WhatToImitate().fit(place_demos).candidates_]
+    place = [c.label() for c in WhatToImitate().fit(place_demos).fitted_.theta]
     assert place == [
         "gripper_and_held_relative_to_X(X=coaster)",
         "held_relative_to_X(X=coaster)",
         "gripper_and_held_relative_to_robot",
     ]
-    reach = [c.label() for c in WhatToImitate().fit(reaching_demos).candidates_]
+    reach = [c.label() for c in WhatToImitate().fit(reaching_demos).fitted_.theta]
     assert "gripper_relative_to_X(X=red)" in reach
     assert "gripper_relative_to_robot" in reach
     assert not any(label.startswith("object_relative_to_robot") for label in reach)
@@ -240,7 +242,7 @@ def test_a_user_file_adds_a_template_and_an_expert_with_a_python_rule(
     assert library.template("gripper_above_X").frames == ("X",)
     assert [e.name for e in library.experts][-1] == "colour"
     model = WhatToImitate(library=library).fit(reaching_demos)
-    labels = [c.label() for c in model.candidates_]
+    labels = [c.label() for c in model.fitted_.theta]
     assert "gripper_above_X(X=red)" in labels
     assert "gripper_above_X(X=green)" not in labels and "gripper_above_X(X=blue)" not in labels
     assert "gripper_relative_to_X(X=red)" in labels  # the defaults are still there
@@ -250,7 +252,7 @@ def test_a_user_file_adds_a_template_and_an_expert_with_a_python_rule(
     # replace_defaults keeps only the file's own
     only = write(tmp_path / "only.yaml", path.read_text() + "replace_defaults: true\n")
     model = WhatToImitate(library=Library.default().extended(only)).fit(reaching_demos)
-    assert [c.label() for c in model.candidates_] == ["gripper_above_X(X=red)"]
+    assert [c.label() for c in model.fitted_.theta] == ["gripper_above_X(X=red)"]
 
 
 def test_a_user_template_replaces_a_default_of_the_same_name(tmp_path, reaching_demos):
@@ -379,7 +381,9 @@ def test_the_shipped_experts_example_imports_its_function_beside_the_file():
     assert "my-lab" in [e.name for e in library.experts]
     demos = load_demonstrations(examples / "place_cup_on_coaster.json")
     method = WhatToImitate(library=library).fit(demos)
-    lab = method.expert_names_.index("my-lab")
-    assert method.rating_matrix_[:, lab].any()  # the function ran and recommended something
+    lab = method.fitted_.candidates.expert_names.index("my-lab")
+    assert method.fitted_.candidates.rating_matrix[
+        :, lab
+    ].any()  # the function ran and recommended something
     decision = method.reproduce(load_scene(examples / "scene.json"))
     assert "my-lab" in decision.candidates[0].experts

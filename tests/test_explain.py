@@ -89,9 +89,9 @@ def test_a_relation_seen_in_one_demonstration_is_not_called_the_same_every_time(
     scene = scenario.test_case(np.random.default_rng(4)).scene
     decision = estimator.reproduce(scene)
     first = decision_sentences(estimator, decision)[0]
-    column = {n: i for i, n in enumerate(estimator.feature_names_)}
+    column = {n: i for i, n in enumerate(estimator.fitted_.features.names)}
     cols = [column[f.name] for f in decision.chosen.features]
-    seen = int((~np.isnan(estimator.end_values_[:, cols]).any(axis=1)).sum())
+    seen = int((~np.isnan(estimator.fitted_.features.end_values[:, cols]).any(axis=1)).sum())
     if seen == 1:
         assert first.startswith("Only 1 of the 8 demonstrations")
         assert "same relation every time" not in first

@@ -136,7 +136,7 @@ def test_a_grasp_within_the_tolerance_is_accepted():
 
 @pytest.mark.parametrize("cases", fast_first([50, 200]))  # make test 50 cases, CI 200
 def test_the_check_passes_every_simulated_test_case(cases):
-    from imitrec.method.held import demonstrated_grasps
+    from imitrec.method.grasps import demonstrated_grasps
     from imitrec.sim import get_scenario
 
     for name in ("place_on_coaster", "heavy_noise", "set_table"):
@@ -165,7 +165,7 @@ def test_whole_tasks_are_not_checked():
             for d in demos.demonstrations
         ],
     )
-    assert make_method("paper").fit(with_openings).grasps_ == []
+    assert make_method("paper").fit(with_openings).fitted_.prepared.grasps == []
 
 
 def occluded(demos, rng, fraction=0.3):
@@ -216,7 +216,7 @@ def test_rigidity_of_every_object_at_once_is_each_ones_deviation(rng):
 
 
 def test_grasp_statistics_with_missing_samples_are_those_of_each_demonstration(rng):
-    from imitrec.method.held import demonstrated_grasps, grasp_prior
+    from imitrec.method.grasps import demonstrated_grasps, grasp_prior
 
     demos = occluded(carrying(rng, n=5), rng)
     rels = []
@@ -299,7 +299,8 @@ def test_one_objects_samples_of_several_are_those_collected_alone(rng):
     """``Segments.only`` (what the fit hands the grasp statistics and the denoising from
     the rigidity's samples) is ``collect`` of that object alone, number for number."""
     from imitrec.method.denoising import denoise
-    from imitrec.method.held import Segments, demonstrated_grasps, grasp_prior
+    from imitrec.method.grasps import demonstrated_grasps, grasp_prior
+    from imitrec.method.held import Segments
 
     demos = occluded(carrying(rng, n=6), rng)
     del demos.demonstrations[2].poses["cup"]

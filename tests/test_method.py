@@ -74,10 +74,17 @@ def test_fit_learns_theta_and_returns_self(place_demos):
     model = WhatToImitate()
     assert model.fit(place_demos) is model
     assert model.held_ == {"gripper": "cup"}
-    n, f = len(place_demos.demonstrations), len(model.features_)
-    assert model.start_values_.shape == model.end_values_.shape == (n, f)
-    assert model.rating_matrix_.shape == (len(model.all_candidates_), len(model.expert_names_))
-    assert len(model.candidates_) == int(model.rating_matrix_.any(axis=1).sum())
+    n, f = len(place_demos.demonstrations), len(model.fitted_.features.features)
+    assert (
+        model.fitted_.features.start_values.shape
+        == model.fitted_.features.end_values.shape
+        == (n, f)
+    )
+    assert model.fitted_.candidates.rating_matrix.shape == (
+        len(model.fitted_.candidates.all),
+        len(model.fitted_.candidates.expert_names),
+    )
+    assert len(model.fitted_.theta) == int(model.fitted_.candidates.rating_matrix.any(axis=1).sum())
 
 
 def test_placing_puts_the_cup_on_the_coaster(place_demos):
@@ -121,7 +128,7 @@ def test_an_object_removed_at_test_time_removes_its_candidates(reaching_demos):
     assert decision.binding["X"] == "red"
     assert decision.candidates
     assert all("green" not in c.binding.values() for c in decision.candidates)
-    assert any("green" in c.binding.values() for c in model.candidates_)
+    assert any("green" in c.binding.values() for c in model.fitted_.theta)
 
 
 def test_a_scene_may_declare_objects_the_demonstrations_never_saw(reaching_demos):
@@ -288,10 +295,12 @@ def test_candidate_scores_bind_each_role_as_binding_in_scene_does(scenario):
     for t in range(3):
         scored = model.score(sim.test_case(np.random.default_rng([5, t])).scene)
         scores = model.candidate_scores(scored)
-        assert [s.score for s in scores] == scored["beta"][scored["ranking"]].tolist()
-        for c, score in zip(scored["ranking"].tolist(), scores, strict=True):
-            binding, rules = model.binding_in_scene(model.candidates_[c], scored)
+        assert [s.score for s in scores] == scored.beta[scored.ranking].tolist()
+        for c, score in zip(scored.ranking.tolist(), scores, strict=True):
+            binding, rules = model.fitted_.prepared.roles.binding_in_scene(
+                model.fitted_.theta[c], scored.resolved
+            )
             assert (score.binding, score.rules) == (binding, rules)
             assert [f.name for f in score.features] == [
-                model.feature_names_[i] for i in model.candidate_columns_[c]
+                model.fitted_.features.names[i] for i in model.fitted_.features.layout.columns[c]
             ]

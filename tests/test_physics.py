@@ -15,6 +15,7 @@ configure_gl()  # the offscreen OpenGL backend, before MuJoCo's first import
 pytest.importorskip("mujoco")
 
 from imitrec.cli import main  # noqa: E402
+from imitrec.evaluation.trial_pictures import render_trials  # noqa: E402
 from imitrec.method.decision import Decision  # noqa: E402
 from imitrec.method.what_to_imitate import WhatToImitate  # noqa: E402
 from imitrec.physics import (  # noqa: E402
@@ -22,7 +23,6 @@ from imitrec.physics import (  # noqa: E402
     execute,
     judge_for,
     physical_success,
-    render_trials,
     run_trial,
 )
 from imitrec.physics._execute import scene_bodies  # noqa: E402
@@ -276,6 +276,6 @@ def test_where_mujoco_cannot_render_the_report_gives_the_message(tmp_path, monke
     def no_gl(*args, **kwargs):
         raise RuntimeError("no OpenGL")
 
-    monkeypatch.setattr("imitrec.physics.render_trials", no_gl)
+    monkeypatch.setattr("imitrec.evaluation.trial_pictures.render_trials", no_gl)
     assert report.physics_pictures(PICTURE_JOBS[:1], tmp_path, 0) == {PICTURE_JOBS[0]: "no OpenGL"}
     assert list(tmp_path.iterdir()) == []

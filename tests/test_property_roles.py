@@ -154,7 +154,9 @@ def test_a_binding_by_name_wins_over_the_same_object_by_rule():
     a = RobustWhatToImitate(property_roles=False).fit(demos)
     b = RobustWhatToImitate(property_roles=True).fit(demos)
     # each cup is the same object in every demonstration: its rule is an alias, no entity
-    assert b.rules_ == {} and {o: r.name for o, r in b.aliases_.items()} == {
+    assert b.fitted_.prepared.roles.rules == {} and {
+        o: r.name for o, r in b.fitted_.prepared.roles.aliases.items()
+    } == {
         "red_cup": "color=red",
         "green_cup": "color=green",
         "blue_cup": "color=blue",
@@ -175,7 +177,10 @@ def test_a_binding_by_name_wins_over_the_same_object_by_rule():
 def test_the_paper_binds_by_name_only_and_its_decisions_have_no_rules():
     demos = reach_red_blocks(np.random.default_rng(2))
     paper = WhatToImitate().fit(demos)
-    assert paper.rules_ == {} and "color=red" not in paper.demonstrations_.entities
+    assert (
+        paper.fitted_.prepared.roles.rules == {}
+        and "color=red" not in paper.demonstrations_.entities
+    )
     decision = paper.reproduce(block_scene(np.random.default_rng(5), red="red_1"))
     assert "rules" not in decision.to_dict()
 

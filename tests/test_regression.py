@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from imitrec.method.regression import PENALTIES, choose_penalty, loo_errors, regress_goal
+from imitrec.method.regression import PENALTIES, choose_penalty, loo_errors, regress_goals
+
+
+def regress_goal(start, goals, query, angle=None, penalties=PENALTIES):
+    """:func:`regress_goals` of one scene (a batch of one): its goal and penalty."""
+    goal, penalty = regress_goals(
+        np.asarray(start)[None], np.asarray(goals)[None], np.asarray(query)[None], angle, penalties
+    )
+    return goal[0], float(penalty[0])
 
 
 def brute_force_errors(x: np.ndarray, y: np.ndarray, penalty: float) -> np.ndarray:

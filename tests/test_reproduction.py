@@ -9,19 +9,58 @@ from scipy.spatial.transform import Rotation
 from imitrec.method.features import ANGLE, CATEGORY, LENGTH
 from imitrec.method.reproduction import (
     demonstration_distances,
-    frame_mappings,
+    frame_mappings_matrix,
     grasp_in_scene,
-    map_goal,
-    map_trajectory,
+    map_goal_matrix,
+    map_trajectories_matrix,
     nearest_demonstration,
     smooth_track,
     start_spread,
     warp,
 )
-from imitrec.poses import compose, pose_from_xyz_yaw, relative_pose, yaw_of
+from imitrec.poses import (
+    compose,
+    matrix_from_pose,
+    pose_from_matrix,
+    pose_from_xyz_yaw,
+    relative_pose,
+    yaw_of,
+)
 
 LENGTHS = np.array([LENGTH, LENGTH])
 NAMES = ["A", "B", "C"]
+
+
+def frame_mappings(demo_frames_end, scene_frames):
+    """The frames' motions ``(K, 1, 4, 4)`` of one demonstration into one scene (a batch of
+    one), from poses ``(K, 7)``."""
+    mappings = frame_mappings_matrix(
+        matrix_from_pose(demo_frames_end), matrix_from_pose(scene_frames)
+    )
+    return mappings[:, None]
+
+
+def map_goal(mappings, weights, gripper_end, held_end, grasp):
+    """:func:`map_goal_matrix` of one scene, poses in and out."""
+    as_matrix = [
+        None if p is None else matrix_from_pose(p)[None] for p in (gripper_end, held_end, grasp)
+    ]
+    gripper, held = map_goal_matrix(mappings, weights, *as_matrix)
+    return pose_from_matrix(gripper[0]), None if held is None else pose_from_matrix(held[0])
+
+
+def map_trajectory(mappings, weights, times, track, current, goal, smoothing=0.0):
+    """:func:`map_trajectories_matrix` of one scene (a batch of one), poses in and out."""
+    times, tracks = map_trajectories_matrix(
+        matrix_from_pose(mappings)[:, None],
+        weights[None],
+        times,
+        matrix_from_pose(track),
+        matrix_from_pose(current)[None],
+        matrix_from_pose(goal)[None],
+        smoothing,
+    )
+    return times, pose_from_matrix(tracks[0])
 
 
 def angle_between(q1, q2) -> float:

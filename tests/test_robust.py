@@ -43,7 +43,8 @@ from scipy.spatial.transform import Rotation
 
 from imitrec.evaluation.trials import evaluate, subset
 from imitrec.method.denoising import denoise
-from imitrec.method.held import GraspPrior, HeldDetection, grasp_prior
+from imitrec.method.grasps import GraspPrior, grasp_prior
+from imitrec.method.held import HeldDetection
 from imitrec.method.histograms import (
     conditional_column,
     conditional_entropy,
@@ -140,12 +141,18 @@ def test_smoothing_in_the_method_on_simulated_demonstrations():
     singles = constants = 0
     for t in range(5):
         scene = scenario.test_case(np.random.default_rng([3, t])).scene
-        h_paper = paper.score(scene)["entropy"]
-        h_smooth = smoothed.score(scene)["entropy"]
-        query = paper.quantisation_.bins(paper.score(scene)["query"], paper.kinds_)
-        members, fallback = conditional_column(paper.start_bins_, paper.end_bins_, query)
+        h_paper = paper.score(scene).entropy
+        h_smooth = smoothed.score(scene).entropy
+        query = paper.fitted_.features.quantisation.bins(
+            paper.score(scene).query, paper.fitted_.features.kinds
+        )
+        members, fallback = conditional_column(
+            paper.fitted_.features.start_bins, paper.fitted_.features.end_bins, query
+        )
         single = (members.sum(axis=0) == 1) & ~fallback
-        constant = (paper.end_bins_ == paper.end_bins_[0]).all(axis=0)
+        constant = (paper.fitted_.features.end_bins == paper.fitted_.features.end_bins[0]).all(
+            axis=0
+        )
         assert np.all(h_paper[single] == 0.0)
         assert np.all(h_smooth[single & ~constant] > 0.1)
         np.testing.assert_allclose(h_smooth[constant], 0.0, atol=1e-12)
@@ -190,8 +197,10 @@ def test_bin_scale_makes_metres_and_millimetres_the_same_decision(name):
     pool_mm = scaled_demonstrations(pool, 1000.0)
     robust = make_method("robust").fit(pool)
     robust_mm = make_method("robust", held_detection=HELD_MM).fit(pool_mm)
-    assert robust_mm.bin_length_ == pytest.approx(1000.0 * robust.bin_length_, rel=1e-9)
-    assert robust_mm.feature_names_ == robust.feature_names_
+    assert robust_mm.fitted_.features.bin_length == pytest.approx(
+        1000.0 * robust.fitted_.features.bin_length, rel=1e-9
+    )
+    assert robust_mm.fitted_.features.names == robust.fitted_.features.names
     paper = make_method("paper").fit(pool)
     paper_mm = make_method("paper", held_detection=HELD_MM).fit(pool_mm)
     paper_changes = 0
@@ -205,11 +214,13 @@ def test_bin_scale_makes_metres_and_millimetres_the_same_decision(name):
             np.testing.assert_allclose(b.goal[entity][:3], 1000.0 * a.goal[entity][:3], rtol=1e-9)
             assert rotation_angle(b.goal[entity][3:], a.goal[entity][3:]).max() < 1e-9
         np.testing.assert_allclose(
-            robust_mm.score(scene_mm)["entropy"], robust.score(scene)["entropy"], atol=1e-9
+            robust_mm.score(scene_mm).entropy, robust.score(scene).entropy, atol=1e-9
         )
         # the paper's fixed 2 cm bins are 0.02 mm bins now: every start its own bin
-        h = dict(zip(paper.feature_names_, paper.score(scene)["entropy"], strict=True))
-        h_mm = dict(zip(paper_mm.feature_names_, paper_mm.score(scene_mm)["entropy"], strict=True))
+        h = dict(zip(paper.fitted_.features.names, paper.score(scene).entropy, strict=True))
+        h_mm = dict(
+            zip(paper_mm.fitted_.features.names, paper_mm.score(scene_mm).entropy, strict=True)
+        )
         common = sorted(set(h) & set(h_mm))
         assert common
         difference = max(abs(h[f] - h_mm[f]) for f in common)
@@ -254,20 +265,20 @@ def test_context_distances_are_the_whole_context_tables_columns():
     model = make_method("robust").fit(scenario.demonstration_pool(np.random.default_rng(0)))
     scenes = [scenario.test_case(np.random.default_rng([7, t])).scene for t in range(6)]
     batch, _ = model.score_many(scenes)
-    whole = FeatureTable(model.context_features_, model.entity_names_, {})
-    context = whole.values_from_matrices(batch["matrices"])
+    whole = FeatureTable(
+        model.fitted_.nearest.context.table.features, model.fitted_.prepared.entity_names, {}
+    )
+    context = whole.values_from_matrices(batch.matrices)
     checked = 0
-    for c in range(len(model.candidates_)):
-        if model.decision_arrays(c).context is None:  # no other object
-            assert not len(model.context_columns_[c])
+    for c in range(len(model.fitted_.theta)):
+        if model.fitted_.decision_arrays(c).context is None:  # no other object
+            assert not len(model.fitted_.nearest.context.columns[c])
             continue
-        table, start, _, _ = model.decision_arrays(c).context
+        table, start, _, _ = model.fitted_.decision_arrays(c).context
         checked += 1
-        ctx = model.context_columns_[c]
-        np.testing.assert_array_equal(
-            table.values_from_matrices(batch["matrices"]), context[:, ctx]
-        )
-        np.testing.assert_array_equal(start, model.context_start_[:, ctx])
+        ctx = model.fitted_.nearest.context.columns[c]
+        np.testing.assert_array_equal(table.values_from_matrices(batch.matrices), context[:, ctx])
+        np.testing.assert_array_equal(start, model.fitted_.nearest.context.start[:, ctx])
     assert checked
 
 
@@ -292,11 +303,11 @@ def test_neighbours_never_average_the_two_sides_of_the_plate():
         y = relative_pose(decision.goal["cup"], scene.poses["plate"])[1]
         assert abs(y) > 0.1, f"case {t}: the cup between the two sides (y = {y:.3f})"
         scored = model.score(scene)
-        _, distances = model.nearest(int(scored["ranking"][0]), scored)
+        _, distances = model.nearest(int(scored.ranking[0]), scored)
         nearest3 = np.argsort(distances, kind="stable")[:3]
         mixed += len(set(left[nearest3])) > 1
-        sides = {bool(left[model.demo_names_.index(n)]) for n in decision.goal_sources}
-        assert sides == {bool(left[model.demo_names_.index(decision.demonstration)])}
+        sides = {bool(left[model.fitted_.nearest.names.index(n)]) for n in decision.goal_sources}
+        assert sides == {bool(left[model.fitted_.nearest.names.index(decision.demonstration)])}
         alone = single.reproduce(scene).goal["cup"]
         averaged += np.linalg.norm(decision.goal["cup"][:3] - alone[:3]) > 1e-6
     assert mixed >= 10  # observed: 22 of 40 -- a plain mean would land between
@@ -537,7 +548,12 @@ def test_denoise_in_batches_is_one_track_at_a_time():
 
 
 def yaw_features(model: WhatToImitate, frame: str) -> set[str]:
-    return {f.name(frame) for c in model.all_candidates_ for f in c.features if f.function == "yaw"}
+    return {
+        f.name(frame)
+        for c in model.fitted_.candidates.all
+        for f in c.features
+        if f.function == "yaw"
+    }
 
 
 def test_drop_unobserved_yaw_removes_the_yaw_of_a_point_only():
@@ -654,7 +670,7 @@ def test_fair_support_changes_nothing_where_every_demonstration_sees_every_featu
     b = RobustWhatToImitate(fair_support=True).fit(pool)
     for t in range(5):
         scene = scenario.test_case(np.random.default_rng([3, t])).scene
-        np.testing.assert_array_equal(a.score(scene)["entropy"], b.score(scene)["entropy"])
+        np.testing.assert_array_equal(a.score(scene).entropy, b.score(scene).entropy)
 
 
 # -------------------------------------------------------------------- presets

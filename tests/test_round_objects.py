@@ -16,7 +16,8 @@ from imitrec.method.round_objects import (
     round_objects,
     swing_matrix,
 )
-from imitrec.method.templates import default_templates, instantiate_all, with_tilt
+from imitrec.method.stages.candidates import with_tilt
+from imitrec.method.templates import default_templates, instantiate_all
 from imitrec.method.what_to_imitate import WhatToImitate
 from imitrec.poses import matrix_from_pose
 from imitrec.scene import Demonstration, DemonstrationSet, Entity, Scene
@@ -123,7 +124,7 @@ def test_declared_and_unoriented_objects_are_round_for_every_method():
     found = round_objects(replace(demos, entities=unoriented), held_of(demos), detect=False)
     assert found.unoriented == {"coaster"}
     model = WhatToImitate().fit(replace(demos, entities=declared))
-    names = {f.name("torso") for f in model.features_}
+    names = {f.name("torso") for f in model.fitted_.features.features}
     assert not any(n.startswith(("rel_yaw(coaster", "pos_yaw(coaster")) for n in names)
     assert "rel_yaw(gripper|coaster)" in names  # the gripper's heading in the robot's axes
 
@@ -131,9 +132,9 @@ def test_declared_and_unoriented_objects_are_round_for_every_method():
 def test_frames_at_a_round_object_have_the_robots_axes():
     demos = pool("pour_into_bowl")
     model = RobustWhatToImitate().fit(demos)
-    assert model.round_.axes == {"bowl": ROBOT_AXES}
-    bowl = model.entity_index_["bowl"]
-    rotations = matrix_from_pose(model.start_poses_[:, bowl])[:, :3, :3]
+    assert model.fitted_.prepared.round.axes == {"bowl": ROBOT_AXES}
+    bowl = model.fitted_.prepared.entity_index["bowl"]
+    rotations = matrix_from_pose(model.fitted_.features.start_poses[:, bowl])[:, :3, :3]
     np.testing.assert_allclose(rotations, np.broadcast_to(np.eye(3), rotations.shape), atol=0.05)
     case = get_scenario("pour_into_bowl").test_case(np.random.default_rng(5))
     poses = model.check_scene(case.scene)
@@ -146,17 +147,17 @@ def test_where_nothing_is_round_paper_and_robust_keep_their_candidates():
         demos = pool(name)
         for cls in (WhatToImitate, RobustWhatToImitate):
             on = cls().fit(demos)
-            assert on.round_.empty, name
+            assert on.fitted_.prepared.round.empty, name
         off = RobustWhatToImitate(tilt=False, round_objects=False).fit(demos)
         on = RobustWhatToImitate(tilt=False).fit(demos)
-        assert [c.features for c in on.candidates_] == [c.features for c in off.candidates_]
+        assert [c.features for c in on.fitted_.theta] == [c.features for c in off.fitted_.theta]
 
 
 def test_paper_sees_no_tilt_and_finds_nothing_round():
     demos = pool("pour_into_bowl")
     model = WhatToImitate().fit(demos)
-    assert model.round_.empty
-    assert {f.function for f in model.features_} <= {"x", "y", "z", "yaw"}
+    assert model.fitted_.prepared.round.empty
+    assert {f.function for f in model.fitted_.features.features} <= {"x", "y", "z", "yaw"}
 
 
 # ---------------------------------------------------------------- tilt

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from factories import reaching_scene
 
-from imitrec.method.selection import DEFAULT_ALPHA, model_selection_score, ranking
+from imitrec.method.parameters import DEFAULT_ALPHA
+from imitrec.method.selection import model_selection_score, ranking
 from imitrec.method.what_to_imitate import WhatToImitate
 
 

@@ -192,11 +192,11 @@ def test_a_step_ending_with_a_grasp_knows_the_object_it_closes_on(fitted, whole_
     assert [s.grasped for s in fitted.step_demonstrations_] == [{"gripper": "cup"}, {}, {}]
     assert [s.grasped for s in segment(whole_task)] == [{}, {}, {}]
     # robust reaches in the cup's frame alone; the paper's method knows nothing of it
-    assert {c.frames for c in fitted.steps_[0].candidates_} == {("cup",)}
+    assert {c.frames for c in fitted.steps_[0].fitted_.theta} == {("cup",)}
     paper = Task("paper").fit(whole_task)
     alone = make_method("paper").fit(segment(whole_task)[0])
-    assert paper.steps_[0].candidates_ == alone.candidates_
-    assert {c.frames for c in alone.candidates_} > {("cup",)}
+    assert paper.steps_[0].fitted_.theta == alone.fitted_.theta
+    assert {c.frames for c in alone.fitted_.theta} > {("cup",)}
 
 
 def test_the_cup_is_reached_in_its_frame_after_the_fork_was_set():

@@ -8,18 +8,16 @@ import numpy as np
 import pytest
 
 from imitrec.method.features import Feature, FeatureIndex
+from imitrec.method.stages.candidates import added_tilts, in_grasped_frames, with_tilt
 from imitrec.method.templates import (
     Candidate,
     FeatureSpec,
-    added_tilts,
     default_templates,
     expand_braces,
-    in_grasped_frames,
     instantiate,
     instantiate_all,
     parse_feature,
     template_from_dict,
-    with_tilt,
 )
 
 

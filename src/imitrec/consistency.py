@@ -204,7 +204,7 @@ def own_choices(estimator) -> list:
     ]
     batch, rows = estimator.score_many(scenes)
     out = [
-        estimator.candidates_[int(batch["ranking"][r][0])]
+        estimator.fitted_.theta[int(batch.ranking[r][0])]
         for r in rows
         if not isinstance(r, InputError)
     ]
@@ -217,16 +217,17 @@ def fallback_warning(estimator, scene: Scene, decision) -> str:
     choice is relative to (the goal object, absent from ``scene``): it names the object
     and the fallback; ``""`` when the scene has it, or the demonstrations' own choices
     share no object."""
-    if not hasattr(estimator, "candidates_") or not hasattr(estimator, "score_many"):
+    if not hasattr(estimator, "fitted_") or not hasattr(estimator, "score_many"):
         return ""
     frame = estimator.demonstrations_.frame
-    rules = getattr(estimator, "rules_", {})
-    taken = {n for n, o in estimator.resolve_rules(scene).items() if o is not None}
+    prepared = estimator.fitted_.prepared
+    rules = prepared.roles.rules
+    taken = {n for n, o in prepared.resolve_rules(scene).items() if o is not None}
 
     def absent(name: str) -> bool:  # a rule's entity, or an object found by its alias, is there
         return name != frame and name not in scene.poses and name not in rules and name not in taken
 
-    if not any(absent(f) for c in estimator.candidates_ for f in c.frames):
+    if not any(absent(f) for c in estimator.fitted_.theta for f in c.frames):
         return ""  # every frame is there: nothing to compute
     choices = own_choices(estimator)
     if not choices:

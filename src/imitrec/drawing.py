@@ -17,11 +17,12 @@ def mapped_goals(estimator, scene, decision) -> tuple[list[str], np.ndarray, str
     """Every demonstration's end mapped into ``scene`` as the chosen candidate maps it.
 
     For the recommender methods: the candidate of ``decision`` (template and
-    binding) among ``estimator.candidates_``; demonstration ``k``'s end is carried
-    into the scene by that candidate's frames (:func:`~imitrec.method.reproduction.frame_mappings`,
-    :func:`~imitrec.method.reproduction.map_goal`), exactly as Eq. (12) does when ``k`` is
-    the nearest.  For the baselines, which have no candidates: the ends as recorded,
-    in the robot frame.
+    binding) among ``estimator.fitted_.theta``; demonstration ``k``'s end is carried
+    into the scene by that candidate's frames
+    (:func:`~imitrec.method.reproduction.frame_mappings_matrix`,
+    :func:`~imitrec.method.reproduction.map_goal_matrix`), as Eq. (12) does when ``k`` is
+    the nearest, every demonstration at once.  For the baselines, which have no
+    candidates: the ends as recorded, in the robot frame.
 
     Returns
     -------
@@ -33,49 +34,54 @@ def mapped_goals(estimator, scene, decision) -> tuple[list[str], np.ndarray, str
     what : str
         A legend text.
     """
-    from .method.reproduction import frame_mappings, grasp_in_scene, map_goal
+    from .method.reproduction import frame_mappings_matrix, grasp_in_scene, map_goal_matrix
+    from .poses import matrix_from_pose, pose_from_matrix
 
     demos = estimator.demonstrations_
     names = [d.name for d in demos.demonstrations]
     gripper_name = next(iter(decision.goal))
-    candidates = getattr(estimator, "candidates_", None)
-    if candidates is None:
+    fitted = getattr(estimator, "fitted_", None)
+    if fitted is None:
         idx = estimator.entity_index_
         held = estimator.held_.get(gripper_name)
         column = idx[held] if held in decision.goal else idx[gripper_name]
         return names, estimator.end_poses_[:, column], "demonstration ends (robot frame)"
+    candidates = fitted.theta
     scored = estimator.score(scene)
     chosen = None
-    for c in scored["ranking"]:
+    for c in scored.ranking:
         candidate = candidates[int(c)]
         binding = {k: v for k, v in candidate.binding.items() if k != "robot"}
         if candidate.template.name == decision.template and binding == decision.binding:
             chosen = int(c)
             break
     if chosen is None:
-        chosen = int(scored["ranking"][0])
+        chosen = int(scored.ranking[0])
     candidate = candidates[chosen]
-    idx = estimator.entity_index_
-    poses = scored["poses"]
+    idx = fitted.prepared.entity_index
+    poses = scored.poses
     gripper = poses[idx[gripper_name]]
     held = estimator.held_.get(gripper_name)
     grasp = None
     if held is not None and np.isfinite(poses[idx[held]]).all():
         grasp = grasp_in_scene(gripper, poses[idx[held]])
     frames = [idx[f] for f in candidate.frames]
-    weights = estimator.frame_weights(chosen, scored)
+    weights = fitted.frame_weights(chosen, scored.entropy[None])[0]
     moves_held = candidate.template.moves_held and grasp is not None
     goals = np.full((len(names), 7), np.nan)
-    for k in range(len(names)):
-        ends = estimator.end_poses_[k]
-        if not np.isfinite(ends[frames]).all():
-            continue
-        mappings = frame_mappings(ends[frames], poses[frames])
-        demo_held = ends[idx[held]] if moves_held else None
-        gripper_goal, held_goal = map_goal(
-            mappings, weights, ends[idx[gripper_name]], demo_held, grasp
+    ends = fitted.features.end_poses
+    seen = np.flatnonzero(np.isfinite(ends[:, frames]).all(axis=(1, 2)))
+    if len(seen):  # every demonstration whose frames were seen at its end, mapped at once
+        ends = matrix_from_pose(ends[seen])  # (n, E, 4, 4)
+        mappings = frame_mappings_matrix(ends[:, frames], matrix_from_pose(poses[frames]))
+        gripper_goal, held_goal = map_goal_matrix(
+            np.moveaxis(mappings, 1, 0),  # (K, n, 4, 4)
+            weights,
+            ends[:, idx[gripper_name]],
+            ends[:, idx[held]] if moves_held else None,
+            None if grasp is None else matrix_from_pose(grasp),
         )
-        goals[k] = held_goal if moves_held else gripper_goal
+        goals[seen] = pose_from_matrix(held_goal if moves_held else gripper_goal)
     whose = "held object" if moves_held else "gripper"
     what = f"{whose} goal of each demonstration, mapped by {', '.join(candidate.frames)}"
     return names, goals, what

@@ -29,7 +29,9 @@ class Estimator:
     A subclass's ``__init__`` takes its hyper-parameters as keyword arguments and
     stores each one unchanged under its own name (``self.alpha = alpha``); learned
     attributes end in ``_`` and are set by ``fit``.  An ``__init__`` that forwards
-    ``**params`` to its parent's also exposes the parent's hyper-parameters.
+    ``**params`` to its parent's also exposes the parent's hyper-parameters.  A class
+    whose ``__signature__`` is set (made from a table of declared hyper-parameters)
+    is read by that signature instead of its ``__init__``'s.
     """
 
     @classmethod
@@ -37,11 +39,16 @@ class Estimator:
         """Hyper-parameter name -> default (``inspect.Parameter.empty`` if required)."""
         defaults: dict[str, Any] = {}
         for klass in cls.__mro__:
+            # a class's own signature: its ``__signature__`` (one made from a declaration,
+            # as WhatToImitate's presets are) or its ``__init__``'s
+            signature = klass.__dict__.get("__signature__")
             init = klass.__dict__.get("__init__")
-            if init is None or klass is object:
+            if (signature is None and init is None) or klass is object:
                 continue
             forwards = False
-            for p in inspect.signature(init).parameters.values():
+            if signature is None:
+                signature = inspect.signature(init)
+            for p in signature.parameters.values():
                 if p.name == "self" or p.kind is p.VAR_POSITIONAL:
                     continue
                 if p.kind is p.VAR_KEYWORD:
@@ -76,12 +83,10 @@ class Estimator:
             For a name that is not a hyper-parameter of this method.
         """
         known = self._param_defaults()
+        problem = unknown_names(params, known, type(self).__name__)
+        if problem:
+            raise ValueError(problem)
         for name, value in params.items():
-            if name not in known:
-                raise ValueError(
-                    f"{type(self).__name__} has no parameter {name!r} "
-                    f"(its parameters: {', '.join(known) or 'none'})"
-                )
             setattr(self, name, value)
         return self
 
@@ -138,6 +143,19 @@ class Estimator:
             if default is inspect.Parameter.empty or not _same(value, default):
                 changed.append(f"{name}={value!r}")
         return f"{type(self).__name__}({', '.join(changed)})"
+
+
+def unknown_names(given, known, owner: str) -> str:
+    """The message for the names of ``given`` not in ``known`` (``""``: none), listing the
+    known ones: ``"Owner has no parameter 'alpah' (its parameters: alpha, ...)"``."""
+    unknown = [name for name in given if name not in known]
+    if not unknown:
+        return ""
+    word = "parameter" if len(unknown) == 1 else "parameters"
+    return (
+        f"{owner} has no {word} {', '.join(map(repr, unknown))} "
+        f"(its parameters: {', '.join(known) or 'none'})"
+    )
 
 
 def _same(value: Any, default: Any) -> bool:

@@ -64,7 +64,7 @@ def decision_sentences(estimator, decision) -> list[str]:
     it can: the recommender methods (``paper``, ``robust``), and the baselines,
     which have no templates, what they did instead.
     """
-    if hasattr(estimator, "candidates_") and len(decision.candidates):
+    if hasattr(estimator, "fitted_") and len(decision.candidates):
         return _recommender_sentences(estimator, decision)
     if hasattr(estimator, "covariances_"):
         return _tpgmm_sentences(estimator, decision)
@@ -85,13 +85,14 @@ def decision_sentences(estimator, decision) -> list[str]:
 
 def _recommender_sentences(estimator, decision) -> list[str]:
     chosen = decision.chosen
-    column = {name: i for i, name in enumerate(estimator.feature_names_)}
+    fitted = estimator.fitted_.features
+    column = {name: i for i, name in enumerate(fitted.names)}
     cols = [column[f.name] for f in chosen.features]
-    features = [estimator.features_[i] for i in cols]
-    kinds = estimator.kinds_[cols]
-    ends = estimator.end_values_[:, cols]
+    features = [fitted.features[i] for i in cols]
+    kinds = fitted.kinds[cols]
+    ends = fitted.end_values[:, cols]
     ranges = _end_ranges(ends, kinds)
-    widths = estimator.quantisation_.widths(kinds)
+    widths = fitted.quantisation.widths(kinds)
     robot = estimator.demonstrations_.frame
     seen = int((~np.isnan(ends).any(axis=1)).sum())
 
@@ -123,7 +124,7 @@ def _recommender_sentences(estimator, decision) -> list[str]:
             spreads.append(f"{names} by at most {text(np.nanmax(ranges[group]))} ({within})")
         tight &= bool(np.all(ranges[ks] <= widths[ks] + 1e-12))
         parts.append((entities, where, _names(spreads)))
-    total = estimator.n_demonstrations_
+    total = estimator.fitted_.n_demonstrations
     if not by_reference:  # no pose feature (properties only): the score alone
         return [
             f"{chosen.label()} scored best (Eq. 10: entropies summing to "
@@ -174,7 +175,7 @@ def _versus_runner_up(estimator, decision) -> str:
     if len(decision.candidates) < 2:
         return " (the only candidate this scene allows)"
     chosen, other = decision.candidates[0], decision.candidates[1]
-    alpha, n = estimator.alpha, estimator.n_demonstrations_
+    alpha, n = estimator.alpha, estimator.fitted_.n_demonstrations
     by_entropy = 2 * (chosen.log_likelihood - other.log_likelihood)  # -2 ln p, lower better
     by_features = alpha * np.log(n) * (chosen.dimensions - other.dimensions)
     gap = f"β {chosen.score:.2f} against {other.score:.2f} for {other.label()}"
@@ -204,10 +205,10 @@ def _sources_sentence(estimator, decision) -> str:
         if getattr(estimator, "neighbours", 1) != 1:
             text += (
                 "; no other demonstration's mapped goal lands within two bins "
-                f"({_length(2 * estimator.bin_length_)}) of it"
+                f"({_length(2 * estimator.fitted_.features.bin_length)}) of it"
             )
         return text + "."
-    penalty = decision.goal_penalty
+    penalty, width = decision.goal_penalty, estimator.fitted_.features.bin_length
     if penalty is None or penalty == float("inf"):
         how = "their mean"
     else:
@@ -218,9 +219,8 @@ def _sources_sentence(estimator, decision) -> str:
         )
     return (
         f"The goal combines {len(sources)} demonstrations ({_names(sources)}): those whose "
-        f"ends, mapped into this scene, land within two bins "
-        f"({_length(2 * estimator.bin_length_)}) of that of {nearest}, the nearest start in "
-        f"the chosen features; it is {how}."
+        f"ends, mapped into this scene, land within two bins ({_length(2 * width)}) of that "
+        f"of {nearest}, the nearest start in the chosen features; it is {how}."
     )
 
 
@@ -255,8 +255,9 @@ def _tpgmm_sentences(estimator, decision) -> list[str]:
 
 def role_sentences(estimator, decision) -> list[str]:
     """One sentence per role of the decision: which object it took, and why (name or rule)."""
-    rules = dict(getattr(estimator, "rules_", {}) or {})
-    rules |= {r.name: r for r in (getattr(estimator, "aliases_", {}) or {}).values()}
+    fitted = getattr(estimator, "fitted_", None)
+    rules = dict(fitted.prepared.roles.rules) if fitted is not None else {}
+    rules |= {r.name: r for r in fitted.prepared.roles.aliases.values()} if fitted else {}
     demos = getattr(estimator, "demonstrations_", None)
     count = len(demos.demonstrations) if demos is not None else 0
     out = []
@@ -282,17 +283,19 @@ def role_sentences(estimator, decision) -> list[str]:
 def explain_decision(estimator, decision, scene, console: Console | None = None) -> None:
     """Print the rating matrix, the ranked candidates and the decision.
 
-    Works for every method whose estimator has ``all_candidates_`` and
-    ``rating_matrix_`` (the recommender methods); others print the decision only.
+    Works for every method whose estimator has a fitted model's candidates
+    (``fitted_``: the recommender methods); others print the decision only.
     """
     console = console or Console(width=max(Console().width, 120))
-    if hasattr(estimator, "rating_matrix_"):
+    fitted = getattr(estimator, "fitted_", None)
+    if fitted is not None:
         table = Table(title="Rating matrix E (Eq. 9): candidates × experts", title_justify="left")
         table.add_column("candidate")
-        for name in estimator.expert_names_:
+        for name in fitted.candidates.expert_names:
             table.add_column(name, justify="center")
         table.add_column("in Θ", justify="center")
-        for candidate, row in zip(estimator.all_candidates_, estimator.rating_matrix_, strict=True):
+        space = fitted.candidates
+        for candidate, row in zip(space.all, space.rating_matrix, strict=True):
             marks = ["1" if r else "·" for r in row]
             table.add_row(candidate.label(), *marks, "yes" if row.any() else "no")
         console.print(table)

@@ -1,48 +1,96 @@
-"""Every method, registered by name in one place (``--method NAME``).
+"""Every method, registered by name in one table (``--method NAME``).
 
 A method is an estimator with ``fit(demonstrations) -> self`` and
-``reproduce(scene) -> Decision``, constructed from keyword hyper-parameters; it
-ignores the ones it has no use for.
+``reproduce(scene) -> Decision``, constructed from keyword hyper-parameters.  The
+table names the class of each one by its module; a method's module is imported when
+the method is first made, and no method imports this module (no cycle).  The oracle
+is not here: it must be told the true candidate, so the evaluation makes it
+(:func:`~imitrec.evaluation.trials.make_estimator`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from importlib import import_module
 from typing import Any
 
-METHODS: dict[str, Callable[..., Any]] = {}
-DESCRIPTIONS: dict[str, str] = {}
+from .estimator import unknown_names
 
+#: name -> (module, class, one line for the help); ``paper`` and ``robust`` are one
+#: estimator with two presets (:data:`~imitrec.method.parameters.PRESETS`).
+REGISTRY: dict[str, tuple[str, str, str]] = {
+    "paper": (
+        "imitrec.method.what_to_imitate",
+        "WhatToImitate",
+        "the paper's method, faithful (Abdo et al., ICRA 2014)",
+    ),
+    "all-features": (
+        "imitrec.baselines.all_features",
+        "AllFeatures",
+        "baseline after Abdo et al. 2013: every feature, no selection",
+    ),
+    "nearest": (
+        "imitrec.baselines.nearest",
+        "NearestDemonstration",
+        "baseline: the nearest demonstration replayed in the robot frame",
+    ),
+    "tpgmm": (
+        "imitrec.baselines.tpgmm",
+        "TaskParameterizedGaussian",
+        "baseline after Calinon 2016: product of per-frame Gaussians of the goal",
+    ),
+    "robust": (
+        "imitrec.method.robust",
+        "RobustWhatToImitate",
+        "the project's improved method: smoothed, scaled, in context, regressed",
+    ),
+}
 
-def register(name: str, description: str):
-    """Class decorator: make a method available as ``--method name``."""
-
-    def decorate(cls):
-        METHODS[name] = cls
-        DESCRIPTIONS[name] = description
-        return cls
-
-    return decorate
-
-
-def _load() -> None:
-    if "paper" in METHODS:
-        return
-    from .method.what_to_imitate import WhatToImitate
-
-    register("paper", "the paper's method, faithful (Abdo et al., ICRA 2014)")(WhatToImitate)
-    from .baselines import all_features, nearest, tpgmm  # noqa: F401  (they register)
-    from .method import robust  # noqa: F401  (it registers)
+#: name -> its line of help.
+DESCRIPTIONS: dict[str, str] = {name: entry[2] for name, entry in REGISTRY.items()}
 
 
 def method_names() -> list[str]:
-    _load()
-    return list(METHODS)
+    """Every registered method's name, in the table's order."""
+    return list(REGISTRY)
+
+
+def method_class(name: str) -> type:
+    """The estimator class of the method ``name``; ``KeyError`` naming the known ones."""
+    if name not in REGISTRY:
+        raise KeyError(f"unknown method {name!r} (known: {', '.join(REGISTRY)})")
+    module, cls, _ = REGISTRY[name]
+    return getattr(import_module(module), cls)
+
+
+def method_params(name: str) -> dict[str, Any]:
+    """The hyper-parameters of the method ``name`` and their defaults, from its signature."""
+    return method_class(name)._param_defaults()
 
 
 def make_method(name: str, **params):
-    """A fresh, unfitted estimator of the method ``name``; ``KeyError`` if unknown."""
-    _load()
-    cls = METHODS[name]
-    accepted = cls.__init__.__code__.co_varnames
-    return cls(**{k: v for k, v in params.items() if k in accepted and v is not None})
+    """A fresh, unfitted estimator of the method ``name``.
+
+    A parameter given as None is not given (the method's default stands): the command
+    line passes every shared option so.  Ranges are checked by the estimator's
+    ``fit``.
+
+    Raises
+    ------
+    KeyError
+        For a name that is not registered (the message lists the known ones).
+    TypeError
+        For a parameter the method does not have (the message lists the ones it has).
+    """
+    cls = method_class(name)
+    problem = unknown_names(params, cls._param_defaults(), cls.__name__)
+    if problem:
+        raise TypeError(problem)
+    return cls(**{k: v for k, v in params.items() if v is not None})
+
+
+def params_for(name: str, params: dict[str, Any]) -> dict[str, Any]:
+    """Those of ``params`` that the method ``name`` has: the command line gives its shared
+    options (``--alpha``...) to every method it runs, and warns of the ones a method
+    does not use (:func:`~imitrec.commands.unused_options`)."""
+    known = method_params(name)
+    return {k: v for k, v in params.items() if k in known}

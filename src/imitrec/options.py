@@ -12,43 +12,17 @@ negative ``--alpha``, a bin wider than a turn).
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+from .method.parameters import BY_NAME, Bound
 
-
-@dataclass(frozen=True)
-class Bound:
-    """The admissible range ``[low, high]`` of an option (``low_open``: ``low`` excluded)."""
-
-    low: float | None = None
-    high: float | None = None
-    low_open: bool = False
-    unit: str = ""
-
-    def problem(self, value: float) -> str:
-        """Why ``value`` is out of range, or ``""``."""
-        if not math.isfinite(value):
-            return f"must be a finite number, got {value}"
-        too_low = self.low is not None and (
-            value < self.low or (self.low_open and value == self.low)
-        )
-        too_high = self.high is not None and value > self.high
-        if not (too_low or too_high):
-            return ""
-        parts = []
-        if self.low is not None:
-            parts.append(("more than " if self.low_open else "at least ") + f"{self.low:g}")
-        if self.high is not None:
-            parts.append(f"at most {self.high:g}")
-        unit = f" {self.unit}" if self.unit else ""
-        return f"must be {' and '.join(parts)}{unit}, got {value:g}"
-
-
-#: Ranges of options by name, for every command that has them (numbers in the file's unit).
+#: Ranges of options by name, for every command that has them (numbers in the file's unit);
+#: those that set a hyper-parameter of the method come from its declaration
+#: (:data:`~imitrec.method.parameters.PARAMETERS`), which ``fit`` checks again.
 BOUNDS: dict[str, Bound] = {
-    "--alpha": Bound(0.0, 1000.0),
-    "--bin-length": Bound(1e-6, 1e6, unit="(length unit)"),
-    "--bin-angle": Bound(1e-3, 360.0, unit="degrees"),
+    # the method's hyper-parameters: their ranges as the method declares them
+    **{
+        "--" + name.replace("_", "-"): BY_NAME[name].bound
+        for name in ("alpha", "bin_length", "bin_angle")
+    },
     "--tolerance": Bound(0.0, 1e9),
     "--rate": Bound(0.0, 1e6, low_open=True, unit="Hz"),
     "--scale": Bound(0.0, 1e6, low_open=True),

@@ -24,7 +24,6 @@ import numpy as np
 from ..method.features import ANGLE, Feature, FeatureTable
 from ..method.histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH, Quantisation
 from ..method.reproduction import demonstration_distances, nearest_demonstration, start_spread
-from ..methods import register
 from ..poses import invert_matrix, matrix_from_pose, pose_from_matrix, pose_is_missing, wrap_angle
 from .common import Baseline
 
@@ -36,12 +35,11 @@ def end_spread(end: np.ndarray, kinds: np.ndarray) -> np.ndarray:
     return start_spread(end, kinds, np.zeros(end.shape[1]))
 
 
-@register("all-features", "baseline after Abdo et al. 2013: every feature, no selection")
 class AllFeatures(Baseline):
     name = "all-features"
 
     def __init__(
-        self, bin_length: float = DEFAULT_BIN_LENGTH, bin_angle: float = DEFAULT_BIN_ANGLE
+        self, *, bin_length: float = DEFAULT_BIN_LENGTH, bin_angle: float = DEFAULT_BIN_ANGLE
     ):
         self.bin_length = bin_length
         self.bin_angle = bin_angle

@@ -18,7 +18,8 @@ import numpy as np
 from ..errors import InputError, place
 from ..estimator import Estimator
 from ..method.decision import Decision, LazyTrajectory
-from ..method.held import HeldDetection, demonstrated_grasps
+from ..method.grasps import demonstrated_grasps
+from ..method.held import HeldDetection
 from ..method.reproduction import grasp_in_scene, warp
 from ..poses import compose, matrix_from_pose, pose_is_missing
 from ..scene import DemonstrationSet, Scene, scene_poses

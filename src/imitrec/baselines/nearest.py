@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..methods import register
 from .common import Baseline
 
 
-@register("nearest", "baseline: the nearest demonstration replayed in the robot frame")
 class NearestDemonstration(Baseline):
     name = "nearest"
 

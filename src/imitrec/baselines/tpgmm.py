@@ -26,7 +26,6 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..method.reproduction import grasp_in_scene
-from ..methods import register
 from ..poses import (
     compose,
     inverse,
@@ -56,11 +55,10 @@ def gaussian_product(
     return mean, covariance
 
 
-@register("tpgmm", "baseline after Calinon 2016: product of per-frame Gaussians of the goal")
 class TaskParameterizedGaussian(Baseline):
     name = "tpgmm"
 
-    def __init__(self, regularisation: float = 0.005):
+    def __init__(self, *, regularisation: float = 0.005):
         self.regularisation = regularisation
 
     def _fit(self) -> None:

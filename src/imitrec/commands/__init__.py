@@ -6,6 +6,22 @@ from pathlib import Path
 
 import typer
 
+from ..method.parameters import BY_NAME
+
+
+def _shared(name: str, metavar: str | None = None):
+    """The option that sets the hyper-parameter ``name``: its help and default from the
+    declaration (:data:`~imitrec.method.parameters.PARAMETERS`), its range checked at
+    parse time (:func:`~imitrec.options.harden`) and again by ``fit``."""
+    parameter = BY_NAME[name]
+    return typer.Option(
+        None,
+        "--" + name.replace("_", "-"),
+        metavar=metavar,
+        help=f"{parameter.help} [default: {parameter.paper:g}].",
+    )
+
+
 # Options shared by every command that decides (SPEC section 4).
 METHOD = typer.Option(
     "robust",
@@ -14,15 +30,9 @@ METHOD = typer.Option(
     help="robust (the default: the paper's method improved) | paper (faithful) | "
     "all-features | nearest | tpgmm.",
 )
-ALPHA = typer.Option(
-    None, "--alpha", help="Weight of the reward for more features in Eq. (10) [default: 0.5]."
-)
-BIN_LENGTH = typer.Option(
-    None, "--bin-length", metavar="METRES", help="Bin width of length features [default: 0.02]."
-)
-BIN_ANGLE = typer.Option(
-    None, "--bin-angle", metavar="DEGREES", help="Bin width of angle features [default: 10]."
-)
+ALPHA = _shared("alpha")
+BIN_LENGTH = _shared("bin_length", "METRES")
+BIN_ANGLE = _shared("bin_angle", "DEGREES")
 EXPERTS = typer.Option(
     None,
     "--experts",
@@ -40,24 +50,15 @@ def build_method(
     """
     from ..errors import InputError
     from ..method.library import Library
-    from ..methods import make_method, method_names
+    from ..methods import make_method, method_names, params_for
 
     if method not in method_names():
         raise InputError(
             "--method", "", f"unknown method {method!r} (known: {', '.join(method_names())})"
         )
-    for flag, value in (("--bin-length", bin_length), ("--bin-angle", bin_angle)):
-        if value is not None and not value > 0:
-            raise InputError(flag, "", f"must be a positive number, got {value}")
-    if bin_angle is not None and bin_angle > 360:
-        raise InputError("--bin-angle", "", f"must be at most 360 degrees, got {bin_angle}")
-    if alpha is not None and not (alpha == alpha and abs(alpha) != float("inf")):
-        raise InputError("--alpha", "", f"must be a finite number, got {alpha}")
     library = Library.default().extended(experts) if experts is not None else None
-    estimator = make_method(
-        method, alpha=alpha, bin_length=bin_length, bin_angle=bin_angle, library=library
-    )
     given = {"alpha": alpha, "bin_length": bin_length, "bin_angle": bin_angle, "library": library}
+    estimator = make_method(method, **params_for(method, given))
     for line in [] if quiet else unused_options(method, estimator, given):
         warn(line)
     return estimator

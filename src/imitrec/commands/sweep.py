@@ -68,8 +68,7 @@ def sweep_command(
         run_sweep,
         write_sweep,
     )
-    from ..method.histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH
-    from ..method.selection import DEFAULT_ALPHA
+    from ..method.parameters import DEFAULT_ALPHA, DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH
     from ..progress import progress_bar
 
     grid = Grid(

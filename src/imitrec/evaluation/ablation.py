@@ -1,9 +1,8 @@
 """What each improvement of ``--method robust`` is worth: every option switched off alone.
 
-The options are those whose default differs between
-:class:`~imitrec.method.robust.RobustWhatToImitate` and the paper's
-:class:`~imitrec.method.what_to_imitate.WhatToImitate` -- read from the two signatures, so that a
-new option joins the ablation by being given a robust default.  Each variant is
+The options are those whose value differs between the ``robust`` and the ``paper``
+presets of the one estimator (:data:`~imitrec.method.parameters.PARAMETERS`), so that
+a new option joins the ablation by being given a robust value.  Each variant is
 ``robust`` with one option set back to the paper's value; all see the same pools,
 subsets and test cases (:func:`~imitrec.evaluation.trials.evaluate_many`), and the same
 leave-one-out on real demonstrations.  Options that cannot change a goal
@@ -14,14 +13,12 @@ ablation judges goals only; so are those that change only whole tasks' steps
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from ..method.robust import RobustWhatToImitate
-from ..method.what_to_imitate import WhatToImitate
+from ..method.parameters import PRESETS
 from ..scene import DemonstrationSet
 from .leave_one_out import LeaveOneOut, leave_one_out
 from .trials import Evaluation, Spec, evaluate_many
@@ -31,14 +28,6 @@ from .trials import Evaluation, Spec, evaluate_many
 GOAL_NEUTRAL = ("trajectory_smoothing", "grasped_frame")
 
 
-def _defaults(cls) -> dict[str, Any]:
-    return {
-        name: p.default
-        for name, p in inspect.signature(cls.__init__).parameters.items()
-        if p.default is not inspect.Parameter.empty
-    }
-
-
 def ablation_variants() -> list[tuple[str, dict[str, Any]]]:
     """``[("robust", {}), ("smoothing=0.0", {"smoothing": 0.0}), ...]``: robust, then
     robust with each improvement set back to the paper's value.
@@ -46,7 +35,7 @@ def ablation_variants() -> list[tuple[str, dict[str, Any]]]:
     ``make_method`` reads ``None`` as "not given", so an option that is ``None`` in
     the paper is passed as ``0`` (``bin_scale=0`` is off too).
     """
-    paper, robust = _defaults(WhatToImitate), _defaults(RobustWhatToImitate)
+    paper, robust = PRESETS["paper"], PRESETS["robust"]
     variants: list[tuple[str, dict[str, Any]]] = [("robust", {})]
     for option, value in paper.items():
         if option in robust and robust[option] != value and option not in GOAL_NEUTRAL:

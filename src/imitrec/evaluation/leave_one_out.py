@@ -55,7 +55,7 @@ def start_scene(demos: DemonstrationSet, k: int) -> Scene:
 
 def leave_one_out(demos: DemonstrationSet, method: str, params: dict | None = None) -> LeaveOneOut:
     """Fit on all but one, reproduce from its start, measure the goal's distance to its end."""
-    from ..methods import make_method
+    from ..methods import make_method, params_for
 
     if len(demos.demonstrations) < 3:
         raise InputError(demos.source, "demonstrations", "leave-one-out needs 3 demonstrations")
@@ -63,7 +63,7 @@ def leave_one_out(demos: DemonstrationSet, method: str, params: dict | None = No
     names, errors, templates = [], [], []
     for k, demo in enumerate(demos.demonstrations):
         rest = [i for i in range(len(demos.demonstrations)) if i != k]
-        estimator = make_method(method, **(params or {})).fit(subset(demos, rest))
+        estimator = make_method(method, **params_for(method, params or {})).fit(subset(demos, rest))
         truth = demo.poses[gripper][-1]
         (decision,) = estimator.reproduce_many([start_scene(demos, k)], errors="return")
         if isinstance(decision, InputError):

@@ -217,9 +217,8 @@ def fig2_start(model, scenario, seed: int) -> tuple[int, object, dict]:
     """
     from ..errors import InputError
     from ..method.histograms import conditional_column
-    from ..method.what_to_imitate import scored_row
 
-    columns = [model.feature_names_.index(name) for name in FIG2_FEATURES]
+    columns = [model.fitted_.features.names.index(name) for name in FIG2_FEATURES]
     best = None
     # scored at once (a case's score is the same alone or in a batch)
     cases = [scenario.test_case(np.random.default_rng([seed, 1, t])) for t in range(FIG2_SEARCH)]
@@ -227,14 +226,18 @@ def fig2_start(model, scenario, seed: int) -> tuple[int, object, dict]:
     for t, (case, row) in enumerate(zip(cases, rows, strict=True)):
         if isinstance(row, InputError):
             raise row
-        scored = scored_row(batch, row)
-        query = model.quantisation_.bins(scored["query"][None, :], model.kinds_)[0, columns]
+        scored = batch.row(row)
+        query = model.fitted_.features.quantisation.bins(
+            scored.query[None, :], model.fitted_.features.kinds
+        )[0, columns]
         members, fallback = conditional_column(
-            model.start_bins_[:, columns], model.end_bins_[:, columns], query
+            model.fitted_.features.start_bins[:, columns],
+            model.fitted_.features.end_bins[:, columns],
+            query,
         )
         if fallback.any() or (members.sum(axis=0) < 2).any():
             continue
-        entropy = scored["entropy"][columns]
+        entropy = scored.entropy[columns]
         gap = float(entropy[1] - entropy[0])
         if best is None or gap > best[0]:
             best = (gap, t, case, scored)
@@ -275,18 +278,22 @@ def plot_feature_distributions(path: Path, seed: int = 0) -> str:
     )
     captions = []
     for f, name in enumerate(FIG2_FEATURES):
-        i = model.feature_names_.index(name)
-        start, end = model.start_bins_[:, i], model.end_bins_[:, i]
-        query = model.quantisation_.bins(scored["query"][None, :], model.kinds_)[0, i]
+        i = model.fitted_.features.names.index(name)
+        start, end = model.fitted_.features.start_bins[:, i], model.fitted_.features.end_bins[:, i]
+        query = model.fitted_.features.quantisation.bins(
+            scored.query[None, :], model.fitted_.features.kinds
+        )[0, i]
         members, fallback = conditional_column(
-            model.start_bins_[:, [i]], model.end_bins_[:, [i]], np.array([query])
+            model.fitted_.features.start_bins[:, [i]],
+            model.fitted_.features.end_bins[:, [i]],
+            np.array([query]),
         )
         low = int(min(start.min(), end.min(), query)) - 1
         high = int(max(start.max(), end.max(), query)) + 1
         grid = np.zeros((high - low + 1, high - low + 1))
         for s_, e_ in zip(start, end, strict=True):
             grid[int(e_) - low, int(s_) - low] += 1
-        width = model.quantisation_.widths(model.kinds_)[i]
+        width = model.fitted_.features.quantisation.widths(model.fitted_.features.kinds)[i]
         extent = [(low - 0.5) * width, (high + 0.5) * width] * 2
         ax = axes[2 * f]
         shown = np.ma.masked_equal(grid, 0)  # empty cells white
@@ -315,7 +322,7 @@ def plot_feature_distributions(path: Path, seed: int = 0) -> str:
         ax.bar(values * width, counts / counts.sum(), width=width * 0.9, color="tab:orange")
         ax.set_xlim(extent[2], extent[3])
         ax.set_ylim(0, 1.05)
-        entropy = scored["entropy"][i]
+        entropy = scored.entropy[i]
         ax.set_title(
             f"end | s* ({int(members[:, 0].sum())} demos"
             f"{', fallback: all' if fallback[0] else ''}): H = {entropy:.2f}",
@@ -748,9 +755,9 @@ def _write_report_in(
 
 
 def _pictures(scenario: str, output: Path, seed: int, method: str) -> list[tuple[str, str]] | str:
-    """The file names of :func:`imitrec.physics.render_trials`' pictures, or why there are
-    none (the error's message)."""
-    from ..physics import render_trials
+    """The file names of :func:`imitrec.evaluation.trial_pictures.render_trials`' pictures,
+    or why there are none (the error's message)."""
+    from .trial_pictures import render_trials
 
     try:
         shots = render_trials(scenario, output, seed, n=3, method=method)

@@ -25,8 +25,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 from ..errors import InputError
-from ..method.histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH
-from ..method.selection import DEFAULT_ALPHA
+from ..method.parameters import DEFAULT_ALPHA, DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH
 from .trials import DEFAULT_SUBSETS, NO_DECISION, Spec, evaluate_many
 
 #: The parameters a grid may sweep, in the order the figure prefers for its x axis.

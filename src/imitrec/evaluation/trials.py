@@ -104,14 +104,14 @@ def subset_indices(seed: int, pool_size: int, n: int, j: int) -> np.ndarray:
 
 def make_estimator(method: str, scenario, params: dict[str, Any]):
     """The estimator of ``method`` (``oracle`` gets the scenario's true candidate)."""
-    from ..methods import make_method
+    from ..methods import make_method, params_for
 
     if method == "oracle":
         from ..baselines.oracle import Oracle
 
         template, binding = scenario.oracle
         return Oracle(template, binding, **_oracle_params(params))
-    return make_method(method, **params)
+    return make_method(method, **params_for(method, params))
 
 
 #: The parameters an oracle takes (of those given for the evaluation).

@@ -22,29 +22,27 @@ import numpy as np
 from ..poses import pose_is_missing
 
 
-def contact_distances(model) -> np.ndarray:
+def contact_distances(theta: list, held: dict, index: dict, ends: np.ndarray, robot: str):
     """Per candidate of ``Theta`` ``(C,)``: how far its frames are from its mover at the
     demonstrations' ends -- the mean over the demonstrations of the distance from the
     mover's end position to the frame's, for its farthest frame; ``inf`` for the
-    robot's frame or a frame never seen with the mover.
+    robot's frame (``robot``) or a frame never seen with the mover.
 
-    ``model`` is a fitted :class:`~imitrec.method.what_to_imitate.WhatToImitate`
-    (``candidates_``, ``held_``, ``entity_index_``, ``end_poses_`` ``(D, E, 7)``).
+    ``theta``: the candidates; ``held``: end effector -> held object; ``index``: entity
+    -> its column of ``ends``, the demonstrations' end poses ``(D, E, 7)``.
     """
-    ends = model.end_poses_
     seen = ~pose_is_missing(ends)  # (D, E)
     positions = np.where(seen[..., None], ends[..., :3], np.nan)
-    robot = model.demonstrations_.frame
-    out = np.full(len(model.candidates_), np.inf)
+    out = np.full(len(theta), np.inf)
     cache: dict[tuple[str, str], float] = {}
-    for c, candidate in enumerate(model.candidates_):
+    for c, candidate in enumerate(theta):
         gripper = candidate.binding.get("gripper")
-        mover = model.held_.get(gripper) or gripper
+        mover = held.get(gripper) or gripper
         farthest = 0.0
         for frame in candidate.frames:
             key = (mover, frame)
             if key not in cache:
-                cache[key] = _mean_distance(positions, model.entity_index_, mover, frame, robot)
+                cache[key] = _mean_distance(positions, index, mover, frame, robot)
             farthest = max(farthest, cache[key])
         out[c] = farthest if candidate.frames else np.inf
     return out

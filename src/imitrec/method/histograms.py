@@ -30,9 +30,7 @@ import numpy as np
 
 from ..poses import wrap_angle
 from .features import ANGLE, CATEGORY, LENGTH, NUMBER
-
-DEFAULT_BIN_LENGTH = 0.02  # metres
-DEFAULT_BIN_ANGLE = 10.0  # degrees
+from .parameters import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH  # declared with the others
 
 
 @dataclass(frozen=True)

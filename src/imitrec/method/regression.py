@@ -98,23 +98,24 @@ def choose_penalty(x: np.ndarray, y: np.ndarray, penalties=PENALTIES, svd=None):
     return float(chosen) if np.ndim(chosen) == 0 else chosen
 
 
-def regress_goal(
+def regress_goals(
     start: np.ndarray,
     goals: np.ndarray,
     query: np.ndarray,
     angle: np.ndarray | None = None,
     penalties=PENALTIES,
-) -> tuple[np.ndarray, float]:
-    """The goal at a new start, regressed on the demonstrations' starts.
+) -> tuple[np.ndarray, np.ndarray]:
+    """The goal at a new start, regressed on the demonstrations' starts, for ``S`` scenes
+    at once, each with its own demonstrations (a scene is a batch of one).
 
     Parameters
     ----------
-    start : ndarray, shape (N, P)
-        Start features of the ``N`` demonstrations.
-    goals : ndarray, shape (N, K)
-        Their goals mapped into the new scene (positions).
-    query : ndarray, shape (P,)
-        The new start's features (clamped to the demonstrated range).
+    start : ndarray, shape (S, N, P)
+        Start features of each scene's ``N`` demonstrations.
+    goals : ndarray, shape (S, N, K)
+        Their goals mapped into each scene (positions).
+    query : ndarray, shape (S, P)
+        Each scene's start features (clamped to the demonstrated range).
     angle : ndarray of bool, shape (P,), optional
         Angle features (radians): they are taken on the circle, as differences
         from the demonstrations' circular mean, so that a cluster across ``±pi``
@@ -125,52 +126,20 @@ def regress_goal(
 
     Returns
     -------
-    goal : ndarray, shape (K,)
-    penalty : float
+    goal : ndarray, shape (S, K)
+    penalty : ndarray, shape (S,)
         The chosen ``lambda / N`` (``inf`` when the mean is kept).
 
     Raises
     ------
     ValueError
-        For goals that are not a finite ``(N, K)`` array, starts or a query of
-        the wrong shape, or penalties that are not positive and decreasing.
-    """
-    start = np.asarray(start, dtype=float)
-    goals = np.asarray(goals, dtype=float)
-    query = np.asarray(query, dtype=float)
-    _check(start, goals, query, penalties)
-    goal, penalty = regress_goals(start[None], goals[None], query[None], angle, penalties)
-    return goal[0], float(penalty[0])
-
-
-def regress_goals(
-    start: np.ndarray,
-    goals: np.ndarray,
-    query: np.ndarray,
-    angle: np.ndarray | None = None,
-    penalties=PENALTIES,
-) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`regress_goal` for ``S`` scenes at once, each with its own demonstrations.
-
-    Parameters
-    ----------
-    start : ndarray, shape (S, N, P)
-        Start features of each scene's ``N`` demonstrations.
-    goals : ndarray, shape (S, N, K)
-        Their goals mapped into each scene.
-    query : ndarray, shape (S, P)
-        Each scene's start features.
-    angle, penalties
-        As for :func:`regress_goal`.
-
-    Returns
-    -------
-    goal : ndarray, shape (S, K)
-    penalty : ndarray, shape (S,)
+        For goals that are not a finite ``(S, N, K)`` array, starts or queries of the
+        wrong shape, or penalties that are not positive and decreasing.
     """
     start = np.array(start, dtype=float)
     goals = np.asarray(goals, dtype=float)
     query = np.array(query, dtype=float)
+    _check(start, goals, query, penalties)
     n = goals.shape[1]
     mean = goals.mean(axis=1)
     penalty = np.full(len(goals), np.inf)
@@ -214,11 +183,11 @@ def circular_mean(angles: np.ndarray) -> np.ndarray:
 
 
 def _check(start: np.ndarray, goals: np.ndarray, query: np.ndarray, penalties) -> None:
-    if goals.ndim != 2 or len(goals) == 0 or not np.isfinite(goals).all():
-        raise ValueError(f"goals must be a finite (N, K) array, got shape {goals.shape}")
-    if start.ndim != 2 or len(start) != len(goals) or query.shape != start.shape[1:]:
+    if goals.ndim != 3 or goals.shape[1] == 0 or not np.isfinite(goals).all():
+        raise ValueError(f"goals must be a finite (S, N, K) array, got shape {goals.shape}")
+    if start.shape[:2] != goals.shape[:2] or start.ndim != 3 or query.shape != start[:, 0].shape:
         raise ValueError(
-            f"start must be (N, P) with N = {len(goals)} and query (P,), "
+            f"start must be (S, N, P) with (S, N) = {goals.shape[:2]} and query (S, P), "
             f"got {start.shape} and {query.shape}"
         )
     p = np.asarray(penalties, dtype=float)

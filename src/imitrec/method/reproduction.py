@@ -4,21 +4,22 @@
    new start under the distance over the chosen candidate's dimensions, each
    weighted by ``exp(-H_i)`` (the confidence of Eq. 8) and normalised by that
    feature's spread over the demonstrations' starts.
-2. :func:`frame_mappings` -- for each frame ``F`` of the candidate, the rigid
+2. :func:`frame_mappings_matrix` -- for each frame ``F`` of the candidate, the rigid
    motion ``M_F = T_F(scene) T_F(demo end)^-1`` that carries the demonstration's end
    state, seen from ``F``, into the new scene.
-3. :func:`map_goal` -- the end-effector goal (and the held object's) mapped by every
-   frame's motion and fused with the frames' confidences; when the template is
+3. :func:`map_goal_matrix` -- the end-effector goal (and the held object's) mapped by
+   every frame's motion and fused with the frames' confidences; when the template is
    about the held object, its goal is mapped and the gripper's follows from the
    grasp seen in the new scene.
-4. :func:`map_trajectory` -- the demonstration's samples mapped the same way and
-   warped to begin at the current end-effector pose and end at the goal.
-5. :func:`smooth_track` (an improvement, not in the paper) -- the teacher's jitter
-   filtered out of the mapped track, its first and last poses kept exactly.
+4. :func:`map_trajectories_matrix` -- the demonstration's samples mapped the same way
+   and warped to begin at the current end-effector pose and end at the goal.
+5. :func:`smooth_track_matrix` (an improvement, not in the paper) -- the teacher's
+   jitter filtered out of the mapped track, its first and last poses kept exactly.
 
-Steps 2-4 take and return pose arrays ``(..., 7)``; each has a ``*_matrix`` twin on
-homogeneous matrices ``(..., 4, 4)`` that holds the formula, so that a decision
-converts its poses once rather than at every step.
+Steps 2-5 work on homogeneous matrices ``(..., 4, 4)`` with leading axes of scenes
+(and demonstrations): a decision converts its poses once, and a single scene is a
+batch of one.  :func:`warp` and :func:`smooth_track` take pose arrays ``(T, 7)`` for
+the callers that hold poses (the baselines, the task layer's approach).
 """
 
 from __future__ import annotations
@@ -127,66 +128,22 @@ def nearest_demonstration(distances: np.ndarray, names: list[str]) -> int:
     return min(tied, key=lambda k: names[k])
 
 
-def frame_mappings(demo_frames_end: np.ndarray, scene_frames: np.ndarray) -> np.ndarray:
-    """``M_F = T_F(scene) T_F(demo end)^-1`` for each frame, shape ``(K, 7)``.
-
-    Parameters
-    ----------
-    demo_frames_end : ndarray, shape (K, 7)
-        Each frame's pose at the nearest demonstration's end.
-    scene_frames : ndarray, shape (K, 7)
-        Each frame's pose in the new scene.
-    """
-    return pose_from_matrix(
-        frame_mappings_matrix(matrix_from_pose(demo_frames_end), matrix_from_pose(scene_frames))
-    )
-
-
 def frame_mappings_matrix(demo_frames_end: np.ndarray, scene_frames: np.ndarray) -> np.ndarray:
-    """:func:`frame_mappings` on matrices ``(..., K, 4, 4)``."""
-    return scene_frames @ invert_matrix(demo_frames_end)
-
-
-def map_goal(
-    mappings: np.ndarray,
-    weights: np.ndarray,
-    demo_gripper_end: np.ndarray,
-    demo_held_end: np.ndarray | None,
-    grasp: np.ndarray | None,
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """The goal of the gripper (and of the held object) in the new scene.
+    """``M_F = T_F(scene) T_F(demo end)^-1`` for each frame, on matrices ``(..., K, 4, 4)``.
 
     Parameters
     ----------
-    mappings : ndarray, shape (K, 7)
-        From :func:`frame_mappings`.
-    weights : ndarray, shape (K,)
-        The frames' confidences.
-    demo_gripper_end : ndarray, shape (7,)
-        The gripper at the demonstration's end.
-    demo_held_end : ndarray, shape (7,) or None
-        The held object at the demonstration's end, if the template constrains it:
-        its goal is then mapped and the gripper's follows from ``grasp``.
-    grasp : ndarray, shape (7,) or None
-        The held object in the gripper frame, as seen in the new scene.
+    demo_frames_end : ndarray, shape (..., K, 4, 4)
+        Each frame's pose at a demonstration's end (several demonstrations, scenes:
+        leading axes).
+    scene_frames : ndarray, shape (..., K, 4, 4)
+        Each frame's pose in the new scene (broadcast against the first).
 
     Returns
     -------
-    gripper_goal : ndarray, shape (7,)
-    held_goal : ndarray, shape (7,) or None
+    ndarray, shape (..., K, 4, 4)
     """
-    gripper, held = map_goal_matrix(
-        matrix_from_pose(mappings),
-        weights,
-        matrix_from_pose(demo_gripper_end),
-        _matrix_or_none(demo_held_end),
-        _matrix_or_none(grasp),
-    )
-    return pose_from_matrix(gripper), (None if held is None else pose_from_matrix(held))
-
-
-def _matrix_or_none(pose: np.ndarray | None) -> np.ndarray | None:
-    return None if pose is None else matrix_from_pose(pose)
+    return scene_frames @ invert_matrix(demo_frames_end)
 
 
 def map_goal_matrix(
@@ -196,10 +153,27 @@ def map_goal_matrix(
     demo_held_end: np.ndarray | None,
     grasp: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """:func:`map_goal` on matrices: ``mappings`` ``(K, ..., 4, 4)``, the others ``(..., 4, 4)``.
+    """The goal of the gripper (and of the held object) in new scenes, on matrices.
 
-    The leading ``...`` (several demonstrations at once) broadcast; the frames are
-    fused along the first axis.
+    Parameters
+    ----------
+    mappings : ndarray, shape (K, ..., 4, 4)
+        From :func:`frame_mappings_matrix`, the frames first; the leading ``...``
+        (scenes, demonstrations) broadcast against the ends below.
+    weights : ndarray, shape (K,) or (K, ...)
+        The frames' confidences (shared, or per trailing index).
+    demo_gripper_end : ndarray, shape (..., 4, 4)
+        The gripper at the demonstration's end.
+    demo_held_end : ndarray, shape (..., 4, 4) or None
+        The held object at the demonstration's end, if the template constrains it:
+        its goal is then mapped and the gripper's follows from ``grasp``.
+    grasp : ndarray, shape (..., 4, 4) or None
+        The held object in the gripper frame, as seen in the new scene.
+
+    Returns
+    -------
+    gripper_goal : ndarray, shape (..., 4, 4)
+    held_goal : ndarray, shape (..., 4, 4) or None
     """
     if demo_held_end is not None and grasp is not None:
         held = weighted_mean_matrix(mappings @ demo_held_end, weights)
@@ -336,61 +310,6 @@ def smooth_track(track: np.ndarray, times: np.ndarray, sigma: float) -> np.ndarr
     return out
 
 
-def map_trajectory(
-    mappings: np.ndarray,
-    weights: np.ndarray,
-    times: np.ndarray,
-    gripper_track: np.ndarray,
-    current_gripper: np.ndarray,
-    gripper_goal: np.ndarray,
-    smoothing: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The demonstration's gripper track mapped into the new scene and warped.
-
-    Samples where the gripper was not seen are dropped.  Each frame's mapped track
-    is fused sample by sample with the frames' confidences, then warped to begin at
-    ``current_gripper`` and end at ``gripper_goal`` (:func:`warp`); with
-    ``smoothing`` (seconds, 0 in the paper) its jitter is then filtered out, the two
-    ends kept (:func:`smooth_track`).
-
-    Returns
-    -------
-    times : ndarray, shape (T',)
-        Seconds from the start of the reproduction.
-    track : ndarray, shape (T', 7)
-    """
-    times, track = map_trajectory_matrix(
-        matrix_from_pose(mappings),
-        weights,
-        times,
-        matrix_from_pose(gripper_track),
-        matrix_from_pose(current_gripper),
-        matrix_from_pose(gripper_goal),
-        smoothing,
-    )
-    return times, pose_from_matrix(track)
-
-
-def map_trajectory_matrix(
-    mappings: np.ndarray,
-    weights: np.ndarray,
-    times: np.ndarray,
-    gripper_track: np.ndarray,
-    current_gripper: np.ndarray,
-    gripper_goal: np.ndarray,
-    smoothing: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`map_trajectory` on matrices: ``mappings`` ``(K, 4, 4)``, the track
-    ``(T, 4, 4)`` (NaN where unseen), the current gripper and its goal ``(4, 4)``."""
-    seen = seen_samples(gripper_track)
-    times, gripper_track = times[seen], gripper_track[seen]
-    fused = weighted_mean_matrix(mappings[:, None] @ gripper_track[None], weights)
-    track = warp_matrix(fused, times, current_gripper, gripper_goal)
-    if smoothing > 0:
-        track = smooth_track_matrix(track, times, smoothing)
-    return times - times[0], track
-
-
 def map_trajectories_matrix(
     mappings: np.ndarray,
     weights: np.ndarray,
@@ -400,11 +319,29 @@ def map_trajectories_matrix(
     gripper_goal: np.ndarray,
     smoothing: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`map_trajectory_matrix` for ``G`` scenes mapping the same demonstration's track.
+    """A demonstration's gripper track mapped into ``G`` new scenes and warped.
 
-    ``mappings`` ``(K, G, 4, 4)``, ``weights`` ``(G, K)``, ``current_gripper`` and
-    ``gripper_goal`` ``(G, 4, 4)``; returns the times ``(T',)`` and the tracks
-    ``(G, T', 4, 4)``, each the one :func:`map_trajectory_matrix` gives its scene.
+    Samples where the gripper was not seen are dropped.  Each frame's mapped track
+    is fused sample by sample with the frames' confidences, then warped to begin at
+    ``current_gripper`` and end at ``gripper_goal`` (:func:`warp_matrix`); with
+    ``smoothing`` (seconds, 0 in the paper) its jitter is then filtered out, the two
+    ends kept (:func:`smooth_track_matrix`).  A scene is a batch of one.
+
+    Parameters
+    ----------
+    mappings : ndarray, shape (K, G, 4, 4)
+    weights : ndarray, shape (G, K)
+    times : ndarray, shape (T,)
+    gripper_track : ndarray, shape (T, 4, 4)
+        NaN where unseen.
+    current_gripper, gripper_goal : ndarray, shape (G, 4, 4)
+    smoothing : float
+
+    Returns
+    -------
+    times : ndarray, shape (T',)
+        Seconds from the start of the reproduction.
+    tracks : ndarray, shape (G, T', 4, 4)
     """
     seen = seen_samples(gripper_track)
     times, gripper_track = times[seen], gripper_track[seen]

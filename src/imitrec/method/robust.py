@@ -1,8 +1,9 @@
 """``--method robust``: the paper's method with the project's improvements switched on.
 
 Every improvement is a named option of :class:`~imitrec.method.what_to_imitate.WhatToImitate`
-(off there, so ``--method paper`` stays faithful); this class only changes their
-defaults.  What each one fixes (measured in the README and the report):
+(off there, so ``--method paper`` stays faithful); this class is the same estimator
+with the ``robust`` preset of :data:`~imitrec.method.parameters.PRESETS`.  What each
+one fixes (measured in the README and the report):
 
 * ``smoothing=1`` -- a column of Eq. (6) holding one demonstration had zero
   entropy whatever the feature meant; the column is now smoothed towards the
@@ -44,7 +45,7 @@ defaults.  What each one fixes (measured in the README and the report):
   everything upright, they reward templates with more poses for their size alone (a cup
   to go opposite a knife went to the robot's frame); measured, False also costs
   ``task_stack_blocks`` about one point at 5 demonstrations, so it is not robust's yet
-  (:func:`~imitrec.method.templates.added_tilts`).
+  (:func:`~imitrec.method.stages.candidates.added_tilts`).
 * ``fair_support=True`` -- an entropy from 2 demonstrations is at most ln 2, one from 5
   reaches ln 5: a relation to an object missing from some demonstrations (a plate in a
   third of them) looked more certain by its support alone; a demonstration that did
@@ -60,17 +61,8 @@ defaults.  What each one fixes (measured in the README and the report):
   look less certain than an unrelated object's: the step is reproduced in the
   grasped object's frame alone.  Demonstrations without a grasp at their end
   decide as before.
-* ``resting_heights=True`` (whole tasks only, read by the task layer) -- a flat object's
-  grasp closes within millimetres of it, and one marker reading of its height has
-  the camera's noise; the objects resting on one surface keep their heights
-  relative to one another in every demonstration, so in a new scene their heights
-  are fused before each step is decided (:mod:`imitrec.task.resting`).  A file
-  without openings, or with a single step, decides as before.
-* ``grasp_approach=True`` (whole tasks only, read by the task layer) -- a reaching
-  step's path, warped from a start low beside the object, came in sideways and the
-  fingers pushed the object before they closed; it now ends with the straight
-  approach the demonstrations end with, reached from above
-  (:mod:`imitrec.task.approach`).  Goals do not change.
+* ``resting_heights`` and ``grasp_approach`` (whole tasks only) are options of the task
+  layer, on :class:`~imitrec.task.Task`, on there for ``robust``.
 * ``grasp_prior=True`` -- the grasp seen in the new scene is a single noisy marker
   observation; it is fused with the demonstrations' grasps by precision.
 * ``trajectory_smoothing=0.15`` -- the reproduced trajectory replayed the
@@ -80,66 +72,13 @@ defaults.  What each one fixes (measured in the README and the report):
 
 from __future__ import annotations
 
-from ..methods import register
-from .histograms import DEFAULT_BIN_ANGLE, DEFAULT_BIN_LENGTH
-from .selection import DEFAULT_ALPHA
 from .what_to_imitate import WhatToImitate
 
 
-@register("robust", "the project's improved method: smoothed, scaled, in context, regressed")
 class RobustWhatToImitate(WhatToImitate):
-    name = "robust"
+    """:class:`~imitrec.method.what_to_imitate.WhatToImitate` with the ``robust`` preset:
+    the same estimator, its defaults the ``robust`` values of
+    :data:`~imitrec.method.parameters.PARAMETERS`."""
 
-    def __init__(
-        self,
-        alpha: float = DEFAULT_ALPHA,
-        bin_length: float = DEFAULT_BIN_LENGTH,
-        bin_angle: float = DEFAULT_BIN_ANGLE,
-        library=None,
-        held_detection=None,
-        smoothing: float = 1.0,
-        bin_scale: float | None = 0.1,
-        context_weight: float = 1.0,
-        neighbours: int | None = None,
-        denoise: bool = True,
-        drop_unobserved_yaw: bool = False,
-        grasp_prior: bool = True,
-        regression: bool = True,
-        trajectory_smoothing: float = 0.15,
-        round_objects: bool = True,
-        tilt: bool = True,
-        fair_support: bool = True,
-        property_roles: bool = True,
-        grasped_frame: bool = True,
-        resting_heights: bool = True,
-        grasp_approach: bool = True,
-        tilt_reward: bool = True,
-        nudges: bool = True,
-        contact_ties: bool = True,
-    ):
-        self.resting_heights = resting_heights
-        self.grasp_approach = grasp_approach
-        super().__init__(
-            alpha=alpha,
-            bin_length=bin_length,
-            bin_angle=bin_angle,
-            library=library,
-            held_detection=held_detection,
-            smoothing=smoothing,
-            bin_scale=bin_scale,
-            context_weight=context_weight,
-            neighbours=neighbours,
-            denoise=denoise,
-            drop_unobserved_yaw=drop_unobserved_yaw,
-            grasp_prior=grasp_prior,
-            regression=regression,
-            trajectory_smoothing=trajectory_smoothing,
-            round_objects=round_objects,
-            tilt=tilt,
-            fair_support=fair_support,
-            property_roles=property_roles,
-            grasped_frame=grasped_frame,
-            tilt_reward=tilt_reward,
-            nudges=nudges,
-            contact_ties=contact_ties,
-        )
+    name = "robust"
+    preset = "robust"

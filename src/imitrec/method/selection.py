@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import numpy as np
 
-DEFAULT_ALPHA = 0.5
-
 
 def model_selection_score(
     log_likelihood: np.ndarray, dimensions: np.ndarray, n_demonstrations: int, alpha: float

@@ -43,7 +43,7 @@ from importlib import resources
 
 import numpy as np
 
-from .features import POSE_FUNCTIONS, TILT_FUNCTIONS, Feature, FeatureIndex
+from .features import POSE_FUNCTIONS, Feature, FeatureIndex
 
 FIXED_ROLES = ("gripper", "held", "robot")
 _FEATURE = re.compile(r"^(?:(rel|pos|prop)_([A-Za-z0-9_]+)|(dist))\(([^|()]+)(?:\|([^|()]+))?\)$")
@@ -467,75 +467,3 @@ class CandidateArrays:
                 )
         out.sort(key=lambda candidate: candidate.row)
         return out
-
-
-def with_tilt(candidates: CandidateArrays) -> CandidateArrays:
-    """The candidates with the tilt of every pose they see (the ``tilt`` option).
-
-    Wherever a candidate has ``yaw(A|B)``, it gains ``roll(A|B)`` and ``pitch(A|B)``
-    (:data:`~imitrec.method.features.TILT_FUNCTIONS`), so that its features see ``A``'s
-    whole orientation in ``B``'s frame: pouring, a tilted placing and an upright carry
-    differ there, and not in ``x, y, z, yaw``.  They come after its own features, in
-    the order of its yaws (roll, then pitch), each once.
-    """
-    index = candidates.index
-    features, present = candidates.features, candidates.present
-    function, entity, reference = index.parts(features)
-    yaw = present & (function == index.function["yaw"])  # (N, W)
-    tilts = [index.function[name] for name in TILT_FUNCTIONS]
-    # every yaw's tilts in order (N, W * 2): column j's roll, then its pitch
-    added = index.ids(np.array(tilts), entity[..., None], reference[..., None])
-    added = added.reshape(len(features), -1)
-    wanted = np.repeat(yaw, len(tilts), axis=1)
-    # ... each unless the candidate has it already, or an earlier yaw's tilt is it
-    wanted &= ~((added[:, :, None] == features[:, None, :]) & present[:, None, :]).any(axis=2)
-    earlier = np.tri(added.shape[1], k=-1, dtype=bool)  # [k, k'] = k' < k
-    same = (added[:, :, None] == added[:, None, :]) & wanted[:, None, :] & earlier
-    wanted &= ~same.any(axis=2)
-    return candidates.with_features(
-        np.concatenate([features, added], axis=1), np.concatenate([present, wanted], axis=1)
-    )
-
-
-def added_tilts(candidates: CandidateArrays) -> np.ndarray:
-    """Where the candidates' features ``(N, W)`` are tilts :func:`with_tilt` added.
-
-    A ``roll`` or ``pitch`` feature is added unless the candidate's template names a
-    tilt itself (``rel_roll(held|X)`` in a template of your own): then all of its
-    features are its own.
-    """
-    index = candidates.index
-    function, _, _ = index.parts(candidates.features)
-    tilts = [index.function[name] for name in TILT_FUNCTIONS if name in index.function]
-    own = np.array(
-        [any(spec.function in TILT_FUNCTIONS for spec in t.features) for t in candidates.templates],
-        dtype=bool,
-    )
-    return candidates.present & np.isin(function, tilts) & ~own[candidates.template][:, None]
-
-
-def in_grasped_frames(candidates: CandidateArrays, grasped: dict[str, str]) -> CandidateArrays:
-    """The candidates of an action that ends with the gripper closing on an object.
-
-    The fingers close on the object ``grasped[gripper]``: wherever it lies, the
-    gripper's goal is its grasp of that object, and a goal expressed in any other
-    frame (another object's, the robot's) puts the fingers where the object is not as
-    soon as the two have moved apart.  For every end effector in ``grasped``, only its
-    candidates whose every frame is the grasped object are kept -- all of them if it
-    has none such (the object is then not an entity of the candidates, e.g. a rule
-    the action's own roles do not know).  Other end effectors' candidates are kept.
-
-    Parameters
-    ----------
-    candidates : CandidateArrays
-    grasped : dict of str to str
-        End effector -> the object it closes on at the demonstrations' end
-        (:attr:`~imitrec.scene.DemonstrationSet.grasped`).
-    """
-    entity = candidates.index.entity
-    names = candidates.index.entity_names
-    target = np.array([entity.get(grasped.get(n), -2) for n in names])[candidates.gripper]
-    frames = candidates.frames
-    in_frame = ((frames == target[:, None]) | (frames < 0)).all(axis=1) & (target >= 0)
-    restricted = np.isin(candidates.gripper, candidates.gripper[in_frame])
-    return candidates.take(~restricted | in_frame)

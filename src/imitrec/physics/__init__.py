@@ -7,9 +7,9 @@ decision's trajectory, releases the held object at the goal and lets the scene
 settle (:mod:`._execute`), and judges success on what physics leaves, with one
 judge per scenario family (:mod:`._judges`).  Whole tasks (:mod:`._task`) run plan
 step by step with fingers that close, grasps that can fail and releases
-(:func:`run_task`).  :func:`render_trials` draws the start
-and settled states offscreen (:mod:`._render`), :func:`render_task` every step of a
-whole plan (:mod:`._task_render`).
+(:func:`run_task`).  :mod:`._render` draws the start and settled states offscreen
+(the evaluation's trial pictures: :mod:`imitrec.evaluation.trial_pictures`),
+:func:`render_task` every step of a whole plan (:mod:`._task_render`).
 
 >>> import numpy as np
 >>> from imitrec.sim import get_scenario
@@ -45,7 +45,6 @@ __all__ = [
     "judge_for",
     "physical_success",
     "render_task",
-    "render_trials",
     "run_task",
     "run_trial",
 ]
@@ -72,16 +71,6 @@ def physical_success(scenario, case, decision) -> bool:
         Its gripper trajectory is followed; a trajectory with NaN fails.
     """
     return run_trial(scenario, case, decision)[0]
-
-
-def render_trials(scenario_name: str, out_dir, seed: int = 0, n: int = 3, method: str = "paper"):
-    """Pictures of the start and settled states of the first ``n`` evaluation trials.
-
-    See :func:`imitrec.physics._render.render_trials`.
-    """
-    from ._render import render_trials as render
-
-    return render(scenario_name, out_dir, seed, n, method)
 
 
 def render_task(scenario, case, task, path, observe, title: str = ""):

@@ -14,7 +14,7 @@ the scene gives (a scene without openings is not checked for them):
 * **the held object**: a carrying step's object must be where the demonstrations
   hold it at that step -- within the largest spread of their mean grasp positions
   in the gripper frame, plus twice the held-object tolerance
-  (:class:`~imitrec.method.held.DemonstratedGrasp`, the single motions' check).
+  (:class:`~imitrec.method.grasps.DemonstratedGrasp`, the single motions' check).
 
 A scene that fails either is refused with one line naming the step and what
 disagrees (exit status 2 on the command line).
@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..method.held import DemonstratedGrasp, HeldDetection, demonstrated_grasps
+from ..method.grasps import DemonstratedGrasp, demonstrated_grasps
+from ..method.held import HeldDetection
 from ..poses import pose_is_missing, relative_pose
 from ..scene import DemonstrationSet, Scene
 from .events import clean_opening

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..estimator import ErrorHandling, batch_results
+from ..estimator import ErrorHandling, batch_results, unknown_names
 from ..method.contact import grasped_by_contact
 from ..method.decision import Decision
 from ..poses import compose, pose_is_missing, relative_pose
@@ -28,6 +28,12 @@ from .observed import check_start, start_openings, step_starts
 from .plan import Plan, Step
 from .resting import RestingHeights
 from .steps import segment, shown_steps, task_events
+
+#: The task options each method has on unless told otherwise (``Task(...,
+#: resting_heights=False)``): the improvements of ``robust`` that act on whole tasks only.
+TASK_PRESETS: dict[str, dict[str, bool]] = {
+    "robust": {"resting_heights": True, "grasp_approach": True},
+}
 
 
 class Task:
@@ -40,9 +46,23 @@ class Task:
         unfitted estimator; each step gets its own copy.
     detection : EventDetection, optional
         The rule that finds grasps and releases (:mod:`imitrec.task.events`).
+    resting_heights : bool, optional
+        The objects resting on one surface keep their heights relative to one another
+        in every demonstration of a step: in a new scene their heights are fused
+        before the step is decided (:mod:`imitrec.task.resting`).  None: as the
+        method's :data:`TASK_PRESETS` say (on for ``robust``).
+    grasp_approach : bool, optional
+        A step that ends with a grasp ends its trajectory with the straight approach
+        the demonstrations end with, reached from above (:mod:`imitrec.task.approach`);
+        goals do not change.  None: as the method's :data:`TASK_PRESETS` say.
     **params
         Hyper-parameters of the method, as for :func:`~imitrec.methods.make_method`
-        (only with a method's name).
+        (only with a method's name); a name the method does not have is refused.
+
+    Notes
+    -----
+    A task of a single step decides as the same file without openings does: neither
+    ``resting_heights`` nor ``grasp_approach`` acts there.
 
     Attributes
     ----------
@@ -69,30 +89,55 @@ class Task:
         demonstrations of the median over the step's samples).
     resting_ : list of RestingHeights or None
         Per step, the objects resting on one surface whose heights are fused in the
-        scene the step is decided from (:mod:`imitrec.task.resting`), for a method
-        whose ``resting_heights`` is true (``robust``); None otherwise.
+        scene the step is decided from (:mod:`imitrec.task.resting`), with
+        ``resting_heights``; None otherwise.
     approaches_ : list of Approach or None
         Per step that ends with a grasp, the approach the demonstrations end it with,
-        given to the step's trajectory (:mod:`imitrec.task.approach`), for a method
-        whose ``grasp_approach`` is true (``robust``); None otherwise.
+        given to the step's trajectory (:mod:`imitrec.task.approach`), with
+        ``grasp_approach``; None otherwise.
     """
 
-    def __init__(self, method: Any = "robust", detection: EventDetection | None = None, **params):
+    def __init__(
+        self,
+        method: Any = "robust",
+        detection: EventDetection | None = None,
+        *,
+        resting_heights: bool | None = None,
+        grasp_approach: bool | None = None,
+        **params,
+    ):
         self.method = method
         self.detection = detection
+        self.resting_heights = resting_heights
+        self.grasp_approach = grasp_approach
         self.params = params
+        if isinstance(method, str):
+            from ..methods import method_names, method_params
+
+            if method not in method_names():
+                known = ", ".join(method_names())
+                raise ValueError(f"unknown method {method!r} (known: {known})")
+            known = [*method_params(method), "detection", "resting_heights", "grasp_approach"]
+            problem = unknown_names(params, known, f"Task({method!r})")
+            if problem:
+                raise TypeError(problem)
+        elif params:
+            raise ValueError("hyper-parameters go to the estimator itself, not to Task")
 
     def _new_estimator(self):
         if isinstance(self.method, str):
-            from ..methods import make_method, method_names
+            from ..methods import make_method
 
-            if self.method not in method_names():
-                known = ", ".join(method_names())
-                raise ValueError(f"unknown method {self.method!r} (known: {known})")
             return make_method(self.method, **self.params)
-        if self.params:
-            raise ValueError("hyper-parameters go to the estimator itself, not to Task")
         return copy.deepcopy(self.method)
+
+    def _option(self, name: str) -> bool:
+        """The task option ``name`` (``resting_heights``, ``grasp_approach``): as given, or
+        as :data:`TASK_PRESETS` say for the method."""
+        value = getattr(self, name)
+        if value is None:
+            value = TASK_PRESETS.get(self.method_name, {}).get(name, False)
+        return bool(value)
 
     @property
     def method_name(self) -> str:
@@ -113,6 +158,7 @@ class Task:
         demos = demonstrations
         if len(demos.demonstrations) < 2:
             raise InputError(demos.source, "demonstrations", "too few demonstrations (need 2)")
+        resting_heights, grasp_approach = map(self._option, ("resting_heights", "grasp_approach"))
         events = task_events(demos, self.detection)
         parts = segment(demos, self.detection, events)
         self.demonstration_events_ = events
@@ -142,10 +188,10 @@ class Task:
             held[k] = dict(getattr(estimator, "held_", {}))
             resting[k] = None
             # a task of one step decides as the same file without openings does
-            if len(parts) > 1 and getattr(estimator, "resting_heights", False):
+            if len(parts) > 1 and resting_heights:
                 carried = {name for name in held[k].values() if name is not None}
                 resting[k] = RestingHeights.learn(part, exclude=carried)
-            if grasped and len(parts) > 1 and getattr(estimator, "grasp_approach", False):
+            if grasped and len(parts) > 1 and grasp_approach:
                 approaches[k] = Approach.learn(part, next(iter(grasped)))
         self.step_demonstrations_ = parts
         self.steps_ = steps

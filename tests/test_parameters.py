@@ -1,0 +1,93 @@
+"""The hyper-parameters, declared once: presets, keyword-only, ranges checked by ``fit``
+from Python as the command line checks them."""
+
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+
+import pytest
+
+from imitrec import load_demonstrations
+from imitrec.cli import main
+from imitrec.errors import InputError
+from imitrec.method.parameters import BY_NAME, PARAMETERS, PRESETS
+from imitrec.method.robust import RobustWhatToImitate
+from imitrec.method.what_to_imitate import WhatToImitate
+from imitrec.methods import make_method
+from imitrec.options import BOUNDS
+from imitrec.task import Task
+
+EXAMPLES = Path(__file__).parents[1] / "examples"
+DEMOS = EXAMPLES / "place_cup_on_coaster.json"
+
+
+def test_paper_and_robust_are_one_estimator_with_two_presets():
+    assert RobustWhatToImitate.__mro__[1] is WhatToImitate
+    assert "__init__" not in RobustWhatToImitate.__dict__
+    for cls, preset in ((WhatToImitate, "paper"), (RobustWhatToImitate, "robust")):
+        signature = inspect.signature(cls).parameters
+        assert [p.name for p in PARAMETERS] == list(signature)
+        assert {n: p.default for n, p in signature.items()} == PRESETS[preset]
+        assert cls().get_params() == PRESETS[preset]
+
+
+def test_hyper_parameters_are_keywords_only():
+    with pytest.raises(TypeError):
+        WhatToImitate(0.5)  # type: ignore[misc]
+    with pytest.raises(TypeError, match="WhatToImitate has no parameter 'alpah'"):
+        WhatToImitate(alpah=0.5)
+
+
+def test_the_command_line_ranges_are_the_declared_ones():
+    for name in ("alpha", "bin_length", "bin_angle"):
+        assert BOUNDS["--" + name.replace("_", "-")] is BY_NAME[name].bound
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "flag", "text"),
+    [
+        ("alpha", -1.0, "--alpha", "-1"),
+        ("alpha", float("nan"), "--alpha", "nan"),
+        ("bin_length", 1e-300, "--bin-length", "1e-300"),
+        ("bin_angle", 400.0, "--bin-angle", "400"),
+    ],
+)
+def test_python_refuses_what_the_command_line_refuses(capsys, name, value, flag, text):
+    demos = load_demonstrations(DEMOS)
+    with pytest.raises(InputError) as raised:
+        make_method("robust", **{name: value}).fit(demos)
+    assert main(["reproduce", str(DEMOS), str(EXAMPLES / "scene.json"), flag, text]) == 2
+    err = capsys.readouterr().err
+    assert f"{flag}: {raised.value.what}" in err
+    assert str(raised.value) == f"{name}: {raised.value.what}"
+
+
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ({"neighbours": 0}, "neighbours: must be at least 1"),
+        ({"neighbours": 2.5}, "neighbours: must be a whole number"),
+        ({"denoise": "yes"}, "denoise: must be True or False"),
+        ({"smoothing": -1.0}, "smoothing: must be at least 0"),
+        ({"bin_scale": float("inf")}, "bin_scale: must be a finite number"),
+        ({"trajectory_smoothing": "0.1"}, "trajectory_smoothing: must be a number"),
+    ],
+)
+def test_fit_checks_every_declared_range(params, message):
+    with pytest.raises(InputError, match=message):
+        make_method("paper", **params).fit(load_demonstrations(DEMOS))
+
+
+def test_the_off_values_are_admitted():
+    demos = load_demonstrations(DEMOS)
+    make_method("robust", bin_scale=0, neighbours=1, smoothing=0.0, denoise=False).fit(demos)
+
+
+def test_task_refuses_unknown_names_and_checks_ranges():
+    with pytest.raises(TypeError, match=r"Task\('robust'\) has no parameter 'alpah'"):
+        Task("robust", alpah=9)
+    with pytest.raises(ValueError, match="unknown method 'magic'"):
+        Task("magic")
+    task = Task("robust", resting_heights=False)
+    assert task.resting_heights is False and task.params == {}
