@@ -52,3 +52,45 @@ def test_every_page_is_in_the_nav():
     assert pages - nav == set(), "pages missing from mkdocs.yml's nav"
     assert nav - pages == set(), "nav entries without a page"
     assert config["strict"] is True
+
+
+def _whole_task_commands() -> list[list[str]]:
+    """The ``imitrec`` commands of the README's whole-task section, as argument lists."""
+    text = ROOT.joinpath("README.md").read_text()
+    section = text[text.index("## Whole tasks") : text.index("## From datasets")]
+    block = re.search(r"```sh\n(.*?)```", section, flags=re.S)[1]
+    return [line.split()[1:] for line in block.splitlines() if line.startswith("imitrec ")]
+
+
+@pytest.mark.parametrize(
+    "index",
+    [
+        pytest.param(i, marks=pytest.mark.slow) if argv[0] in ("leave-one-out", "show") else i
+        for i, argv in enumerate(_whole_task_commands())
+    ],
+)
+def test_the_readme_whole_task_commands_run_on_the_shipped_example(index, tmp_path, capsys):
+    from imitrec.cli import main
+
+    argv = _whole_task_commands()[index]
+    assert any(a.startswith("examples/whole_task/") for a in argv)
+    argv = [str(ROOT / a) if a.startswith("examples/") else a for a in argv]
+    argv = [str(tmp_path / a) if a.endswith(".png") else a for a in argv]
+    assert main(argv) == 0, capsys.readouterr().err
+    out, err = capsys.readouterr()
+    if "--explain" in argv:
+        assert "Step 2 is learnt from the 7 of 8 demonstrations that show it" in out
+
+
+@pytest.mark.slow
+def test_the_shipped_whole_task_example_is_what_its_script_writes(tmp_path, monkeypatch):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make", ROOT / "examples/make_whole_task.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    monkeypatch.setattr(script, "HERE", tmp_path)
+    script.main()
+    for name in ("pick_and_place.json", "scene.json", "after_step_1.json"):
+        shipped = ROOT / "examples/whole_task" / name
+        assert (tmp_path / name).read_bytes() == shipped.read_bytes(), name

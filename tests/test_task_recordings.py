@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -184,3 +185,56 @@ def test_a_scene_of_recordings_without_settling_is_their_first_sample(capsys, re
     document = json.loads(out)
     assert document["opening"]["gripper"] == pytest.approx(first.openings["gripper"][0])
     assert document["poses"]["cup"]["position"] == pytest.approx(first.poses["cup"][0, :3])
+
+
+# ------------------------------------------------------------------ robosuite's own recordings
+
+TELEOP = next(
+    (
+        p / "shared/data/robosuite-teleop"
+        for p in Path(__file__).resolve().parents
+        if (p / "shared/data/robosuite-teleop/SawyerLift/demo.hdf5").is_file()
+    ),
+    None,
+)
+needs_teleop = pytest.mark.skipif(TELEOP is None, reason="robosuite's recordings not present")
+
+
+@needs_teleop
+def test_robosuites_lift_recordings_of_both_robots_import_cut_and_check(tmp_path, capsys):
+    # one command for both robots: a map per file, the Sawyer's jittered time column, the
+    # Panda's single demonstration, every recording stopping with the cube held
+    demos = tmp_path / "lift.json"
+    files = [TELEOP / "SawyerLift/demo.hdf5", TELEOP / "lift/panda/demo.hdf5"]
+    code, _, err = run(capsys, "import-hdf5", *files, "-o", demos)
+    assert code == 0, err
+    code, out, err = run(capsys, "leave-one-out", demos, "--methods", "robust", "--json")
+    assert code == 0, err
+    document = json.loads(out)
+    assert [(s["kind"], s["grip"]) for s in document["steps"]] == [
+        ("reach", "close"),
+        ("carry", None),
+    ]
+    (robust,) = document["results"]
+    names = [t["demonstration"] for t in robust["trials"]]
+    assert names == ["SawyerLift-demo_1", "SawyerLift-demo_2", "panda-demo_1"]
+    for trial in robust["trials"]:  # each recording cut into the reach and the lift
+        reach, carry = trial["steps"]
+        assert reach["object"] == reach["expected_object"] == "cube"
+        assert carry["object"] == carry["expected_object"] == "cube"
+        # observed 2026-12-22: grasps 3.3, 2.7 and 2.0 cm from the person's (the cube was
+        # nudged 1.4 cm before the Sawyer's grasps); lifts 1.9, 8.1, 6.6 cm (how high the
+        # person lifted varies)
+        assert reach["error"] < 0.05
+    code, out, err = run(capsys, "make-scene", demos, "--demo", "panda-demo_1")
+    assert "'cube' settles before the gripper moves" in err  # pushed up out of the table
+    scene = tmp_path / "panda.json"
+    scene.write_text(out, encoding="utf-8")
+    code, out, err = run(capsys, "make-scene", demos, "--demo", "SawyerLift-demo_1")
+    assert code == 0 and err == ""
+    sawyer = json.loads(out)
+    assert sawyer["opening"]["gripper"] == pytest.approx(0.0375, abs=0.001)  # the reset
+    start = tmp_path / "sawyer.json"
+    start.write_text(out, encoding="utf-8")
+    for path in (scene, start):  # a start at the reset's opening is a start
+        assert run(capsys, "reproduce", demos, path)[0] == 0

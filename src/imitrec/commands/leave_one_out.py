@@ -29,7 +29,10 @@ def leave_one_out_command(
     """Fit on all demonstrations but one, reproduce from its start, measure the goal error.
 
     For each demonstration in turn: the distance between the reproduced end-effector
-    goal and where the teacher really ended, in the unit of the file's poses.
+    goal and where the teacher really ended, in the unit of the file's poses. On a
+    whole task (openings with grasps and releases), per step: the planned gripper goal
+    against the teacher's at the step's end (where the teacher grasped, where the
+    object was put), and whether each step's object (grasped, carried) was the right one.
     """
     import numpy as np
     from rich.console import Console
@@ -37,6 +40,7 @@ def leave_one_out_command(
 
     from ..errors import InputError
     from ..evaluation.leave_one_out import leave_one_out
+    from ..evaluation.task_leave_one_out import is_whole_task
     from ..files import load_demonstrations
     from ..methods import method_names
     from .evaluate import shared_params
@@ -48,6 +52,9 @@ def leave_one_out_command(
             known = ", ".join(method_names())
             raise InputError("--methods", "", f"unknown method {name!r} (known: {known})")
     params = shared_params(alpha, bin_length, bin_angle, experts, names)
+    if is_whole_task(data):
+        _task_leave_one_out(data, demos, names, params, tolerance, as_json)
+        return
     results = [leave_one_out(data, name, params) for name in names]
     if as_json:
         document = {"demonstrations": str(demos), "results": [r.to_dict() for r in results]}
@@ -68,3 +75,85 @@ def leave_one_out_command(
         within = [f"{r.within(tolerance)}/{len(r.errors)}" for r in results]
         table.add_row(f"within {tolerance:g}", *within)
     Console().print(table)
+
+
+def _task_leave_one_out(data, demos: Path, names, params, tolerance, as_json: bool) -> None:
+    """``leave-one-out`` on a whole task: a row per held-out demonstration and step."""
+    import numpy as np
+    from rich.console import Console
+    from rich.table import Table
+
+    from ..evaluation.task_leave_one_out import task_leave_one_out
+
+    results = [task_leave_one_out(data, name, params) for name in names]
+    steps = results[0].steps
+    if as_json:
+        document = {
+            "demonstrations": str(demos),
+            "task": True,
+            "steps": steps,
+            "results": [r.to_dict() for r in results],
+        }
+        if tolerance is not None:
+            document["tolerance"] = tolerance
+            for r, d in zip(results, document["results"], strict=True):
+                d["within_tolerance"] = r.within(tolerance)
+        typer.echo(json.dumps(document))
+        return
+    table = Table(
+        title=f"Leave-one-out on {demos}, a whole task: per step, the planned gripper goal's "
+        "distance to the teacher's at the step's end, and the step's object",
+        title_justify="left",
+    )
+    for column in ("demonstration", "step"):
+        table.add_column(column)
+    for r in results:
+        table.add_column(r.method, justify="right")
+    kinds = {
+        s["step"]: f"{s['step']} {s['kind']}" + (f", {s['grip']}" if s["grip"] else "")
+        for s in steps
+    }
+    for k, name in enumerate(results[0].demonstrations):
+        trials = [r.trials[k] for r in results]
+        for info in steps:
+            cells = [_cell(t, info["step"]) for t in trials]
+            if any(cells):
+                table.add_row(name, kinds[info["step"]], *[c or "-" for c in cells])
+        table.add_row(name, "whole task", *[_whole(t) for t in trials], end_section=True)
+    for info in steps:
+        medians = []
+        for r in results:
+            errors = r.step_errors(info["step"])
+            medians.append(f"{float(np.median(errors)):.3g}" if errors else "-")
+        table.add_row("median", kinds[info["step"]], *medians)
+    rights = [
+        f"{sum(s.object_right for t in r.trials for s in t.steps)}/{r.checked}" for r in results
+    ]
+    table.add_row("objects right", "", *rights)
+    if tolerance is not None:
+        within = [f"{r.within(tolerance)}/{r.checked}" for r in results]
+        table.add_row(f"within {tolerance:g}", "and right", *within)
+    Console(width=max(Console().width, 100)).print(table)
+    problems = [(r.method, t) for r in results for t in r.trials if t.problem]
+    for method, trial in problems:
+        typer.echo(f"{method}, without {trial.demonstration}: no plan ({trial.problem})")
+
+
+def _cell(trial, step: int) -> str:
+    """A step's goal error, with ✓ for the right object or ✗ and the plan's object."""
+    found = [s for s in trial.steps if s.step == step]
+    if not found:
+        return ""
+    check = found[0]
+    mark = (
+        ""
+        if check.expected is None and check.obj is None
+        else (" ✓" if check.object_right else f" ✗ {check.obj or 'nothing'}")
+    )
+    return f"{check.error:.3g}{mark}"
+
+
+def _whole(trial) -> str:
+    if trial.problem:
+        return "no plan"
+    return f"{trial.error:.3g}" + (" ✓" if trial.objects_right else " ✗")

@@ -23,6 +23,7 @@ from ..method.decision import Decision
 from ..poses import compose, pose_is_missing, relative_pose
 from ..scene import DemonstrationSet, Scene
 from .approach import Approach
+from .carried import carrying_detection
 from .events import EventDetection
 from .observed import check_start, start_openings, step_starts
 from .plan import Plan, Step
@@ -179,9 +180,8 @@ class Task:
                 grasped = grasped_by_contact(self.events_, k, parts[k + 1])
             if grasped:
                 part = parts[k] = replace(part, grasped=grasped)
-            estimator = self._new_estimator()
             try:
-                estimator.fit(part)
+                estimator = self._fit_step(part, k)
             except InputError as error:
                 raise _at_step(error, k + 1, len(parts)) from None
             steps[k] = estimator
@@ -212,6 +212,25 @@ class Task:
         then a step that ends with a grasp the next step's held test does not confirm
         learns its object from :func:`~imitrec.method.contact.grasped_by_contact`."""
         return bool(getattr(self._new_estimator(), "contact_ties", False))
+
+    def _fit_step(self, part: DemonstrationSet, k: int):
+        """Step ``k``'s (0-based) fitted estimator.  A carrying step (after a grasp) whose
+        object the method's held test does not find is fitted again with the test of
+        :mod:`~imitrec.task.carried` (an object carried a short way), where the method
+        takes a ``held_detection``."""
+        estimator = self._new_estimator().fit(part)
+        if k == 0 or self.events_[k - 1][0] != "grasp":
+            return estimator
+        gripper = self.events_[k - 1][1]
+        if getattr(estimator, "held_", {}).get(gripper) is not None:
+            return estimator
+        again = self._new_estimator()
+        if "held_detection" not in again.get_params():
+            return estimator
+        detection = carrying_detection(part, gripper, again.get_params()["held_detection"])
+        if detection is None:
+            return estimator
+        return again.set_params(held_detection=detection).fit(part)
 
     def reproduce(self, scene: Scene, step: int = 1) -> Plan:
         """The plan from step ``step`` (1-based) to the last, for ``scene``.
