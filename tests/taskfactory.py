@@ -22,7 +22,7 @@ from factories import (
 )
 
 from imitrec.poses import compose, inverse, pose_from_xyz_yaw
-from imitrec.scene import Demonstration, DemonstrationSet, Scene
+from imitrec.scene import Demonstration, DemonstrationSet, Entity, Scene
 
 #: The fingers wide open, and closed on the cup (metres).
 OPEN, ON_CUP = 0.085, 0.065
@@ -193,3 +193,100 @@ def with_reset_start(
     times = np.concatenate([np.arange(samples) * PERIOD, demo.times + samples * PERIOD])
     poses = {name: np.concatenate([head[name], track]) for name, track in demo.poses.items()}
     return Demonstration(demo.name, times, poses, openings)
+
+
+# ------------------------------------------------------------------ two objects, either order
+
+#: A block's centre above its pad's when it sits on it.
+ON_PAD = pose_from_xyz_yaw([0.0, 0.0, 0.03])
+COLOURS = ("red", "blue")
+
+
+def two_blocks_entities() -> dict[str, Entity]:
+    """A red and a blue block, a red and a blue pad (category and color properties)."""
+    entities = {"gripper": Entity("gripper", "end_effector")}
+    for colour in COLOURS:
+        entities[f"{colour}_block"] = Entity(
+            f"{colour}_block", "object", {"category": "block", "color": colour}
+        )
+    for colour in COLOURS:
+        entities[f"{colour}_pad"] = Entity(
+            f"{colour}_pad", "object", {"category": "pad", "color": colour}
+        )
+    return entities
+
+
+def two_blocks_layout(rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """The blocks on the near half of the table, the pads on the far half, apart."""
+    blocks = [[0.45, 0.1], [0.62, 0.25]]
+    pads = [[0.5, -0.15], [0.7, -0.3]]
+    rng.shuffle(blocks)
+    rng.shuffle(pads)
+    out = {}
+    for colour, (x, y) in zip(COLOURS, blocks, strict=True):
+        xy = [x + rng.uniform(-0.03, 0.03), y + rng.uniform(-0.03, 0.03)]
+        out[f"{colour}_block"] = pose_from_xyz_yaw([*xy, TABLE + 0.03], rng.uniform(-3, 3))
+    for colour, (x, y) in zip(COLOURS, pads, strict=True):
+        xy = [x + rng.uniform(-0.03, 0.03), y + rng.uniform(-0.03, 0.03)]
+        out[f"{colour}_pad"] = pose_from_xyz_yaw([*xy, TABLE], rng.uniform(-3, 3))
+    return out
+
+
+def two_blocks_demonstration(name: str, rng: np.random.Generator, first: str) -> Demonstration:
+    """Each block onto the pad of its colour, ``first``'s first, then withdraw 12 cm."""
+    layout = two_blocks_layout(rng)
+    order = [first, *(c for c in COLOURS if c != first)]
+    gripper = [random_gripper_start(rng)[None]]
+    opening = [np.array([OPEN])]
+    tracks = {n: [p[None]] for n, p in layout.items()}
+    for colour in order:
+        block, pad = f"{colour}_block", f"{colour}_pad"
+        at_block = compose(layout[block], inverse(GRASP))
+        placed = compose(layout[pad], ON_PAD)
+        at_pad = compose(placed, inverse(GRASP))
+        here = gripper[-1][-1]
+        pieces = [
+            (straight_track(here, at_block, 15)[1:], OPEN, None),
+            (still(at_block, 6), closing(6, OPEN, ON_CUP), None),
+            (straight_track(at_block, at_pad, 20)[1:], ON_CUP, block),
+            (still(at_pad, 6), closing(6, ON_CUP, OPEN), "release"),
+        ]
+        for poses, widths, carried in pieces:
+            gripper.append(poses)
+            opening.append(np.broadcast_to(widths, len(poses)))
+            for n in tracks:
+                if n == block and carried == block:
+                    tracks[n].append(compose(poses, GRASP))
+                elif n == block and carried == "release":
+                    tracks[n].append(still(placed, len(poses)))
+                else:
+                    tracks[n].append(still(tracks[n][-1][-1], len(poses)))
+    here = gripper[-1][-1]
+    away = straight_track(here, compose(here, WITHDRAW), 12)[1:]
+    gripper.append(away)
+    opening.append(np.full(len(away), OPEN))
+    for n in tracks:
+        tracks[n].append(still(tracks[n][-1][-1], len(away)))
+    hand = np.concatenate(gripper)
+    poses = {
+        "gripper": hand,
+        **{n: jitter(np.concatenate(t), rng, 0.0005) for n, t in tracks.items()},
+    }
+    widths = np.clip(np.concatenate(opening) + rng.normal(0.0, 0.0003, len(hand)), 0.0, None)
+    return Demonstration(name, np.arange(len(hand)) * PERIOD, poses, {"gripper": widths})
+
+
+def two_blocks(rng: np.random.Generator, firsts: str) -> DemonstrationSet:
+    """One demonstration per letter of ``firsts`` (``"rrrbb"``: red first, ..., blue first)."""
+    demos = [
+        two_blocks_demonstration(f"demo-{d + 1:02d}", rng, "red" if c == "r" else "blue")
+        for d, c in enumerate(firsts)
+    ]
+    return DemonstrationSet("two_blocks", FRAME, two_blocks_entities(), demos)
+
+
+def two_blocks_scene(rng: np.random.Generator) -> Scene:
+    layout = two_blocks_layout(rng)
+    return Scene(
+        FRAME, {"gripper": random_gripper_start(rng), **layout}, openings={"gripper": OPEN}
+    )

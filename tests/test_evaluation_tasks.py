@@ -170,3 +170,15 @@ def test_workers_get_the_pool_and_cases_packed_and_decide_the_same():
         assert [t.open_loop for t in a.results[0].trials] == [
             t.open_loop for t in b.results[0].trials
         ]
+
+
+def test_evaluate_with_recordings_that_stop_early(capsys):
+    from imitrec.cli import main
+
+    argv = ["evaluate", "task_pick_place", "--stop-early", "0.4", "--trials", "4", "--demos", "5"]
+    assert main([*argv, "--subsets", "2", "--jobs", "1", "--json"]) == 0
+    document = json.loads(capsys.readouterr().out)
+    assert document["scenario"] == "task_pick_place@stop-early=0.4"
+    assert document["results"][0]["trials"] == 4
+    assert main(["evaluate", "place_on_coaster", "--stop-early", "0.4", "--trials", "2"]) == 2
+    assert "--stop-early: place_on_coaster is not a whole task" in capsys.readouterr().err

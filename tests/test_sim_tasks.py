@@ -144,3 +144,38 @@ def test_task_cases_pickle():
     case = TASK_SCENARIOS["task_set_table"].test_case(np.random.default_rng(0))
     again = pickle.loads(pickle.dumps(case))
     assert isinstance(again, TaskCase) and again.truth.table_z == case.truth.table_z
+
+
+# ------------------------------------------------------------------ recordings that stop early
+
+
+@pytest.mark.parametrize("name", ["task_pick_place", "task_set_table"])
+def test_a_share_of_the_recordings_stops_before_the_last_release(name):
+    from imitrec.task import task_events
+
+    whole = get_scenario(name).demonstration_pool(np.random.default_rng(3))
+    stopping = get_scenario(f"{name}@stop-early=0.4").demonstration_pool(np.random.default_rng(3))
+    events = task_events(stopping)
+    full = len(task_events(whole)[0])
+    stopped = [d for d, e in enumerate(events) if len(e) < full]
+    assert stopped == [2, 4, 7, 9]  # 4 of 10, spread over the pool
+    for d, (a, b) in enumerate(zip(stopping.demonstrations, whole.demonstrations, strict=True)):
+        # each a start of the whole recording, the others the same to the bit
+        np.testing.assert_array_equal(a.poses["gripper"], b.poses["gripper"][: len(a.times)])
+        assert (len(a.times) < len(b.times)) == (d in stopped)
+        if d in stopped:  # holding an object, or between steps: never before the first grasp
+            assert events[d] and events[d][0].kind == "grasp"
+
+
+def test_a_task_without_a_release_and_bad_shares():
+    from imitrec.errors import InputError
+
+    same = get_scenario("task_hand_over@stop-early=0.4").demonstration_pool(
+        np.random.default_rng(1)
+    )
+    whole = get_scenario("task_hand_over").demonstration_pool(np.random.default_rng(1))
+    assert [len(d.times) for d in same.demonstrations] == [
+        len(d.times) for d in whole.demonstrations
+    ]
+    with pytest.raises(InputError, match="the share stopping early is 0 to 1, got '2'"):
+        get_scenario("task_pick_place@stop-early=2")

@@ -370,12 +370,15 @@ def explain_plan(task, plan, console: Console | None = None) -> None:
     """
     from dataclasses import replace
 
+    from .task.roles import alignment_sentences
     from .task.steps import recording_sentences
 
     console = console or Console(width=max(Console().width, 120))
     count = len(task.steps_)
     shown = getattr(task, "shown_", [])
     for sentence in recording_sentences(task.demonstrations_, shown, count) if shown else []:
+        console.print(sentence, markup=False)
+    for sentence in alignment_sentences(getattr(task, "alignments_", [])):
         console.print(sentence, markup=False)
     for step in plan.steps:
         kind = f"carrying {step.held}" if step.held else "reaching"

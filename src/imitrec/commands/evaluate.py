@@ -81,6 +81,13 @@ def evaluate_command(
         False, "--physics", help="Also execute every reproduction in MuJoCo (imitrec[sim])."
     ),
     as_json: bool = typer.Option(False, "--json", help="Print exactly one JSON object."),
+    stop_early: float = typer.Option(
+        0.0,
+        "--stop-early",
+        metavar="SHARE",
+        help="Whole tasks: this share (0 to 1) of the recordings stop early, between their "
+        "first grasp and their last release (as recordings stopped when the task succeeded).",
+    ),
     jobs: int = JOBS,
     alpha: float = ALPHA,
     bin_length: float = BIN_LENGTH,
@@ -93,8 +100,15 @@ def evaluate_command(
     from ..methods import method_names
     from ..progress import progress_bar
     from ..sim import get_scenario
+    from ..sim.registry import stop_early_name
 
     sc = get_scenario(scenario)
+    if stop_early:
+        if not getattr(sc, "whole_task", False):
+            raise InputError("--stop-early", "", f"{scenario} is not a whole task")
+        if not 0 <= stop_early <= 1:
+            raise InputError("--stop-early", "", f"must be 0 to 1, got {stop_early:g}")
+        sc = get_scenario(stop_early_name(scenario, stop_early))
     if method not in [*method_names(), "oracle"]:
         known = ", ".join([*method_names(), "oracle"])
         raise InputError("--method", "", f"unknown method {method!r} (known: {known})")

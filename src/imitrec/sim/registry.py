@@ -11,6 +11,8 @@ The whole tasks (:mod:`.tasks`, recordings with grasps and releases) are in
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from ..errors import InputError
 from .place import HEAVY_NOISE, AlignWithBox, PlaceInRobotFrame, PlaceOnCoaster
 from .reach import ReachAmongDistractors, ReachRedCup
@@ -53,8 +55,21 @@ TASK_SCENARIOS: dict[str, TaskScenario] = {
 """Every built-in whole-task scenario by name."""
 
 
+#: The variation a whole-task scenario's name may carry: ``task_pick_place@stop-early=0.4``.
+STOP_EARLY = "@stop-early="
+
+
+def stop_early_name(name: str, fraction: float) -> str:
+    """The name of whole task ``name`` with ``fraction`` of its recordings stopping early
+    (:attr:`~imitrec.sim.task_scenario.TaskScenario.stop_early`); ``name`` for 0."""
+    return name if fraction == 0 else f"{name}{STOP_EARLY}{fraction:g}"
+
+
 def get_scenario(name: str) -> Scenario | TaskScenario:
     """The registered scenario (single motion or whole task) called ``name``.
+
+    A whole task's name may end with ``@stop-early=F`` (:func:`stop_early_name`): the
+    same scenario, a share ``F`` (0 to 1) of its recordings stopping early.
 
     Raises
     ------
@@ -63,6 +78,17 @@ def get_scenario(name: str) -> Scenario | TaskScenario:
     """
     if name in TASK_SCENARIOS:
         return TASK_SCENARIOS[name]
+    base, marker, value = name.partition(STOP_EARLY)
+    if marker and base in TASK_SCENARIOS:
+        try:
+            fraction = float(value)
+        except ValueError:
+            fraction = -1.0
+        if not 0 <= fraction <= 1:
+            raise InputError(
+                "<scenario>", "", f"{name!r}: the share stopping early is 0 to 1, got {value!r}"
+            )
+        return replace(TASK_SCENARIOS[base], name=name, stop_early=fraction)
     try:
         return SCENARIOS[name]
     except KeyError:

@@ -284,6 +284,16 @@ class TaskScenario(ABC):
     pregrasp: tuple[float, float] = (0.06, 0.08)  # m above the grasp
     descent: tuple[float, float] = (1.0, 1.5)  # s
     withdraw: tuple[float, float] = (0.08, 0.12)  # m up
+    stop_early: float = 0.0
+    """Share of the recordings that stop early, as recordings stopped when the task
+    succeeded do: recording ``i`` (from 0) stops iff ``floor((i + 1) F) > floor(i F)``
+    (the share ``F`` spread evenly over the pool: 4 of 10 for 0.4, the 3rd, 5th, 8th
+    and 10th), at a sample drawn uniformly from the end of its first grasp to the
+    start of its last release, after every other draw of the recording: it ends
+    holding an object, or between two of the task's steps, before the task is
+    done.  A task without a release (``task_hand_over``) has no release to stop
+    before: its recordings stay whole.  0: every recording whole; the whole
+    recordings are the same either way."""
 
     whole_task: ClassVar[bool] = True
     """Marks a whole-task scenario (the single-motion ones have no such attribute)."""
@@ -546,6 +556,7 @@ class TaskScenario(ABC):
         names = self.objects()
         hand, opening = [poses[GRIPPER][None, :]], [np.array([OPEN])]
         objects = {name: [poses[name][None, :]] for name in names}
+        grasped_at = released_at = None  # the first grasp's end, the last release's start
         for step in self.steps:
             goal = self._teacher_goal(step, state, rng)
             path = self._segment(step, state.poses[GRIPPER], goal, rng)[1:]
@@ -562,6 +573,10 @@ class TaskScenario(ABC):
                 still, widths = self._gripper_action(
                     duration, rng, goal, state.opening, after.opening
                 )
+                if step.grip == "open":
+                    released_at = sum(len(h) for h in hand)
+                elif grasped_at is None:
+                    grasped_at = sum(len(h) for h in hand) + len(still) - 1
                 hand.append(still)
                 opening.append(widths)
                 # closing: the object rests until the fingers have closed; opening:
@@ -581,6 +596,9 @@ class TaskScenario(ABC):
         observed = observe({n: tracks[n] for n in self.entities}, kinds, self.noise, rng)
         noisy = np.clip(openings + rng.normal(0.0, OPENING_NOISE, size=len(openings)), 0.0, None)
         demo = Demonstration(f"demo-{index + 1:02d}", times, observed, {GRIPPER: noisy})
+        stops = np.floor((index + 1) * self.stop_early) > np.floor(index * self.stop_early)
+        if self.stop_early > 0 and stops and grasped_at is not None and released_at is not None:
+            demo = _stopped(demo, int(rng.integers(grasped_at, max(grasped_at, released_at) + 1)))
         return demo, states
 
     def demonstration_pool(
@@ -631,3 +649,14 @@ class TaskScenario(ABC):
             goals.append((goal, step.grip))
             state = self.apply(state, goal, step.grip)
         return goals
+
+
+def _stopped(demo: Demonstration, last: int) -> Demonstration:
+    """``demo`` as a recording stopped at sample ``last`` (included)."""
+    keep = slice(0, last + 1)
+    return Demonstration(
+        demo.name,
+        demo.times[keep].copy(),
+        {name: track[keep].copy() for name, track in demo.poses.items()},
+        {name: values[keep].copy() for name, values in demo.openings.items()},
+    )

@@ -28,6 +28,7 @@ from .events import EventDetection
 from .observed import check_start, start_openings, step_starts
 from .plan import Plan, Step
 from .resting import RestingHeights
+from .roles import align_roles
 from .steps import segment, shown_steps, task_events
 
 #: The task options each method has on unless told otherwise (``Task(...,
@@ -77,6 +78,10 @@ class Task:
     demonstration_events_ : list of list of Event
         Each demonstration's events (samples and times); one that stops early has
         the first events of the task only.
+    alignments_ : list of Alignment
+        The demonstrations that take the objects in another order than the others,
+        and the part each of their objects plays (:mod:`~imitrec.task.roles`); empty
+        where every demonstration takes them in one order.
     shown_ : list of Shown
         Per demonstration, the steps it shows whole and where its first step starts
         (after the objects settled); empty for a task of one step
@@ -161,7 +166,9 @@ class Task:
             raise InputError(demos.source, "demonstrations", "too few demonstrations (need 2)")
         resting_heights, grasp_approach = map(self._option, ("resting_heights", "grasp_approach"))
         events = task_events(demos, self.detection)
-        parts = segment(demos, self.detection, events)
+        # objects taken in different orders: renamed by the part each plays (roles)
+        lined_up, self.alignments_ = align_roles(demos, events) if any(events) else (demos, [])
+        parts = segment(lined_up, self.detection, events)
         self.demonstration_events_ = events
         longest = max(events, key=len)
         self.events_ = [(e.kind, e.end_effector) for e in longest]
