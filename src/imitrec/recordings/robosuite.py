@@ -39,6 +39,11 @@ def _reason(error: BaseException) -> str:
 
 
 def _mujoco(source: str):
+    # MuJoCo reads MUJOCO_GL once, at its first import: choose the offscreen backend
+    # first, or pictures drawn later in the same process (imitrec paper) cannot render
+    from ..physics._backend import configure_gl
+
+    configure_gl()
     try:
         import mujoco
     except ImportError:  # pragma: no cover - the sim extra is missing
