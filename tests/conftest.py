@@ -8,6 +8,13 @@ import numpy as np
 import pytest
 from factories import place_on_coaster, reaching
 
+from imitrec.physics._backend import configure_gl
+
+# MuJoCo reads MUJOCO_GL once, at its first import, which may come from collecting a test
+# module (pytest.importorskip("mujoco")): the offscreen backend is chosen before any, or
+# the pictures rendered later in the same process fail (GLFW without a display)
+configure_gl()
+
 EXAMPLES = Path(__file__).parents[1] / "examples"
 
 
