@@ -12,7 +12,8 @@ compared with what the person did in it:
   its planned goal to where the person put it;
 * **the step's object** -- for a step that ends with a grasp, the object the
   planned goal closes on (the object of the step's scene nearest the planned
-  gripper goal) against the object the person then carried (the held-object test
+  gripper goal, if within the gripper's widest opening in the held-out
+  demonstration; else nothing) against the object the person then carried (the held-object test
   of :mod:`imitrec.method.held` on ``k``'s next step alone); for a carrying step,
   the object the plan carries against the one the person carried.
 
@@ -191,9 +192,13 @@ def task_leave_one_out(
             trials.append(TaskTrial(demo.name, problem=error.what))
             continue
         truth = _truth(demos, k, events[k], shown[k].steps)
+        reach = max(
+            (float(np.nanmax(o)) for o in demo.openings.values() if np.isfinite(o).any()),
+            default=0.0,
+        )
         checks = []
         for step in plan.steps[: shown[k].steps]:
-            checks.append(_check(step, truth[step.number - 1], task))
+            checks.append(_check(step, truth[step.number - 1], reach))
         trials.append(TaskTrial(demo.name, checks))
     return TaskLeaveOneOut(method, trials, steps)
 
@@ -254,7 +259,7 @@ def _truth(demos: DemonstrationSet, k: int, events, count: int) -> list[_Truth]:
     return out
 
 
-def _check(step, truth: _Truth, task: Task) -> StepCheck:
+def _check(step, truth: _Truth, reach: float) -> StepCheck:
     decision = step.decision
     gripper = decision.binding.get("gripper") or next(iter(decision.goal))
     goal = np.asarray(decision.goal[gripper])
@@ -264,7 +269,7 @@ def _check(step, truth: _Truth, task: Task) -> StepCheck:
         placed = np.asarray(decision.goal[step.held])
         held_error = float(np.linalg.norm(placed[:3] - truth.held_pose[:3]))
     if step.grip == "close":
-        obj, expected = _closed_on(step.scene, goal, gripper), truth.grasped
+        obj, expected = _closed_on(step.scene, goal, gripper, reach), truth.grasped
     elif step.held is not None or truth.held is not None:
         obj, expected = step.held, truth.held
     else:
@@ -272,13 +277,14 @@ def _check(step, truth: _Truth, task: Task) -> StepCheck:
     return StepCheck(step.number, error, held_error, obj, expected, decision.template)
 
 
-def _closed_on(scene: Scene, goal: np.ndarray, gripper: str) -> str | None:
-    """The object of ``scene`` nearest the planned gripper ``goal`` (not the gripper)."""
-    best, distance = None, np.inf
+def _closed_on(scene: Scene, goal: np.ndarray, gripper: str, reach: float) -> str | None:
+    """The object of ``scene`` nearest the planned gripper ``goal`` (not the gripper),
+    if within ``reach``; None otherwise."""
+    best, distance = None, reach
     for name, pose in scene.poses.items():
         if name == gripper or name == scene.frame or not np.isfinite(pose[:3]).all():
             continue
         d = float(np.linalg.norm(np.asarray(pose[:3]) - goal[:3]))
-        if d < distance:
+        if d <= distance:
             best, distance = name, d
     return best
