@@ -834,3 +834,31 @@ def test_pbdlib_drawings_in_eights_keep_the_target_frame_alone_without_tilt_rewa
                 fused = min(c.score for c in decision.candidates if "_and_Y" in c.template)
                 found.append(fused - decision.candidates[0].score)
     assert min(margins[False]) > 1.0 > min(margins[True]), (min(margins[False]), min(margins[True]))
+
+
+def test_without_uninformative_reward_features_under_a_bin_in_every_frame_earn_nothing():
+    """``uninformative_reward=False``: the roll and pitch of the upright cup and gripper
+    stay within a bin in every frame of the shipped example, so they count in the
+    likelihood but not in Eq. (10)'s L (nor as regressors of the goal); the rest still
+    earn ``alpha ln|D|`` each, and nothing that varies somewhere is dropped."""
+    import math
+    from pathlib import Path
+
+    from imitrec.files import load_demonstrations, load_scene
+    from imitrec.methods import make_method
+
+    examples = Path(__file__).parents[1] / "examples"
+    demos = load_demonstrations(examples / "place_cup_on_coaster.json")
+    model = make_method("robust", uninformative_reward=False).fit(demos)
+    fitted = model.fitted_.features
+    ignored = {f for f, u in zip(fitted.features, fitted.uninformative, strict=True) if u}
+    assert {(f.function, f.entity) for f in ignored} == {
+        (t, e) for t in ("roll", "pitch") for e in ("cup", "gripper")
+    }
+    names = {f.name(demos.frame) for f in ignored}
+    candidates = model.reproduce(load_scene(examples / "scene.json")).candidates
+    for c in candidates:
+        rewarded = c.dimensions - sum(f.name in names for f in c.features)
+        expected = -2 * c.log_likelihood - 0.5 * rewarded * math.log(len(demos.demonstrations))
+        assert c.score == pytest.approx(expected, abs=1e-9)
+    assert make_method("robust").fit(demos).fitted_.features.uninformative is None

@@ -6,8 +6,13 @@ import numpy as np
 import pytest
 from factories import reaching_scene
 
-from imitrec.method.parameters import DEFAULT_ALPHA
-from imitrec.method.selection import model_selection_score, ranking
+from imitrec.method.features import Feature
+from imitrec.method.selection import (
+    DEFAULT_ALPHA,
+    model_selection_score,
+    ranking,
+    uninformative_features,
+)
 from imitrec.method.what_to_imitate import WhatToImitate
 
 
@@ -66,3 +71,39 @@ def test_the_method_scores_with_eq_10(reaching_demos):
         decision.candidates[0].template,
         decision.candidates[0].binding,
     )
+
+
+def test_a_function_constant_in_every_frame_is_uninformative_and_one_varying_frame_saves_it():
+    features = [
+        Feature("roll", "cup", "plate"),
+        Feature("roll", "cup", "torso"),
+        Feature("x", "cup", "plate"),
+        Feature("x", "cup", "torso"),
+        Feature("property:color", "cup"),
+    ]
+    rng = np.random.default_rng(0)
+    start = np.column_stack(
+        [
+            rng.normal(0, 0.01, 6),
+            rng.normal(0, 0.01, 6),
+            rng.uniform(-1, 1, 6),
+            rng.uniform(-1, 1, 6),
+            np.zeros(6),
+        ]
+    )
+    end = start.copy()
+    end[:, 2] = 0.3 + rng.normal(
+        0, 0.001, 6
+    )  # the cup ends beside the plate: x varies in the torso's frame only
+    widths = np.array([0.17, 0.17, 0.02, 0.02, 1.0])
+    assert uninformative_features(features, start, end, widths).tolist() == [
+        True,
+        True,
+        False,
+        False,
+        False,
+    ]
+    end[0, 1] = 0.5  # tilted once, in one frame: roll is informative in every frame
+    assert not uninformative_features(features, start, end, widths).any()
+    unseen = np.full_like(start, np.nan)
+    assert not uninformative_features(features, unseen, unseen, widths).any()

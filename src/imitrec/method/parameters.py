@@ -131,6 +131,7 @@ HELP = {
     "property_roles": "Bind roles by rules over the declared properties too",
     "grasped_frame": "Reproduce a step ending with a grasp in the grasped object's frame alone",
     "tilt_reward": "Count the roll and pitch tilt adds in L of Eq. (10) too",
+    "uninformative_reward": "Count features within a bin in every frame in L of Eq. (10) too",
     "nudges": "With denoise, leave an object pushed without being held as recorded",
     "contact_ties": "Rank candidates that explain equally by their frames' nearness to the mover",
 }
@@ -160,6 +161,7 @@ PARAMETERS: tuple[Parameter, ...] = tuple(
         ("property_roles", False, True, "preprocessing", "flag", None),
         ("grasped_frame", False, True, "candidates", "flag", None),
         ("tilt_reward", True, True, "selection", "flag", None),
+        ("uninformative_reward", True, True, "features", "flag", None),
         ("nudges", False, True, "preprocessing", "flag", None),
         ("contact_ties", False, True, "selection", "flag", None),
     )

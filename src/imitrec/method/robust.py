@@ -46,6 +46,11 @@ one fixes (measured in the README and the report):
   to go opposite a knife went to the robot's frame); measured, False also costs
   ``task_stack_blocks`` about one point at 5 demonstrations, so it is not robust's yet
   (:func:`~imitrec.method.stages.candidates.added_tilts`).
+* ``uninformative_reward`` stays True (not yet changed): with False, features within a
+  bin in every frame (:func:`~imitrec.method.selection.uninformative_features`) earn no
+  reward and are no regressors of the goal; measured, it restores the knife variant of
+  ``set_table`` but costs ``task_stack_blocks`` at 5 demonstrations 1-3 trials of 400
+  (seeds 0 and 1), so it is not robust's yet.
 * ``fair_support=True`` -- an entropy from 2 demonstrations is at most ln 2, one from 5
   reaches ln 5: a relation to an object missing from some demonstrations (a plate in a
   third of them) looked more certain by its support alone; a demonstration that did

@@ -147,6 +147,14 @@ class WhatToImitate(Estimator):
         True (the paper's and, for now, ``robust``'s); False: the ``roll`` and ``pitch``
         that ``tilt`` adds (:func:`~imitrec.method.stages.candidates.added_tilts`) count in
         the likelihood but not in ``L`` of Eq. (10) (constant for everything upright).
+    uninformative_reward : bool
+        True (the paper's and, for now, ``robust``'s); False: the features that stay
+        within a bin width at every demonstration's start and end in *every* frame they
+        are measured in (:func:`~imitrec.method.selection.uninformative_features`: the
+        roll and pitch of everything upright under marker noise, a flat drawing's
+        height) count in the likelihood but neither in ``L`` of Eq. (10) nor as
+        regressors of the goal (``regression``); a tilt that varies somewhere (pouring)
+        stays rewarded.
     nudges : bool
         Improvement, off in the paper (which does not denoise): with ``denoise``, an
         object pushed without being held -- its rest position shifts beyond its noise
@@ -216,7 +224,9 @@ class WhatToImitate(Estimator):
             candidates=CandidateSpace.of(
                 self.library, self.drop_unobserved_yaw, self.tilt, self.grasped_frame
             ),
-            features=FeatureModel(self.bin_length, self.bin_angle, self.bin_scale),
+            features=FeatureModel(
+                self.bin_length, self.bin_angle, self.bin_scale, self.uninformative_reward
+            ),
             entropy=EntropyModel(self.smoothing, self.fair_support),
             selection=Selection(self.alpha, self.tilt_reward, self.contact_ties),
             nearest=NearestDemonstration(self.context_weight),

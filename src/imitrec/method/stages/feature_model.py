@@ -18,6 +18,7 @@ import numpy as np
 from ..features import LENGTH, FeatureTable
 from ..histograms import Quantisation
 from ..reproduction import start_spread
+from ..selection import uninformative_features
 from ..templates import CandidateArrays
 from .candidates import CandidateSet
 from .preprocessing import Prepared
@@ -78,6 +79,10 @@ class Features:
     spread : ndarray, shape (F,)
         Every feature's spread over the starts, floored at one bin (Eq. 12's distance).
     layout : Layout
+    uninformative : ndarray of bool, shape (F,), or None
+        The features within a bin in every frame
+        (:func:`~imitrec.method.selection.uninformative_features`): neither in ``L`` of
+        Eq. (10) nor regressors of the goal; None with ``uninformative_reward``.
     """
 
     features: list
@@ -95,15 +100,18 @@ class Features:
     end_bins: np.ndarray
     spread: np.ndarray
     layout: Layout
+    uninformative: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class FeatureModel:
-    """Stage 3's settings (the options ``bin_length``, ``bin_angle``, ``bin_scale``)."""
+    """Stage 3's settings (the options ``bin_length``, ``bin_angle``, ``bin_scale``,
+    ``uninformative_reward``)."""
 
     bin_length: float
     bin_angle: float
     bin_scale: float | None
+    uninformative_reward: bool = True
 
     def fit(self, prepared: Prepared, candidates: CandidateSet) -> Features:
         """The features of ``Theta`` (of ``candidates``) on ``prepared``."""
@@ -128,6 +136,10 @@ class FeatureModel:
         bins = quantisation.bins(start_values, kinds), quantisation.bins(end_values, kinds)
         spread = start_spread(start_values, kinds, quantisation.widths(kinds))
         shape = layout(theta, candidates.theta, ids, prepared)
+        uninformative = None
+        if not self.uninformative_reward:
+            widths = quantisation.widths(kinds)
+            uninformative = uninformative_features(features, start_values, end_values, widths)
         return Features(
             features,
             names,
@@ -140,6 +152,7 @@ class FeatureModel:
             *bins,
             spread,
             shape,
+            uninformative,
         )
 
 

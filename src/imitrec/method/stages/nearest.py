@@ -100,6 +100,8 @@ class DecisionArrays:
                 ctx.widths[own],
             )
         regressors = cols[kinds[cols] != CATEGORY]
+        if features.uninformative is not None:  # noise under a bin in every frame
+            regressors = regressors[~features.uninformative[regressors]]
         index = prepared.entity_index
         needed = [index[n] for n in candidate.entities if n in index]
         unusable = np.isnan(features.end_values[:, cols]).any(axis=1) | pose_is_missing(

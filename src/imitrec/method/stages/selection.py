@@ -131,6 +131,10 @@ class Selection:
         rewarded = features.layout.dimensions
         if not self.tilt_reward:  # L of Eq. (10) without the tilts with_tilt added
             rewarded = rewarded - added_tilts(candidates.theta_arrays()).sum(axis=1)
+        if features.uninformative is not None:  # nor the features within a bin everywhere
+            layout = features.layout
+            counted = layout.column_mask & ~features.uninformative[layout.column_matrix]
+            rewarded = np.minimum(rewarded, counted.sum(axis=1))
         contact = None
         if self.contact_ties:  # ties of Eq. (10) to the frames nearest where the mover ends
             contact = contact_distances(
