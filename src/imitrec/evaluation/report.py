@@ -17,6 +17,7 @@ import json
 import platform
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -481,7 +482,59 @@ def write_report(output: str | Path, *args, **kwargs) -> Path:
     return final / "report.md"
 
 
-def _write_report_in(
+@dataclass
+class ReportPlan:
+    """What one run of the report does: its sections and their sizes (the parameters of
+    :func:`_write_report_in`, checked by :func:`plan_report`)."""
+
+    output: Path
+    trials: int
+    seed: int
+    methods: list[str]
+    #: The single-motion scenarios of section V (objects of :mod:`imitrec.sim`).
+    scenarios: list
+    #: The whole-task scenarios' names.
+    task_names: list[str]
+    #: Whether the scenarios were named (``--scenarios``), for the report's command line.
+    named: bool
+    n_jobs: int
+    physics: bool
+    pbdlib: Path | None
+    physics_trials: int
+    physics_methods: tuple[str, ...]
+    ablation: bool
+    task_trials: int
+    task_physics_trials: int
+    started: float = field(default_factory=time.perf_counter)
+
+    @property
+    def names(self) -> list[str]:
+        return [s.name for s in self.scenarios]
+
+    def say(self, text: str) -> None:
+        """A line in a log, with the time since the start."""
+        from ..progress import announce
+
+        announce(f"imitrec paper: {text} [{time.perf_counter() - self.started:.0f} s]")
+
+    def specs(self) -> list[Spec]:
+        """Section V's evaluations: every scenario with every method."""
+        specs = []
+        for s in self.scenarios:
+            for m in self.methods:
+                spec = Spec(s.name, m)
+                if self.physics:
+                    spec.physics_trials = self.physics_trials if m in self.physics_methods else 0
+                    spec.physics_counts = sorted({s.demo_counts[0], s.demo_counts[-1]})
+                specs.append(spec)
+        return specs
+
+    def reproductions(self) -> int:
+        """How many reproductions section V makes."""
+        return sum(self.trials * len(s.demo_counts) for s in self.scenarios) * len(self.methods)
+
+
+def plan_report(
     output: str | Path,
     trials: int = 500,
     seed: int = 0,
@@ -495,12 +548,48 @@ def _write_report_in(
     ablation: bool = False,
     task_trials: int = 100,
     task_physics_trials: int = 20,
-) -> Path:
+) -> ReportPlan:
+    """The :class:`ReportPlan` of :func:`_write_report_in`'s parameters; an unknown
+    method or scenario is an :class:`~imitrec.errors.InputError`."""
+    from ..errors import InputError
+    from ..sim import SCENARIOS, TASK_SCENARIOS, get_scenario
+
+    methods = methods or default_methods()
+    names = scenarios or list(SCENARIOS)
+    task_names = [n for n in (scenarios or TASK_SCENARIOS) if n in TASK_SCENARIOS]
+    names = [n for n in names if n not in TASK_SCENARIOS]
+    known = set(default_methods()) | {"oracle"}
+    for method in methods:
+        if method not in known:
+            raise InputError(
+                "--methods", "", f"unknown method {method!r} (known: {', '.join(sorted(known))})"
+            )
+    return ReportPlan(
+        output=Path(output),
+        trials=trials,
+        seed=seed,
+        methods=methods,
+        scenarios=[get_scenario(name) for name in names],
+        task_names=task_names,
+        named=bool(scenarios),
+        n_jobs=n_jobs,
+        physics=physics,
+        pbdlib=None if pbdlib is None else Path(pbdlib),
+        physics_trials=physics_trials,
+        physics_methods=physics_methods,
+        ablation=ablation,
+        task_trials=task_trials,
+        task_physics_trials=task_physics_trials,
+    )
+
+
+def _write_report_in(output: str | Path, *args, **kwargs) -> Path:
     """Run the evaluation and write ``output/report.md``, ``results.json`` and figures.
 
-    With ``physics``, the first ``physics_trials`` trials of ``physics_methods`` at the
-    smallest and the largest demo count of every scenario are also executed in MuJoCo
-    (:mod:`imitrec.physics`): a physical success rate beside the geometric one.
+    Takes the parameters of :func:`plan_report`.  With ``physics``, the first
+    ``physics_trials`` trials of ``physics_methods`` at the smallest and the largest demo
+    count of every scenario are also executed in MuJoCo (:mod:`imitrec.physics`): a
+    physical success rate beside the geometric one.
 
     With ``pbdlib`` (a pbdlib-python ``.npy`` file of real human demonstrations),
     the report also holds a leave-one-out comparison on them
@@ -515,114 +604,187 @@ def _write_report_in(
     ``task_trials`` trials per demo count (5 and 10), and with ``physics`` the first
     ``task_physics_trials`` of ``physics_methods`` also run in MuJoCo.
     """
-    from ..errors import InputError
-    from ..progress import announce, progress_bar
-    from ..sim import SCENARIOS, TASK_SCENARIOS, get_scenario
+    plan = plan_report(output, *args, **kwargs)
+    figures = _Figures(plan)
+    try:
+        evaluations, elapsed, decided = section_v(plan, figures)
+    except BaseException:
+        figures.cancel()
+        raise
+    by_scenario: dict[str, list[Evaluation]] = {}
+    for evaluation in evaluations:
+        by_scenario.setdefault(evaluation.scenario, []).append(evaluation)
+    lines = _head(plan, elapsed, by_scenario)
+    lines += _scenario_sections(plan, by_scenario)
+    lines += figures.finish()
+    document = {
+        "trials": plan.trials,
+        "seed": plan.seed,
+        "seconds": elapsed,
+        "evaluations": [e.to_dict() for e in evaluations],
+    }
+    if plan.physics:
+        lines += physics_section(plan)
+    if plan.task_names:
+        from .task_report import task_section
 
-    methods = methods or default_methods()
-    names = scenarios or list(SCENARIOS)
-    task_names = [n for n in (scenarios or TASK_SCENARIOS) if n in TASK_SCENARIOS]
-    names = [n for n in names if n not in TASK_SCENARIOS]
-    known = set(default_methods()) | {"oracle"}
-    for method in methods:
-        if method not in known:
-            raise InputError(
-                "--methods", "", f"unknown method {method!r} (known: {', '.join(sorted(known))})"
+        plan.say(f"whole tasks ({', '.join(plan.task_names)})")
+        section, document["tasks"] = task_section(
+            plan.task_names,
+            plan.methods,
+            plan.task_trials,
+            plan.seed,
+            plan.n_jobs,
+            plan.output,
+            plan.task_physics_trials if plan.physics else 0,
+            plan.physics_methods,
+        )
+        lines += section
+    drawings = None
+    if plan.pbdlib is not None:
+        from ..recordings.pbdlib import import_pbdlib
+
+        plan.say(f"leave-one-out on {plan.pbdlib.name}")
+        drawings = import_pbdlib(plan.pbdlib)  # read once, for both sections
+        section, document["pbdlib_leave_one_out"] = pbdlib_section(plan.pbdlib, drawings)
+        lines += section
+    if plan.ablation:
+        plan.say("ablation: robust with each option off alone")
+        section, document["ablation"] = ablation_section(
+            plan.scenarios,
+            plan.trials,
+            plan.seed,
+            plan.n_jobs,
+            plan.pbdlib,
+            drawings,
+            finished=lambda name: plan.say(f"ablation: {name} done"),
+            decided=decided,
+        )
+        lines += section
+    plan.say(f"writing {plan.output / 'report.md'}")
+    write_atomic(plan.output / "report.md", "\n".join(lines) + "\n")
+    write_atomic(plan.output / "results.json", json.dumps(document, indent=1) + "\n")
+    return plan.output / "report.md"
+
+
+class _Figures:
+    """The report's figures, drawn in a thread of this process while the workers
+    evaluate: Fig. 2 at once, a scenario's figures as soon as its evaluations are done
+    (none left for the end)."""
+
+    def __init__(self, plan: ReportPlan):
+        self.plan = plan
+        self.drawer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="figures")
+        self.futures: list[Future] = []
+        self.fig2: Future | None = None
+        if "place_on_coaster" in plan.names:
+            self.fig2 = self.drawer.submit(
+                plot_feature_distributions, plan.output / FIG2_PNG, plan.seed
             )
-    chosen = [get_scenario(name) for name in names]
-    specs = []
-    for s in chosen:
-        for m in methods:
-            spec = Spec(s.name, m)
-            if physics:
-                spec.physics_trials = physics_trials if m in physics_methods else 0
-                spec.physics_counts = sorted({s.demo_counts[0], s.demo_counts[-1]})
-            specs.append(spec)
-    total = sum(trials * len(s.demo_counts) for s in chosen) * len(methods)
-    output = Path(output)
-    started = time.perf_counter()
 
-    def say(text: str) -> None:  # a line in a log, with the time since the start
-        announce(f"imitrec paper: {text} [{time.perf_counter() - started:.0f} s]")
+    def evaluated(self, group: list[Evaluation]) -> None:
+        """Draw the figures of one scenario's evaluations ``group``."""
+        futures = (
+            self.drawer.submit(*figure) for figure in scenario_figures(group, self.plan.output)
+        )
+        self.futures.extend(futures)
 
-    say(
-        f"section V: {len(chosen)} scenario(s) x {len(methods)} method(s), "
-        f"{trials} trials per demo count"
+    def cancel(self) -> None:
+        self.drawer.shutdown(wait=True, cancel_futures=True)
+
+    def finish(self) -> list[str]:
+        """Wait for every figure; the lines of the Fig. 2 section (if drawn)."""
+        if self.fig2 is not None:
+            self.plan.say("Fig. 2, two features for one new start")
+        self.plan.say(f"drawing {len(self.futures) + (self.fig2 is not None)} figure(s)")
+        self.drawer.shutdown(wait=True)
+        for future in self.futures:
+            future.result()
+        return [] if self.fig2 is None else fig2_section(self.fig2.result())
+
+
+def section_v(plan: ReportPlan, figures: _Figures) -> tuple[list[Evaluation], float, dict]:
+    """Run section V (every scenario with every method), its figures drawn by ``figures``
+    as scenarios finish: the evaluations, the seconds they took and every job's rows
+    (``decided``, which the ablation reads)."""
+    from ..progress import progress_bar
+
+    chosen = plan.scenarios
+    plan.say(
+        f"section V: {len(chosen)} scenario(s) x {len(plan.methods)} method(s), "
+        f"{plan.trials} trials per demo count"
     )
     done: list[str] = []
     decided: dict = {}  # every job's rows: the ablation's robust is section V's
 
     def finished(name: str) -> None:
         done.append(name)
-        say(f"section V: {name} done ({len(done)}/{len(chosen)})")
+        plan.say(f"section V: {name} done ({len(done)}/{len(chosen)})")
 
-    # the figures are drawn in this process while the workers evaluate: Fig. 2 at once,
-    # a scenario's figures as soon as its evaluations are done (no figures left at the end)
-    drawer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="figures")
-    figures: list[Future] = []
-    if "place_on_coaster" in names:
-        fig2 = drawer.submit(
-            plot_feature_distributions, output / "fig2_feature_distributions.png", seed
+    total = plan.reproductions()
+    with progress_bar(total, "imitrec paper: section V, reproductions", lines=True) as advance:
+        evaluations = evaluate_many(
+            plan.specs(),
+            plan.trials,
+            plan.seed,
+            n_jobs=plan.n_jobs,
+            physics=plan.physics,
+            progress=advance,
+            finished=finished,
+            decided=decided,
+            evaluated=figures.evaluated,
         )
+    return evaluations, time.perf_counter() - plan.started, decided
 
-    def evaluated(group: list[Evaluation]) -> None:
-        figures.extend(drawer.submit(*figure) for figure in scenario_figures(group, output))
 
-    try:
-        with progress_bar(total, "imitrec paper: section V, reproductions", lines=True) as advance:
-            evaluations = evaluate_many(
-                specs,
-                trials,
-                seed,
-                n_jobs=n_jobs,
-                physics=physics,
-                progress=advance,
-                finished=finished,
-                decided=decided,
-                evaluated=evaluated,
-            )
-    except BaseException:
-        drawer.shutdown(wait=True, cancel_futures=True)
-        raise
-    elapsed = time.perf_counter() - started
-
-    by_scenario: dict[str, list[Evaluation]] = {}
-    for evaluation in evaluations:
-        by_scenario.setdefault(evaluation.scenario, []).append(evaluation)
-
-    command = " ".join(
-        [f"imitrec paper --trials {trials} --seed {seed}"]
+def command_line(plan: ReportPlan) -> str:
+    """The ``imitrec paper`` command that makes this report (its options that are not
+    the defaults)."""
+    methods, physics = plan.methods, plan.physics
+    tasks = bool(plan.task_names)
+    return " ".join(
+        [f"imitrec paper --trials {plan.trials} --seed {plan.seed}"]
         + ([f"--methods {','.join(methods)}"] if methods != default_methods() else [])
-        + ([f"--scenarios {','.join(names)}"] if scenarios else [])
+        + ([f"--scenarios {','.join(plan.names + plan.task_names)}"] if plan.named else [])
         + (
             ["--physics"]
-            + ([f"--physics-trials {physics_trials}"] if physics_trials != 100 else [])
+            + ([f"--physics-trials {plan.physics_trials}"] if plan.physics_trials != 100 else [])
             if physics
             else []
         )
-        + ([f"--pbdlib {_as_given(pbdlib)}"] if pbdlib is not None else [])
-        + (["--ablation"] if ablation else [])
-        + ([f"--task-trials {task_trials}"] if task_names and task_trials != 100 else [])
+        + ([f"--pbdlib {_as_given(plan.pbdlib)}"] if plan.pbdlib is not None else [])
+        + (["--ablation"] if plan.ablation else [])
+        + ([f"--task-trials {plan.task_trials}"] if tasks and plan.task_trials != 100 else [])
         + (
-            [f"--task-physics-trials {task_physics_trials}"]
-            if task_names and physics and task_physics_trials != 20
+            [f"--task-physics-trials {plan.task_physics_trials}"]
+            if tasks and physics and plan.task_physics_trials != 20
             else []
         )
     )
-    lines = [
+
+
+def _head(plan: ReportPlan, elapsed: float, by_scenario: dict[str, list[Evaluation]]) -> list[str]:
+    """The report's title, how it was made and how to read it."""
+    return [
         "# imitrec: the paper's evaluation (section V) on the built-in simulator",
         "",
-        f"Generated by `{command}`: {trials} test start states "
-        f"per demo count, seed {seed}, methods {', '.join(methods)}; {total} reproductions in "
-        f"{elapsed:.0f} s on {n_jobs} worker(s), {platform.machine()} {platform.python_version()}.",
+        f"Generated by `{command_line(plan)}`: {plan.trials} test start states "
+        f"per demo count, seed {plan.seed}, methods {', '.join(plan.methods)}; "
+        f"{plan.reproductions()} reproductions in {elapsed:.0f} s on {plan.n_jobs} worker(s), "
+        f"{platform.machine()} {platform.python_version()}.",
         "Success rates in percent; every method sees the same demonstrations and test cases.",
         "The paper's figures are those it reports for its own simulator (section V).",
         "",
-        *how_to_read(chosen, by_scenario, physics),
+        *how_to_read(plan.scenarios, by_scenario, plan.physics),
     ]
-    for scenario in chosen:
+
+
+def _scenario_sections(plan: ReportPlan, by_scenario: dict[str, list[Evaluation]]) -> list[str]:
+    """Per scenario: its success table, its figure, the templates each recommender chose."""
+    lines: list[str] = []
+    for scenario in plan.scenarios:
         group = by_scenario[scenario.name]
-        say(f"{scenario.name}: tables and figures")
+        plan.say(f"{scenario.name}: tables and figures")
         lines += [f"## {scenario.name}", "", scenario.description, ""]
         lines += scenario_table(scenario, group)
         lines.append("")
@@ -634,124 +796,65 @@ def _write_report_in(
                 lines += [f"Templates chosen by `{evaluation.method}` (% of trials):", ""]
                 lines += template_table(evaluation)
                 lines += ["", f"![templates: {scenario.name}, {evaluation.method}]({png})", ""]
-    if "place_on_coaster" in names:
-        say("Fig. 2, two features for one new start")
-        figures.append(fig2)
-    say(f"drawing {len(figures)} figure(s)")
-    drawer.shutdown(wait=True)
-    drawn = [figure.result() for figure in figures]
-    if "place_on_coaster" in names:
-        caption = drawn[-1]
-        lines += [
-            "## Two features for one new start (after the paper's Fig. 2)",
-            "",
-            f"place_on_coaster, the paper's method on {FIG2_POOL} demonstrations with "
-            f"{100 * FIG2_BIN:.0f} cm bins (denser than the evaluation's, so that the "
-            "histograms can be read), at the test start where the relevant feature's "
-            "conditional is the most concentrated against the irrelevant one's: the "
-            f"histogram I of each feature and its conditional end distribution ({caption}). "
-            "The cup always ends on the coaster whatever the start (one end bin: H near 0); "
-            "the gripper's forward position ends wherever the coaster was (spread: H large). "
-            "Eq. (8) weighs each feature by exp(-H).",
-            "",
-            "![feature distributions](fig2_feature_distributions.png)",
-            "",
-        ]
-    if physics:
-        shown = [m for m in physics_methods if m in methods] or methods[:1]
-        lines += [
-            "## Physics: start and settled states",
-            "",
-            "The first trials of each scenario executed in MuJoCo by "
-            + " and ".join(f"`{m}`" for m in shown)
-            + " with the most demonstrations, one method per row: at the start, the "
-            "planned gripper path in yellow and the goal of the held cup translucent magenta; "
-            "then what physics left after the release and settling (judged as in the "
-            "(physics) columns).",
-            "",
-        ]
-        say(f"physics pictures: {len(chosen)} scenario(s) x {len(shown)} method(s)")
-        pictures = physics_pictures(
-            [(scenario.name, method) for scenario in chosen for method in shown],
-            output,
-            seed,
-            n_jobs,
-        )
-        for scenario in chosen:
-            lines += [f"### {scenario.name}", ""]
-            for method in shown:
-                shots = pictures[(scenario.name, method)]
-                if isinstance(shots, str):  # no offscreen OpenGL here (OSMesa or EGL)
-                    lines += [
-                        f"(No pictures: MuJoCo could not render offscreen here -- {shots}. "
-                        "Install Debian's `libosmesa6`; the physical success rates above do "
-                        "not need it.)",
-                        "",
-                    ]
-                    break
-                lines.append(f"`{method}`:")
-                lines.append("")
-                for start, settled in shots:
-                    lines.append(f"![start]({start}) ![settled]({settled})")
-                lines.append("")
-            else:
-                continue
-            break
-    task_document = None
-    if task_names:
-        from .task_report import task_section
+    return lines
 
-        say(f"whole tasks ({', '.join(task_names)})")
-        section, task_document = task_section(
-            task_names,
-            methods,
-            task_trials,
-            seed,
-            n_jobs,
-            output,
-            task_physics_trials if physics else 0,
-            physics_methods,
-        )
-        lines += section
-    loo_document = None
-    drawings = None
-    if pbdlib is not None:
-        from ..recordings.pbdlib import import_pbdlib
 
-        say(f"leave-one-out on {Path(pbdlib).name}")
-        drawings = import_pbdlib(pbdlib)  # read once, for both sections
-        section, loo_document = pbdlib_section(pbdlib, drawings)
-        lines += section
-    ablation_document = None
-    if ablation:
-        say("ablation: robust with each option off alone")
-        section, ablation_document = ablation_section(
-            chosen,
-            trials,
-            seed,
-            n_jobs,
-            pbdlib,
-            drawings,
-            finished=lambda name: say(f"ablation: {name} done"),
-            decided=decided,
-        )
-        lines += section
-    say(f"writing {output / 'report.md'}")
-    write_atomic(output / "report.md", "\n".join(lines) + "\n")
-    document = {
-        "trials": trials,
-        "seed": seed,
-        "seconds": elapsed,
-        "evaluations": [e.to_dict() for e in evaluations],
-    }
-    if task_document is not None:
-        document["tasks"] = task_document
-    if loo_document is not None:
-        document["pbdlib_leave_one_out"] = loo_document
-    if ablation_document is not None:
-        document["ablation"] = ablation_document
-    write_atomic(output / "results.json", json.dumps(document, indent=1) + "\n")
-    return output / "report.md"
+FIG2_PNG = "fig2_feature_distributions.png"
+
+
+def fig2_section(caption: str) -> list[str]:
+    """The lines of the Fig. 2 section (``caption``: :func:`plot_feature_distributions`')."""
+    return [
+        "## Two features for one new start (after the paper's Fig. 2)",
+        "",
+        f"place_on_coaster, the paper's method on {FIG2_POOL} demonstrations with "
+        f"{100 * FIG2_BIN:.0f} cm bins (denser than the evaluation's, so that the "
+        "histograms can be read), at the test start where the relevant feature's "
+        "conditional is the most concentrated against the irrelevant one's: the "
+        f"histogram I of each feature and its conditional end distribution ({caption}). "
+        "The cup always ends on the coaster whatever the start (one end bin: H near 0); "
+        "the gripper's forward position ends wherever the coaster was (spread: H large). "
+        "Eq. (8) weighs each feature by exp(-H).",
+        "",
+        f"![feature distributions]({FIG2_PNG})",
+        "",
+    ]
+
+
+def physics_section(plan: ReportPlan) -> list[str]:
+    """The MuJoCo pictures of every scenario (:func:`physics_pictures`) as Markdown."""
+    shown = [m for m in plan.physics_methods if m in plan.methods] or plan.methods[:1]
+    lines = [
+        "## Physics: start and settled states",
+        "",
+        "The first trials of each scenario executed in MuJoCo by "
+        + " and ".join(f"`{m}`" for m in shown)
+        + " with the most demonstrations, one method per row: at the start, the "
+        "planned gripper path in yellow and the goal of the held cup translucent magenta; "
+        "then what physics left after the release and settling (judged as in the "
+        "(physics) columns).",
+        "",
+    ]
+    plan.say(f"physics pictures: {len(plan.scenarios)} scenario(s) x {len(shown)} method(s)")
+    jobs = [(scenario.name, method) for scenario in plan.scenarios for method in shown]
+    pictures = physics_pictures(jobs, plan.output, plan.seed, plan.n_jobs)
+    for scenario in plan.scenarios:
+        lines += [f"### {scenario.name}", ""]
+        for method in shown:
+            shots = pictures[(scenario.name, method)]
+            if isinstance(shots, str):  # no offscreen OpenGL here (OSMesa or EGL)
+                return lines + [
+                    f"(No pictures: MuJoCo could not render offscreen here -- {shots}. "
+                    "Install Debian's `libosmesa6`; the physical success rates above do "
+                    "not need it.)",
+                    "",
+                ]
+            lines.append(f"`{method}`:")
+            lines.append("")
+            for start, settled in shots:
+                lines.append(f"![start]({start}) ![settled]({settled})")
+            lines.append("")
+    return lines
 
 
 def _pictures(scenario: str, output: Path, seed: int, method: str) -> list[tuple[str, str]] | str:
