@@ -170,6 +170,68 @@ def save_png(image: np.ndarray, path: Path, title: str, legend: bool = False) ->
     return path
 
 
+_GL_CONTEXT: list = []  # the process's one offscreen OpenGL context, made on first use
+
+
+def _current_gl_context():
+    """The process's one offscreen OpenGL context, made current (made and, at exit, freed
+    once: a new context costs about six times a model's rendering context)."""
+    if not _GL_CONTEXT:
+        import atexit
+
+        from mujoco import gl_context
+
+        context = gl_context.GLContext(WIDTH, HEIGHT)
+        atexit.register(context.free)
+        _GL_CONTEXT.append(context)
+    _GL_CONTEXT[0].make_current()
+    return _GL_CONTEXT[0]
+
+
+class Offscreen:
+    """``mujoco.Renderer``'s RGB rendering of one model, on the process's one OpenGL
+    context (:func:`_current_gl_context`) instead of a new context per renderer.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+    height, width : int
+        The picture's size in pixels, within the model's offscreen buffer.
+    """
+
+    def __init__(self, model, height: int, width: int):
+        from ._backend import import_mujoco
+
+        mujoco = self.mujoco = import_mujoco()
+        self.model, self.size = model, (height, width)
+        self.scene = mujoco.MjvScene(model=model, maxgeom=10000)
+        self.option = mujoco.MjvOption()
+        self.rect = mujoco.MjrRect(0, 0, width, height)
+        _current_gl_context()
+        self.context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150.value)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self.context)
+        self.context.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
+
+    def update_scene(self, data, camera) -> None:
+        """The scene of ``data`` seen by ``camera`` (a ``mujoco.MjvCamera``)."""
+        mujoco = self.mujoco
+        mujoco.mjv_updateScene(
+            self.model, data, self.option, None, camera, mujoco.mjtCatBit.mjCAT_ALL.value,
+            self.scene,
+        )  # fmt: skip
+
+    def render(self) -> np.ndarray:
+        """The picture ``(height, width, 3)`` of ``uint8``, top row first."""
+        _current_gl_context()
+        out = np.empty((*self.size, 3), dtype=np.uint8)
+        self.mujoco.mjr_render(self.rect, self.scene, self.context)
+        self.mujoco.mjr_readPixels(out, None, self.rect, self.context)
+        return np.flipud(out).copy()
+
+    def close(self) -> None:
+        self.context.free()
+
+
 class TrialRenderer:
     """Renders the ``on_frame`` callbacks of :func:`~._execute.execute` to images."""
 
@@ -190,7 +252,7 @@ class TrialRenderer:
 
     def __call__(self, label: str, model, data) -> None:
         mujoco = self.mujoco
-        renderer = mujoco.Renderer(model, *self.size)
+        renderer = Offscreen(model, *self.size)
         try:
             renderer.update_scene(data, camera=_camera(mujoco, self.lookat, self.distance))
             track = self.track

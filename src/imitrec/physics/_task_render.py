@@ -17,7 +17,15 @@ import numpy as np
 
 from ..files import save_figure
 from ..sim.scenario import GRIPPER
-from ._render import PATH_RGBA, _add_ghost, _add_path, _camera, fit_camera, scene_points
+from ._render import (
+    PATH_RGBA,
+    Offscreen,
+    _add_ghost,
+    _add_path,
+    _camera,
+    fit_camera,
+    scene_points,
+)
 
 PANEL_WIDTH, PANEL_HEIGHT = 400, 300
 COLUMNS = 3
@@ -45,7 +53,7 @@ class TaskRenderer:
 
     def __call__(self, k: int, step, model, data, verdict: bool | None) -> None:
         mujoco = self.mujoco
-        renderer = mujoco.Renderer(model, *self.size)
+        renderer = Offscreen(model, *self.size)
         try:
             renderer.update_scene(data, camera=_camera(mujoco, self.lookat, self.distance))
             if step is not None:
