@@ -104,6 +104,28 @@ def test_oracle_sharing_robust_fit_and_reused_jobs_change_no_result(monkeypatch,
     assert numbers(again[0]) == numbers(together[0])
 
 
+def test_a_shorter_section_takes_the_first_rows_of_a_longer_ones_jobs(monkeypatch):
+    """The ablation's robust on fewer trials than section V's: the first rows of section
+    V's jobs, the same numbers as evaluated alone on those trials."""
+    import imitrec.evaluation.trials as trials
+
+    spec = Spec("reach_red_cup", "paper", demo_counts=[5])
+    decided: dict = {}
+    evaluate_many([spec], trials=20, seed=3, decided=decided)
+    alone = evaluate("reach_red_cup", "paper", [5], trials=12, seed=3)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a job was run again")
+
+    monkeypatch.setattr(trials, "run_chunk", refuse)
+    shorter = evaluate_many(
+        [Spec("reach_red_cup", "paper", demo_counts=[5])], 12, 3, decided=decided
+    )
+    assert numbers(shorter[0]) == numbers(alone)
+    with pytest.raises(AssertionError, match="run again"):  # a longer one is not in it
+        evaluate_many([Spec("reach_red_cup", "paper", demo_counts=[5])], 30, 3, decided=decided)
+
+
 def test_a_method_that_cannot_learn_from_a_subset_decides_nothing(monkeypatch):
     """An InputError of ``fit`` (on a worker too) fails that subset's trials as (none)."""
     import imitrec.evaluation.trials as trials
@@ -307,7 +329,10 @@ def test_paper_writes_the_report_and_its_figures(tmp_path, capsys):
     assert "place_on_coaster with 5: " in report  # the gap from the paper, measured
     # not a terminal: a line per section and progress within the long one
     lines = err.splitlines()
-    assert lines[0].startswith("imitrec paper: section V: 2 scenario(s) x 2 method(s)")
+    assert re.match(r"imitrec paper: about [\d a-z]+ on 1 idle core\(s\) \(.* of CPU: ", lines[0])
+    assert "estimated from the work planned" in lines[0]
+    assert lines[1].startswith("imitrec paper: section V: 2 scenario(s) x 2 method(s)")
+    assert "section V, 5 trials: within ±" in report  # how precise, from the counts
     assert re.search(
         r"^imitrec paper: section V: place_on_coaster done \(1/2\) \[\d+ s\]$", err, re.M
     )

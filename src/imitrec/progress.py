@@ -48,9 +48,17 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 60:.1f} min"
 
 
+def tell(text: str) -> None:
+    """Write ``text`` as one line to stderr, terminal or not, and to the log if that is
+    stdout (:func:`log_stream`): what everybody should see, such as how long a run takes."""
+    print(text, file=sys.stderr, flush=True)
+    if log_stream() is sys.stdout:
+        print(text, file=sys.stdout, flush=True)
+
+
 @contextmanager
 def _progress_lines(
-    total: int, description: str, stream: TextIO
+    total: int, description: str, stream: TextIO, expected: float | None = None
 ) -> Iterator[Callable[[int], None]]:
     started = time.perf_counter()
     state = {"done": 0, "said": 0, "when": started}
@@ -67,6 +75,8 @@ def _progress_lines(
             return  # the closing line says it
         elapsed = now - started
         left = elapsed * (total - done) / done
+        if expected is not None and done < total / 10:  # too early to extrapolate
+            left = max(expected - elapsed, 0.0)
         print(
             f"{description}: {done}/{total} ({100 * done / max(total, 1):.0f} %), "
             f"{_duration(elapsed)} elapsed, about {_duration(left)} left",
@@ -85,7 +95,7 @@ def _progress_lines(
 
 
 @contextmanager
-def progress_bar(total: int, description: str, lines: bool = False):
+def progress_bar(total: int, description: str, lines: bool = False, expected: float | None = None):
     """Yield ``advance(n)``: a rich progress bar if stderr is a terminal.
 
     Parameters
@@ -97,18 +107,21 @@ def progress_bar(total: int, description: str, lines: bool = False):
     lines : bool
         Also write progress lines to :func:`log_stream` (see the module) when there
         is one; without, a log gets nothing.
+    expected : float, optional
+        Seconds the whole work is expected to take: the time left the lines give until a
+        tenth is done (later, what the rate so far says).
     """
     stream = log_stream() if lines else None
     if not sys.stderr.isatty():
         if stream is not None:
-            with _progress_lines(total, description, stream) as advance:
+            with _progress_lines(total, description, stream, expected) as advance:
                 yield advance
         else:
             yield lambda n=1: None
         return
     if stream is not None:  # the bar on the terminal (stderr), the lines in the log (stdout)
         with (
-            _progress_lines(total, description, stream) as log,
+            _progress_lines(total, description, stream, expected) as log,
             _rich_bar(total, description) as bar,
         ):
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import typer
 
 from ..cli import app
+from ..evaluation import sizes
 from . import ALPHA, BIN_ANGLE, BIN_LENGTH, EXPERTS, unused_options, warn
 
 JOBS = typer.Option(
@@ -209,7 +210,7 @@ def _evaluate_task(sc, method, counts, trials, seed, params, subsets, jobs, phys
 @app.command("paper")
 def paper_command(
     output: Path = typer.Option(Path("report"), "-o", "--output", help="Directory of the report."),
-    trials: int = typer.Option(500, "--trials", help="Test start states per demo count."),
+    trials: int = typer.Option(sizes.TRIALS, "--trials", help="Test start states per demo count."),
     seed: int = typer.Option(0, "--seed", help="Seed of every pool, subset and test case."),
     methods: str = typer.Option(
         None, "--methods", help="Comma-separated methods [default: every method and the oracle]."
@@ -221,7 +222,7 @@ def paper_command(
         False, "--physics", help="Add physical success from MuJoCo (imitrec[sim])."
     ),
     physics_trials: int = typer.Option(
-        100,
+        sizes.PHYSICS_TRIALS,
         "--physics-trials",
         help="With --physics: how many trials of paper and robust, at the smallest and "
         "largest demo count, are executed in MuJoCo.",
@@ -238,11 +239,18 @@ def paper_command(
         help="Also run robust with each of its options switched off alone (smallest and "
         "largest demo count; and leave-one-out with --pbdlib).",
     ),
+    ablation_trials: int = typer.Option(
+        sizes.ABLATION_TRIALS,
+        "--ablation-trials",
+        help="With --ablation: test start states per demo count of each variant.",
+    ),
     task_trials: int = typer.Option(
-        100, "--task-trials", help="Test start states per demo count of each whole task."
+        sizes.TASK_TRIALS,
+        "--task-trials",
+        help="Test start states per demo count of each whole task.",
     ),
     task_physics_trials: int = typer.Option(
-        20,
+        sizes.TASK_PHYSICS_TRIALS,
         "--task-physics-trials",
         help="With --physics: how many whole-task trials of paper and robust run in MuJoCo.",
     ),
@@ -279,6 +287,7 @@ def paper_command(
         ablation=ablation,
         task_trials=task_trials,
         task_physics_trials=task_physics_trials,
+        ablation_trials=ablation_trials,
     )
     if robosuite:
         from ..robosuite.report import append_section

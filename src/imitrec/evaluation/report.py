@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..files import atomic_directory, save_figure, write_atomic
+from .sizes import ABLATION_TRIALS, PHYSICS_TRIALS, TASK_PHYSICS_TRIALS, TASK_TRIALS, TRIALS
 from .trials import Evaluation, Spec, evaluate_many
 
 PAPER_SCENARIOS = ("place_on_coaster", "reach_red_cup", "set_table", "set_table_no_fork")
@@ -396,9 +397,10 @@ METHOD_NOTES = {
 }
 
 
-def how_to_read(chosen: list, by_scenario: dict[str, list[Evaluation]], physics: bool) -> list[str]:
-    """The report's "how to read this" section: the columns, the terms, the gaps from
-    the paper's figures (measured in this run)."""
+def how_to_read(plan: ReportPlan, by_scenario: dict[str, list[Evaluation]]) -> list[str]:
+    """The report's "how to read this" section: the columns, the terms, how precise the
+    rates are, the gaps from the paper's figures (measured in this run)."""
+    chosen, physics = plan.scenarios, plan.physics
     methods = [e.method for e in next(iter(by_scenario.values()))] if by_scenario else []
     lines = [
         "## How to read this",
@@ -418,7 +420,8 @@ def how_to_read(chosen: list, by_scenario: dict[str, list[Evaluation]], physics:
     ]
     if physics:
         lines.append(
-            "* **(physics)** columns: the first trials of `paper` and `robust` at the smallest "
+            f"* **(physics)** columns: the first {min(plan.physics_trials, plan.trials)} trials "
+            "of `paper` and `robust` at the smallest "
             "and the largest demo count executed in MuJoCo -- the gripper follows the "
             "reproduced trajectory, releases, the scene settles, and the same rule judges "
             "where the objects came to rest. They differ from the geometric rate where "
@@ -433,6 +436,7 @@ def how_to_read(chosen: list, by_scenario: dict[str, list[Evaluation]], physics:
         "low only if the feature ends the same whatever the start.",
         "* **Templates chosen**: how often each template won (Eq. 10), in percent of the "
         "trials; each template keeps one colour in every figure, its binding in the legend.",
+        *precision_lines(plan),
         "",
     ]
     gaps = []
@@ -465,6 +469,48 @@ def how_to_read(chosen: list, by_scenario: dict[str, list[Evaluation]], physics:
             "",
         ]
     return lines
+
+
+def estimate_line(plan: ReportPlan) -> str:
+    """The first line of a report's run: how long it will take here, estimated from the
+    work planned (:func:`~imitrec.evaluation.costs.estimate`)."""
+    import os
+
+    from .costs import duration, estimate
+
+    work = estimate(plan)
+    cores = os.cpu_count() or 1
+    spread = max(1, min(plan.n_jobs, cores))
+    parts = sorted(work.parallel.items(), key=lambda kv: -kv[1])
+    shares = ", ".join(f"{name} {duration(seconds)}" for name, seconds in parts if seconds >= 5)
+    return (
+        f"imitrec paper: about {duration(work.wall(plan.n_jobs, cores))} on {spread} idle "
+        f"core(s) ({duration(work.cpu)} of CPU: {shares}), estimated from the work planned"
+        + ("" if work.measured else " (roughly: some of it was never measured)")
+        + " and the costs measured on a 2-core AMD EPYC; more on a busy machine"
+    )
+
+
+def precision_lines(plan: ReportPlan) -> list[str]:
+    """How precise each section's rates are, from its number of trials (exact 95 %
+    intervals, :mod:`~imitrec.evaluation.intervals`)."""
+    from .intervals import precision
+
+    parts = [f"section V, {precision(plan.trials)}"]
+    if plan.physics:
+        parts.append(f"the (physics) columns, {precision(min(plan.physics_trials, plan.trials))}")
+    if plan.task_names:
+        parts.append(f"whole tasks, {precision(plan.task_trials)}")
+        if plan.physics and plan.task_physics_trials:
+            shown = min(plan.task_physics_trials, plan.task_trials)
+            parts.append(f"whole tasks in MuJoCo, {precision(shown)}")
+    if plan.ablation:
+        parts.append(f"the ablation, {precision(plan.ablation_trials)}")
+    return [
+        "* **How precise**: a rate is a share of trials, and the true rate lies within its "
+        "exact (Clopper-Pearson) 95 % interval: " + "; ".join(parts) + ". Every method is judged "
+        "on the same trials, so a difference between two columns is not chance of the draw."
+    ]
 
 
 def write_report(output: str | Path, *args, **kwargs) -> Path:
@@ -503,6 +549,7 @@ class ReportPlan:
     physics_trials: int
     physics_methods: tuple[str, ...]
     ablation: bool
+    ablation_trials: int
     task_trials: int
     task_physics_trials: int
     started: float = field(default_factory=time.perf_counter)
@@ -516,6 +563,16 @@ class ReportPlan:
         from ..progress import announce
 
         announce(f"imitrec paper: {text} [{time.perf_counter() - self.started:.0f} s]")
+
+    def expected(self, *parts: str) -> float:
+        """Seconds the ``parts`` of the estimate (:func:`~.costs.estimate`) should take here."""
+        import os
+
+        from .costs import estimate
+
+        work = estimate(self)
+        spread = max(1, min(self.n_jobs, os.cpu_count() or 1))
+        return sum(work.parallel.get(part, 0.0) for part in parts) / spread
 
     def specs(self) -> list[Spec]:
         """Section V's evaluations: every scenario with every method."""
@@ -536,18 +593,19 @@ class ReportPlan:
 
 def plan_report(
     output: str | Path,
-    trials: int = 500,
+    trials: int = TRIALS,
     seed: int = 0,
     methods: list[str] | None = None,
     scenarios: list[str] | None = None,
     n_jobs: int = 1,
     physics: bool = False,
     pbdlib: str | Path | None = None,
-    physics_trials: int = 100,
+    physics_trials: int = PHYSICS_TRIALS,
     physics_methods: tuple[str, ...] = ("paper", "robust"),
     ablation: bool = False,
-    task_trials: int = 100,
-    task_physics_trials: int = 20,
+    task_trials: int = TASK_TRIALS,
+    task_physics_trials: int = TASK_PHYSICS_TRIALS,
+    ablation_trials: int = ABLATION_TRIALS,
 ) -> ReportPlan:
     """The :class:`ReportPlan` of :func:`_write_report_in`'s parameters; an unknown
     method or scenario is an :class:`~imitrec.errors.InputError`."""
@@ -555,6 +613,12 @@ def plan_report(
     from ..sim import SCENARIOS, TASK_SCENARIOS, get_scenario
 
     methods = methods or default_methods()
+    least = {"--trials": (trials, 1), "--task-trials": (task_trials, 1),
+             "--ablation-trials": (ablation_trials, 1), "--physics-trials": (physics_trials, 0),
+             "--task-physics-trials": (task_physics_trials, 0)}  # fmt: skip
+    for option, (value, smallest) in least.items():
+        if value < smallest:
+            raise InputError(option, "", f"must be at least {smallest}, got {value}")
     names = scenarios or list(SCENARIOS)
     task_names = [n for n in (scenarios or TASK_SCENARIOS) if n in TASK_SCENARIOS]
     names = [n for n in names if n not in TASK_SCENARIOS]
@@ -578,6 +642,7 @@ def plan_report(
         physics_trials=physics_trials,
         physics_methods=physics_methods,
         ablation=ablation,
+        ablation_trials=ablation_trials,
         task_trials=task_trials,
         task_physics_trials=task_physics_trials,
     )
@@ -604,19 +669,31 @@ def _write_report_in(output: str | Path, *args, **kwargs) -> Path:
     ``task_trials`` trials per demo count (5 and 10), and with ``physics`` the first
     ``task_physics_trials`` of ``physics_methods`` also run in MuJoCo.
     """
+    from ..progress import tell
+
     plan = plan_report(output, *args, **kwargs)
+    tell(estimate_line(plan))
     figures = _Figures(plan)
     try:
-        evaluations, elapsed, decided = section_v(plan, figures)
+        lines, document = _sections(plan, figures)
     except BaseException:
         figures.cancel()
         raise
+    plan.say(f"writing {plan.output / 'report.md'}")
+    write_atomic(plan.output / "report.md", "\n".join(lines) + "\n")
+    write_atomic(plan.output / "results.json", json.dumps(document, indent=1) + "\n")
+    return plan.output / "report.md"
+
+
+def _sections(plan: ReportPlan, figures: _Figures) -> tuple[list[str], dict]:
+    """Every section of the report in order: its Markdown lines and ``results.json``."""
+    evaluations, elapsed, decided = section_v(plan, figures)
     by_scenario: dict[str, list[Evaluation]] = {}
     for evaluation in evaluations:
         by_scenario.setdefault(evaluation.scenario, []).append(evaluation)
     lines = _head(plan, elapsed, by_scenario)
     lines += _scenario_sections(plan, by_scenario)
-    lines += figures.finish()
+    lines += figures.wait()
     document = {
         "trials": plan.trials,
         "seed": plan.seed,
@@ -638,49 +715,75 @@ def _write_report_in(output: str | Path, *args, **kwargs) -> Path:
             plan.output,
             plan.task_physics_trials if plan.physics else 0,
             plan.physics_methods,
+            figures={name: future.result for name, future in figures.tasks.items()},
+            expected=plan.expected("whole tasks", "MuJoCo, whole tasks"),
         )
         lines += section
-    drawings = None
     if plan.pbdlib is not None:
-        from ..recordings.pbdlib import import_pbdlib
-
         plan.say(f"leave-one-out on {plan.pbdlib.name}")
-        drawings = import_pbdlib(plan.pbdlib)  # read once, for both sections
-        section, document["pbdlib_leave_one_out"] = pbdlib_section(plan.pbdlib, drawings)
+        section, document["pbdlib_leave_one_out"] = pbdlib_section(
+            plan.pbdlib, figures.drawings, figures.loo.result()
+        )
         lines += section
     if plan.ablation:
         plan.say("ablation: robust with each option off alone")
         section, document["ablation"] = ablation_section(
             plan.scenarios,
-            plan.trials,
+            plan.ablation_trials,
             plan.seed,
             plan.n_jobs,
             plan.pbdlib,
-            drawings,
+            figures.drawings,
             finished=lambda name: plan.say(f"ablation: {name} done"),
             decided=decided,
+            expected=plan.expected("ablation"),
+            loo=None if figures.ablation_loo is None else figures.ablation_loo.result(),
         )
         lines += section
-    plan.say(f"writing {plan.output / 'report.md'}")
-    write_atomic(plan.output / "report.md", "\n".join(lines) + "\n")
-    write_atomic(plan.output / "results.json", json.dumps(document, indent=1) + "\n")
-    return plan.output / "report.md"
+    figures.finish()
+    return lines, document
 
 
 class _Figures:
-    """The report's figures, drawn in a thread of this process while the workers
-    evaluate: Fig. 2 at once, a scenario's figures as soon as its evaluations are done
-    (none left for the end)."""
+    """What the report does in this process, in a thread, while the workers evaluate
+    (none of it waits for them): Fig. 2, each whole task's figure and the leave-one-out
+    on pbdlib's drawings (and the ablation's) at once; a scenario's figures as soon as
+    its evaluations are done.  Nothing is left for the end but what needs it.
+
+    pbdlib's drawings are read at once (:attr:`drawings`): a file that cannot be read ends
+    the run before any work."""
 
     def __init__(self, plan: ReportPlan):
         self.plan = plan
         self.drawer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="figures")
         self.futures: list[Future] = []
         self.fig2: Future | None = None
+        self.drawings = None
+        self.loo: Future | None = None
+        self.ablation_loo: Future | None = None
+        self.tasks: dict[str, Future] = {}
+        if plan.pbdlib is not None:
+            from ..recordings.pbdlib import import_pbdlib
+
+            self.drawings = import_pbdlib(plan.pbdlib)  # read once, for both sections
         if "place_on_coaster" in plan.names:
             self.fig2 = self.drawer.submit(
                 plot_feature_distributions, plan.output / FIG2_PNG, plan.seed
             )
+        if plan.task_names:
+            from .task_report import task_figure
+
+            physics = plan.physics and plan.task_physics_trials > 0
+            for name in plan.task_names:
+                self.tasks[name] = self.drawer.submit(
+                    task_figure, name, plan.methods, plan.seed, plan.output, physics
+                )
+        if self.drawings is not None:
+            self.loo = self.drawer.submit(pbdlib_results, self.drawings)
+            if plan.ablation:
+                from .ablation import ablation_leave_one_out
+
+                self.ablation_loo = self.drawer.submit(ablation_leave_one_out, self.drawings)
 
     def evaluated(self, group: list[Evaluation]) -> None:
         """Draw the figures of one scenario's evaluations ``group``."""
@@ -692,15 +795,18 @@ class _Figures:
     def cancel(self) -> None:
         self.drawer.shutdown(wait=True, cancel_futures=True)
 
-    def finish(self) -> list[str]:
-        """Wait for every figure; the lines of the Fig. 2 section (if drawn)."""
+    def wait(self) -> list[str]:
+        """Wait for section V's figures; the lines of the Fig. 2 section (if drawn)."""
         if self.fig2 is not None:
             self.plan.say("Fig. 2, two features for one new start")
         self.plan.say(f"drawing {len(self.futures) + (self.fig2 is not None)} figure(s)")
-        self.drawer.shutdown(wait=True)
         for future in self.futures:
             future.result()
         return [] if self.fig2 is None else fig2_section(self.fig2.result())
+
+    def finish(self) -> None:
+        """Wait for everything (each result was read where it is used)."""
+        self.drawer.shutdown(wait=True)
 
 
 def section_v(plan: ReportPlan, figures: _Figures) -> tuple[list[Evaluation], float, dict]:
@@ -722,7 +828,10 @@ def section_v(plan: ReportPlan, figures: _Figures) -> tuple[list[Evaluation], fl
         plan.say(f"section V: {name} done ({len(done)}/{len(chosen)})")
 
     total = plan.reproductions()
-    with progress_bar(total, "imitrec paper: section V, reproductions", lines=True) as advance:
+    description = "imitrec paper: section V, reproductions"
+    with progress_bar(
+        total, description, lines=True, expected=plan.expected("section V", "MuJoCo, section V")
+    ) as advance:
         evaluations = evaluate_many(
             plan.specs(),
             plan.trials,
@@ -748,16 +857,29 @@ def command_line(plan: ReportPlan) -> str:
         + ([f"--scenarios {','.join(plan.names + plan.task_names)}"] if plan.named else [])
         + (
             ["--physics"]
-            + ([f"--physics-trials {plan.physics_trials}"] if plan.physics_trials != 100 else [])
+            + (
+                [f"--physics-trials {plan.physics_trials}"]
+                if plan.physics_trials != PHYSICS_TRIALS
+                else []
+            )
             if physics
             else []
         )
         + ([f"--pbdlib {_as_given(plan.pbdlib)}"] if plan.pbdlib is not None else [])
         + (["--ablation"] if plan.ablation else [])
-        + ([f"--task-trials {plan.task_trials}"] if tasks and plan.task_trials != 100 else [])
+        + (
+            [f"--ablation-trials {plan.ablation_trials}"]
+            if plan.ablation and plan.ablation_trials != ABLATION_TRIALS
+            else []
+        )
+        + (
+            [f"--task-trials {plan.task_trials}"]
+            if tasks and plan.task_trials != TASK_TRIALS
+            else []
+        )
         + (
             [f"--task-physics-trials {plan.task_physics_trials}"]
-            if tasks and physics and plan.task_physics_trials != 20
+            if tasks and physics and plan.task_physics_trials != TASK_PHYSICS_TRIALS
             else []
         )
     )
@@ -775,7 +897,7 @@ def _head(plan: ReportPlan, elapsed: float, by_scenario: dict[str, list[Evaluati
         "Success rates in percent; every method sees the same demonstrations and test cases.",
         "The paper's figures are those it reports for its own simulator (section V).",
         "",
-        *how_to_read(plan.scenarios, by_scenario, plan.physics),
+        *how_to_read(plan, by_scenario),
     ]
 
 
@@ -823,6 +945,8 @@ def fig2_section(caption: str) -> list[str]:
 
 def physics_section(plan: ReportPlan) -> list[str]:
     """The MuJoCo pictures of every scenario (:func:`physics_pictures`) as Markdown."""
+    from ..progress import progress_bar
+
     shown = [m for m in plan.physics_methods if m in plan.methods] or plan.methods[:1]
     lines = [
         "## Physics: start and settled states",
@@ -837,7 +961,8 @@ def physics_section(plan: ReportPlan) -> list[str]:
     ]
     plan.say(f"physics pictures: {len(plan.scenarios)} scenario(s) x {len(shown)} method(s)")
     jobs = [(scenario.name, method) for scenario in plan.scenarios for method in shown]
-    pictures = physics_pictures(jobs, plan.output, plan.seed, plan.n_jobs)
+    with progress_bar(len(jobs), "imitrec paper: physics pictures", lines=True) as advance:
+        pictures = physics_pictures(jobs, plan.output, plan.seed, plan.n_jobs, advance)
     for scenario in plan.scenarios:
         lines += [f"### {scenario.name}", ""]
         for method in shown:
@@ -884,21 +1009,26 @@ def scenario_figures(group: list[Evaluation], output: Path) -> list[tuple]:
 
 
 def physics_pictures(
-    jobs: list[tuple[str, str]], output: Path, seed: int, n_jobs: int = 1
+    jobs: list[tuple[str, str]], output: Path, seed: int, n_jobs: int = 1, progress=None
 ) -> dict[tuple[str, str], list[tuple[str, str]] | str]:
     """MuJoCo pictures of the first three trials of each ``(scenario, method)`` in ``jobs``,
     written to ``output`` on ``n_jobs`` workers: ``{job: [(start, settled) file names]}``,
-    or the error's message where MuJoCo could not render."""
+    or the error's message where MuJoCo could not render; ``progress(1)`` after each job."""
     if n_jobs == 1 or len(jobs) < 2:
-        results = [_pictures(name, output, seed, method) for name, method in jobs]
+        results = (_pictures(name, output, seed, method) for name, method in jobs)
     else:
         from joblib import delayed
 
         from ..workers import parallel
 
         runner = parallel(n_jobs)
-        results = list(runner(delayed(_pictures)(name, output, seed, m) for name, m in jobs))
-    return dict(zip(jobs, results, strict=True))
+        results = runner(delayed(_pictures)(name, output, seed, m) for name, m in jobs)
+    out = {}
+    for job, result in zip(jobs, results, strict=True):
+        out[job] = result
+        if progress:
+            progress(1)
+    return out
 
 
 PBDLIB_METHODS = ("paper", "robust", "tpgmm", "nearest")
@@ -914,12 +1044,17 @@ def _as_given(path: str | Path) -> str:
         return str(path)
 
 
-def pbdlib_section(path: str | Path, demos) -> tuple[list[str], dict]:
-    """Leave-one-out on pbdlib's real drawings (``demos``, imported from ``path``): a
-    Markdown section and its numbers."""
+def pbdlib_results(demos) -> list:
+    """Leave-one-out of every method of :data:`PBDLIB_METHODS` on ``demos``."""
     from .leave_one_out import leave_one_out
 
-    results = [leave_one_out(demos, method) for method in PBDLIB_METHODS]
+    return [leave_one_out(demos, method) for method in PBDLIB_METHODS]
+
+
+def pbdlib_section(path: str | Path, demos, results: list | None = None) -> tuple[list[str], dict]:
+    """Leave-one-out on pbdlib's real drawings (``demos``, imported from ``path``; ``results``,
+    :func:`pbdlib_results` if already computed): a Markdown section and its numbers."""
+    results = pbdlib_results(demos) if results is None else results
     lines = [
         "## Real human demonstrations: pbdlib's `reach_target`, leave-one-out",
         "",
@@ -959,11 +1094,15 @@ def ablation_section(
     drawings,
     finished=None,
     decided: dict | None = None,
+    expected: float | None = None,
+    loo: list | None = None,
 ) -> tuple[list[str], dict]:
     """``robust`` with each option off alone: a Markdown section and its numbers
     (with ``drawings``, pbdlib's demonstrations imported from ``pbdlib``, their
     leave-one-out too); ``finished(scenario)`` and ``decided`` (the jobs section V
-    already ran) as for :func:`~imitrec.evaluation.trials.evaluate_many`."""
+    already ran) as for :func:`~imitrec.evaluation.trials.evaluate_many`; ``expected``, the
+    seconds it should take (for the progress lines); ``loo``, the leave-one-out on
+    ``drawings`` if already computed (:func:`~.ablation.ablation_leave_one_out`)."""
     from ..progress import progress_bar
     from .ablation import (
         ablation_document,
@@ -974,9 +1113,11 @@ def ablation_section(
     )
 
     total = ablation_trials(scenarios, trials)
-    with progress_bar(total, "imitrec paper: ablation, reproductions", lines=True) as advance:
+    description = "imitrec paper: ablation, reproductions"
+    with progress_bar(total, description, lines=True, expected=expected) as advance:
         results = run_ablation(scenarios, trials, seed, n_jobs, advance, finished, decided)
-    loo = None if drawings is None else ablation_leave_one_out(drawings)
+    if loo is None and drawings is not None:
+        loo = ablation_leave_one_out(drawings)
     lines = [
         "## Ablation: what each option of `robust` is worth",
         "",

@@ -131,11 +131,18 @@ def task_section(
     physics_trials: int = 0,
     physics_methods: tuple[str, ...] = ("paper", "robust"),
     demo_counts: tuple[int, ...] = (5, 10),
+    figures: dict | None = None,
+    expected: float | None = None,
 ) -> tuple[list[str], list[dict]]:
-    """The Markdown of the whole-task section, its figures in ``output``, and its numbers."""
+    """The Markdown of the whole-task section, its figures in ``output``, and its numbers.
+
+    ``figures`` maps a task's name to a function giving the lines of its figure
+    (:func:`task_figure`'s, drawn beforehand); without, each is drawn here.  ``expected``:
+    the seconds the section should take (for the progress lines).
+    """
     from ..progress import progress_bar
     from ..sim import get_scenario
-    from .trials import draw, subset, subset_indices
+    from .intervals import precision
 
     chosen = [m for m in TASK_METHODS if m in methods] or list(TASK_METHODS)
     scenarios = [get_scenario(name) for name in names]
@@ -150,20 +157,23 @@ def task_section(
         for m in chosen
     ]
     total = trials * len(demo_counts) * len(specs)
-    with progress_bar(total, "imitrec paper: whole tasks, trials", lines=True) as advance:
+    description = "imitrec paper: whole tasks, trials"
+    with progress_bar(total, description, lines=True, expected=expected) as advance:
         evaluations = evaluate_tasks(specs, trials, seed, n_jobs=n_jobs, progress=advance)
     lines = [
         "## Whole tasks: grasp, carry, release, step by step",
         "",
         f"Recordings with the gripper's opening; every method is applied step by step by the "
-        f"task layer (`imitrec.task.Task`). {trials} test start states per demo count, seed "
+        f"task layer (`imitrec.task.Task`). {trials} test start states per demo count "
+        f"({precision(trials)}), seed "
         f"{seed}, closed loop: after each step the robot observes the new state (with the "
         "same marker noise) and plans from the next step. Each step gives successes out of "
         "the trials that reached it (a trial stops at its first failed step); 'whole task' "
         "is the closed-loop success rate in percent (the reported number), 'open loop' the "
         "plan made once from the start."
         + (
-            f" Physics: the first {physics_trials} trials of "
+            f" Physics: the first {min(physics_trials, trials)} trials "
+            f"({precision(min(physics_trials, trials))}) of "
             f"{', '.join(m for m in chosen if m in physics_methods)} run closed loop in MuJoCo "
             "(fingers that close, a grasp only within the tolerance, judged settled)."
             if physics_trials
@@ -177,23 +187,40 @@ def task_section(
         lines += [f"### {scenario.name}", "", f"{scenario.description} ({steps}).", ""]
         lines += task_table(scenario, group)
         lines.append("")
-        shown = "robust" if "robust" in chosen else chosen[0]
-        pool, cases = draw(scenario, 1, seed)
-        n = demo_counts[0]
-        indices = subset_indices(seed, scenario.pool_size, n, 0)
-        task = make_task(shown, {}).fit(subset(pool, indices))
-        png = f"task_{scenario.name}.png"
-        words = plot_task_steps(scenario, cases[0], task, output / png, seed)
-        lines += [
-            f"![{scenario.name}: the steps]({png})",
-            "",
-            f"The first test case planned closed loop by `{shown}` from {n} demonstrations "
-            f"(steps {words}); objects filled at the start, dashed at the end.",
-            "",
-        ]
-        if physics_trials:
-            lines += physics_pictures(scenario, cases[0], task, output, seed, shown, n)
+        if figures is not None:
+            lines += figures[scenario.name]()
+        else:
+            lines += task_figure(scenario.name, methods, seed, output, physics_trials > 0)
     return lines, [e.to_dict() for e in evaluations]
+
+
+def task_figure(
+    name: str, methods: list[str], seed: int, output: Path, physics: bool, demos: int = 5
+) -> list[str]:
+    """The figure of whole task ``name`` (:func:`plot_task_steps`: its first test case
+    planned by ``robust``, or the first of ``methods`` the section shows, from ``demos``
+    demonstrations) and with ``physics`` its MuJoCo pictures: the Markdown lines."""
+    from ..sim import get_scenario
+    from .trials import _draw_cases, _draw_pool, subset, subset_indices
+
+    chosen = [m for m in TASK_METHODS if m in methods] or list(TASK_METHODS)
+    shown = "robust" if "robust" in chosen else chosen[0]
+    scenario = get_scenario(name)
+    pool, case = _draw_pool(scenario, seed), _draw_cases(scenario, seed, 0, 1)[0]
+    indices = subset_indices(seed, scenario.pool_size, demos, 0)
+    task = make_task(shown, {}).fit(subset(pool, indices))
+    png = f"task_{scenario.name}.png"
+    words = plot_task_steps(scenario, case, task, output / png, seed)
+    lines = [
+        f"![{scenario.name}: the steps]({png})",
+        "",
+        f"The first test case planned closed loop by `{shown}` from {demos} demonstrations "
+        f"(steps {words}); objects filled at the start, dashed at the end.",
+        "",
+    ]
+    if physics:
+        lines += physics_pictures(scenario, case, task, output, seed, shown, demos)
+    return lines
 
 
 def physics_pictures(scenario, case, task, output: Path, seed: int, method: str, n: int):

@@ -366,23 +366,30 @@ def draw_many(scenarios: list, trials: int, seed: int, n_jobs: int = 1) -> dict[
     return out
 
 
-def _job_key(args: tuple, j: int, trials: int, seed: int, subsets: int) -> tuple | None:
+def _job_key(args: tuple, j: int, seed: int, subsets: int) -> tuple | None:
     """What decides a job's rows: its scenario, method, parameters and subset ``j`` (its
-    demonstrations and its trials ``j, j + subsets, ...``); None if a parameter is not a
-    plain value (a library)."""
+    demonstrations and its trials ``j, j + subsets, ...``, the same cases whatever the
+    number of trials); None if a parameter is not a plain value (a library)."""
     scenario, method, params, _, indices, _, _ = args
     plain = _plain(params)
     if plain is None:
         return None
-    return (scenario, method, plain, tuple(indices.tolist()), j, trials, seed, subsets)
+    return (scenario, method, plain, tuple(indices.tolist()), j, seed, subsets)
 
 
 def _decided(decided: dict, key: tuple | None, flags: list[bool]) -> tuple[float, list] | None:
-    """A job's ``(seconds, rows)`` from ``decided`` if it was run with the same cases
-    executed in MuJoCo, or with some where this one executes none."""
+    """A job's ``(seconds, rows)`` from ``decided``: the first ``len(flags)`` rows of a job
+    of as many trials or more (a longer section's), if those were run with the same cases
+    executed in MuJoCo, or with some where this one executes none; the seconds in
+    proportion."""
     if key is None or key not in decided:
         return None
     ran, (seconds, rows) = decided[key]
+    if len(ran) < len(flags):
+        return None
+    if len(ran) > len(flags):
+        seconds *= len(flags) / len(ran)
+        ran, rows = ran[: len(flags)], rows[: len(flags)]
     if ran == flags:
         return seconds, rows
     if not any(flags):
@@ -423,8 +430,8 @@ def evaluate_many(
     ``specs``), while the workers go on with the next; jobs run scenario after scenario
     in the order of ``specs``.  ``decided``, a
     dict shared by several calls (the report's sections), keeps every job's rows: a job
-    that an earlier call ran (the same scenario, method, parameters, subset and trials)
-    is not run again -- the ablation's ``robust`` is section V's.
+    that an earlier call ran (the same scenario, method, parameters and subset, on as
+    many trials or more) is not run again -- the ablation's ``robust`` is section V's.
     """
     from ..sim import get_scenario
 
@@ -471,7 +478,7 @@ def evaluate_many(
     # scenario by scenario; in each, subset by subset (the order the tasks run in)
     jobs.sort(key=lambda job: (names.index(specs[job[0]].scenario), job[1], job[3]))
     left = Counter(specs[job[0]].scenario for job in jobs)
-    keys = [_job_key(job[2], job[3], trials, seed, n_subsets) for job in jobs]
+    keys = [_job_key(job[2], job[3], seed, n_subsets) for job in jobs]
     decided = {} if decided is None else decided
     known = {k: _decided(decided, key, jobs[k][2][6]) for k, key in enumerate(keys)}
     todo = [k for k, rows in known.items() if rows is None]

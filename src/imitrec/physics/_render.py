@@ -14,6 +14,7 @@ rename).
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -170,22 +171,23 @@ def save_png(image: np.ndarray, path: Path, title: str, legend: bool = False) ->
     return path
 
 
-_GL_CONTEXT: list = []  # the process's one offscreen OpenGL context, made on first use
+_GL_CONTEXTS = threading.local()  # each thread's offscreen OpenGL context, made on first use
 
 
 def _current_gl_context():
-    """The process's one offscreen OpenGL context, made current (made and, at exit, freed
-    once: a new context costs about six times a model's rendering context)."""
-    if not _GL_CONTEXT:
+    """This thread's offscreen OpenGL context, made current (made once per thread and freed
+    at exit: a new context costs about six times a model's rendering context).  A context
+    is current in one thread at a time, so each thread that renders has its own."""
+    context = getattr(_GL_CONTEXTS, "context", None)
+    if context is None:
         import atexit
 
         from mujoco import gl_context
 
-        context = gl_context.GLContext(WIDTH, HEIGHT)
+        context = _GL_CONTEXTS.context = gl_context.GLContext(WIDTH, HEIGHT)
         atexit.register(context.free)
-        _GL_CONTEXT.append(context)
-    _GL_CONTEXT[0].make_current()
-    return _GL_CONTEXT[0]
+    context.make_current()
+    return context
 
 
 class Offscreen:
