@@ -35,8 +35,8 @@ def unit_costs() -> dict:
 
 @dataclass
 class Estimate:
-    """CPU seconds per part of the report: ``parallel`` on the workers (and the figures'
-    thread), ``serial`` in the parent alone."""
+    """CPU seconds per part of the report: ``parallel`` on the workers and in the parent's
+    thread beside them, ``serial`` in the parent alone (its start)."""
 
     parallel: dict[str, float] = field(default_factory=dict)
     serial: dict[str, float] = field(default_factory=dict)
@@ -137,11 +137,6 @@ def estimate(plan) -> Estimate:
         out.parallel["MuJoCo, section V"] = physics
         out.parallel["physics pictures"] = pictures
         out.sections += 1
-    if "place_on_coaster" in plan.names:
-        figures_s = serial["fig2"] + figures * serial["figure"]
-    else:
-        figures_s = figures * serial["figure"]
-    out.parallel["figures"] = figures_s
     tasks = task_physics = 0.0
     chosen = [m for m in TASK_METHODS if m in plan.methods] or list(TASK_METHODS)
     for name in plan.task_names:
@@ -154,20 +149,22 @@ def estimate(plan) -> Estimate:
                 task_physics += (
                     2 * min(plan.task_physics_trials, plan.task_trials) * entry["physics"]
                 )
-        # the figure: one fit and a plan in the parent, in MuJoCo too with physics
-        out.serial[f"figure of {name}"] = entry["figure"] + (entry["pictures"] * plan.physics)
+        # its figure (a fit and a plan, in MuJoCo too) in the parent's thread
+        figures += (entry["figure"] + entry["pictures"] * plan.physics) / serial["figure"]
     if plan.task_names:
         out.parallel["whole tasks"] = tasks
         if plan.physics:
             out.parallel["MuJoCo, whole tasks"] = task_physics
         out.sections += 1
+    # the parent's thread: the figures, the leave-one-out sections
+    side = figures * serial["figure"] + serial["fig2"] * ("place_on_coaster" in plan.names)
     if plan.pbdlib is not None:
-        out.serial["pbdlib"] = serial["pbdlib_leave_one_out"]
+        side += serial["pbdlib_leave_one_out"]
+        side += serial["ablation_leave_one_out"] * plan.ablation
+    out.parallel["figures and leave-one-out"] = side
     if plan.ablation:
         out.parallel["ablation"] = ablation
         out.sections += 1
-        if plan.pbdlib is not None:
-            out.serial["ablation on pbdlib"] = serial["ablation_leave_one_out"]
     return out
 
 
