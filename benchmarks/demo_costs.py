@@ -133,7 +133,9 @@ def task_costs(scenario, trials: int, physics_trials: int) -> dict:
 
                 for t, case in enumerate(cases[:physics_trials]):
                     started = cpu()
-                    run_task(scenario, case, task, lambda k, t=t: np.random.default_rng([0, 4, t, k]))
+                    run_task(
+                        scenario, case, task, lambda k, t=t: np.random.default_rng([0, 4, t, k])
+                    )
                     physics.append(cpu() - started)
     out["fit"] = {m: statistics.mean(v) for m, v in fit.items()}
     out["trial"] = {m: statistics.mean(v) for m, v in trial.items()}
@@ -143,7 +145,9 @@ def task_costs(scenario, trials: int, physics_trials: int) -> dict:
     with tempfile.TemporaryDirectory() as where:
         where = Path(where)
         started = cpu()
-        task = make_task("robust", {}).fit(subset(pool, subset_indices(0, scenario.pool_size, 5, 0)))
+        task = make_task("robust", {}).fit(
+            subset(pool, subset_indices(0, scenario.pool_size, 5, 0))
+        )
         plot_task_steps(scenario, cases[0], task, where / "task.png")
         out["figure"] = cpu() - started
         started = cpu()
@@ -156,10 +160,10 @@ def serial_costs() -> dict:
     """What the report does in its own process (or once per worker)."""
     from imitrec.evaluation.ablation import ablation_leave_one_out
     from imitrec.evaluation.report import (
+        pbdlib_section,
         plot_feature_distributions,
         plot_success,
         plot_templates,
-        pbdlib_section,
     )
     from imitrec.evaluation.trials import evaluate
     from imitrec.recordings.pbdlib import import_pbdlib
