@@ -3,6 +3,7 @@
     python benchmarks/targets.py                 # everything but section V (about 3 min)
     python benchmarks/targets.py --section-v     # section V at 500 trials too (+1-2 min)
     python benchmarks/targets.py --scenes 3000   # a smaller JSON Lines file
+    python benchmarks/targets.py --demo          # what `make demo` runs too (+8-9 min of CPU)
 
 The same workloads as ``make bench`` (``test_latency.py``, ``test_command_line.py``),
 timed here with the wall clock *and* this process's CPU time (its children's for the
@@ -121,6 +122,7 @@ def commands(rows: list, scenes: int, section_v: bool) -> None:
                          ">= 5,000 /s", (rate, rate_cpu), 1.0, "/s"))  # fmt: skip
             rows.append((f"  its start-up (one scene), {method}, --jobs {jobs}", "",
                          start, 1.0, "s"))  # fmt: skip
+        crowded(rows, where, max(scenes // 5, 200))
         best_help = min((command("--help") for _ in range(5)), key=lambda t: t[0])
         rows.append(("`imitrec --help`", "< 0.5 s", best_help, 1.0, "s"))
         if section_v:
@@ -130,15 +132,53 @@ def commands(rows: list, scenes: int, section_v: bool) -> None:
                          1.0, "s"))  # fmt: skip
 
 
+def crowded(rows: list, where: Path, scenes: int) -> None:
+    """JSON Lines of scenes with 21 objects (``distractors``): ms a decision after start-up."""
+    demos, every, one = where / "d21.json", where / "d21.jsonl", where / "d21-one.jsonl"
+    command("simulate", "distractors", "--demos", "10", "--seed", "0", "-o", demos)
+    command("simulate", "distractors", "--scenes", scenes, "--seed", "1", "-o", every)
+    with every.open(encoding="utf-8") as lines:
+        one.write_text(next(lines), encoding="utf-8")
+    for method in METHODS:
+        options = ("--method", method)
+        start = min((command("reproduce", demos, one, *options, "-o", where / "1.out")
+                     for _ in range(3)), key=lambda t: t[0])  # fmt: skip
+        wall, cpu = command("reproduce", demos, every, *options, "-o", where / "n.out")
+        each = ((wall - start[0]) / (scenes - 1), (cpu - start[1]) / (scenes - 1))
+        rows.append((f"JSON Lines, 21 objects, a decision after start-up, {method}", "<= 5 ms",
+                     each, 1e3, "ms"))  # fmt: skip
+
+
+def demo(rows: list) -> None:
+    """What ``make demo`` runs; the CPU time of the command and its workers."""
+    pbdlib = Path(__file__).parents[1] / "examples" / "pbdlib" / "reach_target.npy"
+    with tempfile.TemporaryDirectory() as where:
+        argv = (
+            "paper",
+            "-o",
+            Path(where) / "report",
+            "--physics",
+            "--ablation",
+            "--pbdlib",
+            pbdlib,
+        )
+        wall, cpu = command(*argv)
+    rows.append(("`make demo` (CPU: on two idle cores about half)", "<= 4 min", (wall, cpu),
+                 1 / 60, "min"))  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=10_000, help="JSON Lines scenes")
     parser.add_argument("--section-v", action="store_true", help="also section V, 500 trials")
+    parser.add_argument("--demo", action="store_true", help="also what make demo runs")
     args = parser.parse_args()
     rows: list = []
     load = os.getloadavg()[0]
     in_process(rows)
     commands(rows, args.scenes, args.section_v)
+    if args.demo:
+        demo(rows)
     print(f"load average at the start {load:.1f}, at the end {os.getloadavg()[0]:.1f}\n")
     print("| target | wanted | wall | CPU |")
     print("|---|---|---:|---:|")

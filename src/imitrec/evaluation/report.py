@@ -1111,6 +1111,7 @@ def ablation_section(
         ablation_trials,
         run_ablation,
     )
+    from .intervals import precision
 
     total = ablation_trials(scenarios, trials)
     description = "imitrec paper: ablation, reproductions"
@@ -1122,8 +1123,8 @@ def ablation_section(
         "## Ablation: what each option of `robust` is worth",
         "",
         f"`robust`, then `robust` with one option set back to the paper's value; {trials} "
-        f"trials per cell, seed {seed}, the smallest and the largest demo count (success in "
-        "percent)."
+        f"trials per cell ({precision(trials)}), seed {seed}, the smallest and the largest "
+        "demo count (success in percent)."
         + (
             f" Last rows: leave-one-out on {Path(pbdlib).name}, goals within "
             f"{PBDLIB_TOLERANCE:g} units."
