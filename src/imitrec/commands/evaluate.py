@@ -242,7 +242,8 @@ def paper_command(
     ablation_trials: int = typer.Option(
         sizes.ABLATION_TRIALS,
         "--ablation-trials",
-        help="With --ablation: test start states per demo count of each variant.",
+        help="With --ablation: test start states per demo count of each variant "
+        "(at most --trials).",
     ),
     task_trials: int = typer.Option(
         sizes.TASK_TRIALS,

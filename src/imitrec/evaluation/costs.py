@@ -127,9 +127,9 @@ def estimate(plan) -> Estimate:
             )
             pictures += len(shown) * entry["pictures"]
         if plan.ablation:
-            per_variant = ends * (subsets * fit["robust"] + plan.ablation_trials * decide["robust"])
+            per_variant = ends * (subsets * fit["robust"] + plan.ablation_size * decide["robust"])
             # robust itself is section V's when that ran it on as many trials
-            reused = "robust" in plan.methods and plan.trials >= plan.ablation_trials
+            reused = "robust" in plan.methods
             ablation += (len(ablation_variants()) - reused) * per_variant
     out.parallel["section V"] = v
     out.sections = 1

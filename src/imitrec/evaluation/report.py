@@ -505,7 +505,7 @@ def precision_lines(plan: ReportPlan) -> list[str]:
             shown = min(plan.task_physics_trials, plan.task_trials)
             parts.append(f"whole tasks in MuJoCo, {precision(shown)}")
     if plan.ablation:
-        parts.append(f"the ablation, {precision(plan.ablation_trials)}")
+        parts.append(f"the ablation, {precision(plan.ablation_size)}")
     return [
         "* **How precise**: a rate is a share of trials, and the true rate lies within its "
         "exact (Clopper-Pearson) 95 % interval: " + "; ".join(parts) + ". Every method is judged "
@@ -553,6 +553,11 @@ class ReportPlan:
     task_trials: int
     task_physics_trials: int
     started: float = field(default_factory=time.perf_counter)
+
+    @property
+    def ablation_size(self) -> int:
+        """The ablation's trials per cell: ``ablation_trials``, at most section V's."""
+        return min(self.ablation_trials, self.trials)
 
     @property
     def names(self) -> list[str]:
@@ -729,7 +734,7 @@ def _sections(plan: ReportPlan, figures: _Figures) -> tuple[list[str], dict]:
         plan.say("ablation: robust with each option off alone")
         section, document["ablation"] = ablation_section(
             plan.scenarios,
-            plan.ablation_trials,
+            plan.ablation_size,
             plan.seed,
             plan.n_jobs,
             plan.pbdlib,
