@@ -9,8 +9,9 @@ describe); then, at robosuite's 20 control steps a second:
 1. **follow** the step's gripper trajectory, commanding at each control step the
    trajectory's pose at that time (OSC_POSE delta actions, :func:`.simulation.servo_action`),
    the fingers open while reaching and closed while carrying;
-2. **converge** on the step's goal (within :data:`REACHED` metres and radians, at most
-   :data:`CONVERGE_STEPS` steps);
+2. **converge** on the step's goal, planned again from the scene as it is then (objects
+   robosuite's reset leaves above the table have settled), within :data:`REACHED` metres
+   and radians, at most :data:`CONVERGE_STEPS` steps;
 3. the **grip** command at the step's end: close (:data:`CLOSE_STEPS` steps) or open
    (:data:`OPEN_STEPS`).
 
@@ -150,6 +151,18 @@ class Executor:
         for _ in range(count):
             self._act(goal, grip)
 
+    def _replanned_goal(self, k: int, goal: np.ndarray, planning: list[float]) -> np.ndarray:
+        """Step ``k``'s goal planned again from the scene as it is when its trajectory ends
+        (robosuite's resets leave objects a little above the table, and they settle while
+        the gripper moves: a nut falls 6 cm); the first plan's goal if it is refused."""
+        began = time.process_time()
+        try:
+            plan = self.task.reproduce(self.view.scene(), step=k)
+        except InputError:
+            return goal
+        planning.append(time.process_time() - began)
+        return np.asarray(plan.steps[0].decision.goal[GRIPPER])
+
     def run(self) -> Episode:
         """Plan and carry out every step of the task from the scene as it is now."""
         start = time.process_time()
@@ -176,7 +189,7 @@ class Executor:
                 self.on_frame(f"step {k} start", self.env)
             grip = CLOSE if step.held is not None else OPEN
             self.follow(np.asarray(decision.times), np.asarray(decision.trajectory[GRIPPER]), grip)
-            goal = np.asarray(decision.goal[GRIPPER])
+            goal = self._replanned_goal(k, np.asarray(decision.goal[GRIPPER]), planning)
             self.converge(goal, grip)
             if step.grip == "close":
                 grip = CLOSE
