@@ -152,16 +152,20 @@ class Executor:
             self._act(goal, grip)
 
     def _replanned_goal(self, k: int, goal: np.ndarray, planning: list[float]) -> np.ndarray:
-        """Step ``k``'s goal planned again from the scene as it is when its trajectory ends
-        (robosuite's resets leave objects a little above the table, and they settle while
-        the gripper moves: a nut falls 6 cm); the first plan's goal if it is refused."""
+        """Step ``k``'s goal position planned again from the scene as it is when its
+        trajectory ends (robosuite's resets leave objects a little above the table, and they
+        settle while the gripper moves: a nut falls 6 cm), with the first plan's
+        orientation; the first plan's goal if the scene is refused."""
         began = time.process_time()
         try:
             plan = self.task.reproduce(self.view.scene(), step=k)
         except InputError:
             return goal
         planning.append(time.process_time() - began)
-        return np.asarray(plan.steps[0].decision.goal[GRIPPER])
+        # the position where the object now lies; the orientation the hand is carrying out
+        # (a two-finger hand is the same turned by 180 degrees, and the plan may pick the
+        # other turn from a scene with the hand already there: turning at the object misses)
+        return np.concatenate([plan.steps[0].decision.goal[GRIPPER][:3], goal[3:]])
 
     def run(self) -> Episode:
         """Plan and carry out every step of the task from the scene as it is now."""
