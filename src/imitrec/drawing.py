@@ -170,6 +170,22 @@ def _outline(shape, pose: np.ndarray, view: str = "top") -> np.ndarray:
     return flat[ConvexHull(flat).vertices]
 
 
+class _Canvas:
+    """An axis drawn in one view (:data:`VIEWS`), and every point drawn on it ``(N, 2)``
+    (for the limits)."""
+
+    def __init__(self, axis, view: str):
+        self.axis, self.view = axis, view
+        self.h, self.v = VIEWS[view]
+        self.points: list[np.ndarray] = []
+
+    def plot(self, poses, *args, **kwargs):
+        """``axis.plot`` of poses ``(..., 7)`` in the view's two coordinates."""
+        flat = np.atleast_2d(poses)[:, [self.h, self.v]]
+        self.points.append(flat)
+        return self.axis.plot(flat[:, 0], flat[:, 1], *args, **kwargs)
+
+
 def _draw(
     axis,
     estimator,
@@ -187,30 +203,28 @@ def _draw(
     ``zoom`` draws objects as outlines only (a large object must not fill the panel)
     and puts their names at their edges, clear of the goal.
     """
+    canvas = _Canvas(axis, view)
+    entities = {**estimator.demonstrations_.entities, **scene.entities}
+    held = estimator.held_.get(next(iter(decision.goal)))
+    _draw_objects(canvas, scene, entities, held, zoom)
+    _draw_goals(canvas, decision, goals, names, what, labels)
+    _draw_decision(canvas, decision, entities, held)
+    return np.vstack(canvas.points)
+
+
+def _draw_objects(canvas: _Canvas, scene, entities: dict, held, zoom: bool) -> None:
+    """The scene's objects: silhouettes (outlines when ``zoom``) and names."""
     import matplotlib
-    from matplotlib.lines import Line2D
     from matplotlib.patches import Polygon
 
-    from .poses import yaw_of
-
-    h, v = VIEWS[view]
-    entities = {**estimator.demonstrations_.entities, **scene.entities}
-    gripper_name = next(iter(decision.goal))
-    held = estimator.held_.get(gripper_name)
+    axis, h, v = canvas.axis, canvas.h, canvas.v
     colours = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
-    points = []
-
-    def plot(poses, *args, **kwargs):
-        flat = np.atleast_2d(poses)[:, [h, v]]
-        points.append(flat)
-        return axis.plot(flat[:, 0], flat[:, 1], *args, **kwargs)
-
     for e, (name, pose) in enumerate(scene.poses.items()):
         entity = entities.get(name)
         if entity is None or entity.kind != "object" or not np.isfinite(pose).all():
             continue
-        outline = _outline(shape_of(entity.properties), pose, view)
-        points.append(outline)
+        outline = _outline(shape_of(entity.properties), pose, canvas.view)
+        canvas.points.append(outline)
         colour = entity.properties.get("color")
         known = isinstance(colour, str) and colour in matplotlib.colors.CSS4_COLORS
         colour = colour if known else colours[e % len(colours)]
@@ -243,12 +257,17 @@ def _draw(
             zorder=2,
         )
 
+
+def _draw_goals(canvas: _Canvas, decision, goals, names, what, labels: bool) -> None:
+    """Every demonstration's mapped goal (named with ``labels``), those combined into the
+    goal and the one reproduced ringed."""
+    h, v = canvas.h, canvas.v
     seen = np.isfinite(goals).all(axis=1)
     if seen.any():
-        plot(goals[seen], "x", color="0.2", ms=7, mew=1.5, label=what, zorder=4)
+        canvas.plot(goals[seen], "x", color="0.2", ms=7, mew=1.5, label=what, zorder=4)
         if labels:
             for name, goal in zip(np.array(names)[seen], goals[seen], strict=True):
-                axis.annotate(
+                canvas.axis.annotate(
                     name.replace("demo-", ""),
                     (goal[h], goal[v]),
                     xytext=(4, -4),
@@ -265,7 +284,7 @@ def _draw(
         if n != decision.demonstration and n in names and seen[names.index(n)]
     ]
     if combined:
-        plot(
+        canvas.plot(
             goals[combined],
             "o",
             mfc="none",
@@ -277,7 +296,7 @@ def _draw(
         )
     if decision.demonstration in names and seen[names.index(decision.demonstration)]:
         k = names.index(decision.demonstration)
-        plot(
+        canvas.plot(
             goals[k],
             "o",
             mfc="none",
@@ -288,17 +307,22 @@ def _draw(
             zorder=4,
         )
 
+
+def _draw_decision(canvas: _Canvas, decision, entities: dict, held) -> None:
+    """The trajectory, the gripper now, the held object's goal footprint, the chosen goal
+    and (from above) the gripper's heading now and at the goal."""
+    gripper_name = next(iter(decision.goal))
     track = np.asarray(decision.trajectory[gripper_name])
-    plot(track, "-", color="tab:orange", lw=2, label="trajectory (gripper)", zorder=5)
+    canvas.plot(track, "-", color="tab:orange", lw=2, label="trajectory (gripper)", zorder=5)
     start, goal = track[0], decision.goal[gripper_name]
-    plot(start, "s", color="tab:orange", mec="black", ms=8, label="gripper now", zorder=6)
+    canvas.plot(start, "s", color="tab:orange", mec="black", ms=8, label="gripper now", zorder=6)
     if held is not None and held in decision.goal:
         entity = entities.get(held)
         shape = shape_of(entity.properties) if entity else None
-        outline = _outline(shape, decision.goal[held], view)
-        points.append(outline)
+        outline = _outline(shape, decision.goal[held], canvas.view)
+        canvas.points.append(outline)
         closed = np.vstack([outline, outline[:1]])
-        axis.plot(
+        canvas.axis.plot(
             closed[:, 0],
             closed[:, 1],
             "--",
@@ -308,7 +332,7 @@ def _draw(
             zorder=7,
         )
     # the goal star above everything, a white rim so that it shows on any colour
-    plot(
+    canvas.plot(
         goal,
         "*",
         color="tab:red",
@@ -318,29 +342,37 @@ def _draw(
         label="chosen goal (gripper)",
         zorder=10,
     )
-    if view == "top":
-        for pose in (start, goal):
-            yaw = float(yaw_of(pose[3:]))
-            axis.annotate(
-                "",
-                (pose[1] + 0.04 * np.sin(yaw), pose[0] + 0.04 * np.cos(yaw)),
-                (pose[1], pose[0]),
-                arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 1.3},
-                zorder=9,
-            )
-        # the arrows are annotations: a proxy gives them their legend entry
-        axis.add_line(
-            Line2D(
-                [],
-                [],
-                color="tab:red",
-                marker=r"$\rightarrow$",
-                ms=14,
-                ls="none",
-                label="gripper heading (its x axis) now and at the goal",
-            )
+    if canvas.view == "top":
+        _draw_headings(canvas.axis, (start, goal))
+
+
+def _draw_headings(axis, poses) -> None:
+    """The gripper's heading (its x axis) at each pose, as arrows from above."""
+    from matplotlib.lines import Line2D
+
+    from .poses import yaw_of
+
+    for pose in poses:
+        yaw = float(yaw_of(pose[3:]))
+        axis.annotate(
+            "",
+            (pose[1] + 0.04 * np.sin(yaw), pose[0] + 0.04 * np.cos(yaw)),
+            (pose[1], pose[0]),
+            arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 1.3},
+            zorder=9,
         )
-    return np.vstack(points)
+    # the arrows are annotations: a proxy gives them their legend entry
+    axis.add_line(
+        Line2D(
+            [],
+            [],
+            color="tab:red",
+            marker=r"$\rightarrow$",
+            ms=14,
+            ls="none",
+            label="gripper heading (its x axis) now and at the goal",
+        )
+    )
 
 
 def _frame(axis, centre: np.ndarray, half, frame: str, view: str = "top") -> None:

@@ -145,6 +145,12 @@ def evaluate_command(
     if as_json:
         typer.echo(json.dumps(result.to_dict()))
         return
+    _print_table(sc, scenario, method, seed, trials, physics, result)
+
+
+def _print_table(sc, scenario: str, method, seed, trials, physics: bool, result) -> None:
+    """The evaluation's table of ``scenario`` (``sc``): per demo count the success, the
+    physical success, the paper's figure, the templates chosen and the seconds."""
     from rich.console import Console
     from rich.table import Table
 

@@ -309,25 +309,41 @@ def import_hdf5_command(
 ) -> None:
     """Demonstrations from robomimic-style HDF5 files and robosuite recordings (no robosuite
     needed): observation keys, or MuJoCo bodies and sites posed from the recorded states."""
-    from ..recordings.hdf5 import Hdf5Options, import_hdf5, robosuite_maps
-    from ..recordings.hdf5 import list_keys as describe
-    from ..recordings.hdf5_mapping import load_hdf5_map
+    options = _hdf5_options(
+        rate, dt, mask, demos, model, standstill_speed, standstill_duration, min_motion
+    )
+    _import_hdf5_files(files, map_file, output, list_keys, options, split, action, quiet)
+
+
+def _hdf5_options(rate, dt, mask, demos, model, speed, duration, motion):
+    """``import-hdf5``'s reading options (:class:`~imitrec.recordings.hdf5.Hdf5Options`),
+    checked."""
+    from ..recordings.hdf5 import Hdf5Options
 
     if rate is not None:
         _positive("--rate", rate)
     if dt is not None:
         _positive("--dt", dt)
-    _standstill_options(standstill_speed, standstill_duration, min_motion)
-    options = Hdf5Options(
+    _standstill_options(speed, duration, motion)
+    return Hdf5Options(
         rate=rate,
         dt=dt,
         mask=mask,
         demos=[d for d in (demos or "").split(",") if d.strip()],
         model=model,
-        standstill_speed=standstill_speed,
-        standstill_duration=standstill_duration,
-        min_motion_duration=min_motion,
+        standstill_speed=speed,
+        standstill_duration=duration,
+        min_motion_duration=motion,
     )
+
+
+def _import_hdf5_files(files, map_file, output, list_keys, options, split, action, quiet):
+    """``import-hdf5`` once its options are read: the keys (``--list-keys``), or the
+    demonstrations imported with their maps and written to ``output``."""
+    from ..recordings.hdf5 import import_hdf5, robosuite_maps
+    from ..recordings.hdf5 import list_keys as describe
+    from ..recordings.hdf5_mapping import load_hdf5_map
+
     if list_keys:
         for file in files:
             print(describe(file, options))

@@ -83,13 +83,7 @@ def reproduce(
     --fields goal keeps the goal alone (the trajectory and the candidates are then not
     even computed): the smallest answer for a robot that plans its own motion.
     """
-    from ..files import (
-        check_output,
-        is_scene_stream,
-        load_demonstrations,
-        write_atomic,
-        write_atomic_chunks,
-    )
+    from ..files import check_output, is_scene_stream, load_demonstrations, write_atomic_chunks
 
     if jobs < 1:
         raise InputError("--jobs", "", f"must be at least 1, got {jobs}")
@@ -105,18 +99,8 @@ def reproduce(
     demonstrations = load_demonstrations(demos)
     estimator = fit_estimator(demonstrations, method, alpha, bin_length, bin_angle, experts)
     check_step(estimator, step)
-    if explain:  # scene by scene, each explained (and written with -o)
-        from ..explain import explain_result
-        from ..files import iter_scenes
-
-        lines = []
-        for item in iter_scenes(scene):
-            result = decide(estimator, item, step, demonstrations)
-            explain_result(estimator, result, item)
-            lines.append(decision_line(result))
-        if output is not None:
-            write_atomic(output, b"".join(lines) or b"\n")
-        warn_after(demonstrations, estimator)
+    if explain:
+        _explained(estimator, scene, step, demonstrations, output)
         return
     if jobs > 1 and scene != "-" and is_scene_stream(scene):
         setup = (demos, method, alpha, bin_length, bin_angle, experts, step, chosen)
@@ -130,6 +114,21 @@ def reproduce(
                 sys.stdout.flush()
         else:
             write_atomic_chunks(output, texts)  # "\n" for no scene: an empty document
+    warn_after(demonstrations, estimator)
+
+
+def _explained(estimator, scene: str, step: int, demonstrations, output: Path | None) -> None:
+    """``--explain``: scene by scene, each decision explained (and written with ``-o``)."""
+    from ..explain import explain_result
+    from ..files import iter_scenes, write_atomic
+
+    lines = []
+    for item in iter_scenes(scene):
+        result = decide(estimator, item, step, demonstrations)
+        explain_result(estimator, result, item)
+        lines.append(decision_line(result))
+    if output is not None:
+        write_atomic(output, b"".join(lines) or b"\n")
     warn_after(demonstrations, estimator)
 
 

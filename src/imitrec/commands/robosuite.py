@@ -160,8 +160,7 @@ def run_command(
     by robosuite's own _check_success(). Prints one line per episode and a table of
     success with its 95 % interval per method and demonstration count."""
     from ..methods import method_names
-    from ..robosuite.episodes import MAX_EPISODES, run_cell, table_lines, write_results
-    from ..robosuite.pictures import Recorder
+    from ..robosuite.episodes import MAX_EPISODES, table_lines, write_results
 
     _check_environment(environment, "imitrec robosuite run")
     source = str(demonstrations)
@@ -187,50 +186,61 @@ def run_command(
     counts = _counts(demos, len(demos_set.demonstrations), source)
     if output is not None:
         output.mkdir(exist_ok=True)
-    cells = []
-    for count in counts:
-        for name in methods:
-            recorders: dict[int, Recorder] = {}
-
-            def frames(i: int, name=name, recorders=recorders):
-                if output is None or i >= pictures:
-                    return None
-                recorders[i] = Recorder(video=i == 0)
-                return recorders[i]
-
-            def say(i, episode, name=name, count=count):
-                verdict = "success" if episode.success else f"failed at step {episode.failed_step}"
-                why = f" ({episode.reason})" if episode.reason else ""
-                _say(
-                    f"{environment} {name} n={count} episode {i}: {verdict}{why}, "
-                    f"{episode.control_steps} steps, {episode.seconds:.1f} s"
-                )
-
-            cell = run_cell(
-                environment,
-                demos_set,
-                name,
-                count,
-                episodes,
-                robot=robot,
-                seed=seed,
-                on_episode=say,
-                on_frame_for=frames if output is not None and pictures > 0 else None,
-            )
-            cells.append(cell)
-            for i, recorder in recorders.items():
-                stem = output / f"{environment}-{name}-{count}-episode{i}"
-                verdict = "success" if cell.episodes[i].success else "failed"
-                recorder.save_panels(
-                    stem.with_suffix(".png"), f"{environment}, {name}, {count} demos: {verdict}"
-                )
-                if recorder.video and recorder.save_video(stem.with_suffix(".mp4")) is None:
-                    _say("no video: OpenCV could not open an MP4 encoder")
+    drawn = pictures if output is not None else 0
+    cells = [
+        _run_cell(environment, demos_set, name, count, episodes, robot, seed, output, drawn)
+        for count in counts
+        for name in methods
+    ]
     lines = table_lines(cells)
     print("\n".join(lines))
     if output is not None:
         write_results(cells, output / "results.json")
         (output / "table.txt").write_text("\n".join(lines) + "\n")
+
+
+def _run_cell(environment, demos_set, name, count, episodes, robot, seed, output, pictures):
+    """``imitrec robosuite run``'s cell of method ``name`` fitted on ``count``
+    demonstrations: its episodes run and said, the first ``pictures`` drawn in ``output``."""
+    from ..robosuite.episodes import run_cell
+    from ..robosuite.pictures import Recorder
+
+    recorders: dict[int, Recorder] = {}
+
+    def frames(i: int):
+        if output is None or i >= pictures:
+            return None
+        recorders[i] = Recorder(video=i == 0)
+        return recorders[i]
+
+    def say(i, episode):
+        verdict = "success" if episode.success else f"failed at step {episode.failed_step}"
+        why = f" ({episode.reason})" if episode.reason else ""
+        _say(
+            f"{environment} {name} n={count} episode {i}: {verdict}{why}, "
+            f"{episode.control_steps} steps, {episode.seconds:.1f} s"
+        )
+
+    cell = run_cell(
+        environment,
+        demos_set,
+        name,
+        count,
+        episodes,
+        robot=robot,
+        seed=seed,
+        on_episode=say,
+        on_frame_for=frames if output is not None and pictures > 0 else None,
+    )
+    for i, recorder in recorders.items():
+        stem = output / f"{environment}-{name}-{count}-episode{i}"
+        verdict = "success" if cell.episodes[i].success else "failed"
+        recorder.save_panels(
+            stem.with_suffix(".png"), f"{environment}, {name}, {count} demos: {verdict}"
+        )
+        if recorder.video and recorder.save_video(stem.with_suffix(".mp4")) is None:
+            _say("no video: OpenCV could not open an MP4 encoder")
+    return cell
 
 
 @robosuite_app.command("report")

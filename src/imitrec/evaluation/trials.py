@@ -443,37 +443,11 @@ def evaluate_many(
     n_subsets = min(subsets, trials)
     names = list(dict.fromkeys(spec.scenario for spec in specs))
     drawn = draw_many([get_scenario(name) for name in names], trials, seed, n_jobs)
-    jobs = []
-    for s, spec in enumerate(specs):
-        scenario = get_scenario(spec.scenario)
-        counts = list(spec.demo_counts or scenario.demo_counts)
-        for n in counts:
-            if not 2 <= n <= scenario.pool_size:
-                raise InputError(
-                    "--demos",
-                    "",
-                    f"{n} demonstrations: {spec.scenario} has 2 to {scenario.pool_size}",
-                )
-        spec.demo_counts = counts
-        pool, cases = drawn[spec.scenario]
-        limit = (
-            spec.physics_trials if spec.physics_trials is not None else (trials if physics else 0)
-        )
-        for n in counts:
-            executed = spec.physics_counts is None or n in spec.physics_counts
-            for j in range(n_subsets):
-                chosen = list(range(j, trials, n_subsets))
-                members = [cases[t] for t in chosen]
-                flags = [executed and t < limit for t in chosen]
-                indices = subset_indices(seed, scenario.pool_size, n, j)
-                jobs.append(
-                    (
-                        s,
-                        n,
-                        (spec.scenario, spec.method, spec.params, pool, indices, members, flags),
-                        j,
-                    )
-                )
+    jobs = [
+        job
+        for s, spec in enumerate(specs)
+        for job in _spec_jobs(s, spec, drawn[spec.scenario], trials, seed, n_subsets, physics)
+    ]
 
     # scenario by scenario; in each, subset by subset (the order the tasks run in)
     jobs.sort(key=lambda job: (names.index(specs[job[0]].scenario), job[1], job[3]))
@@ -523,6 +497,37 @@ def evaluate_many(
         if evaluations[s] is None:
             evaluations[s] = _evaluation(spec, s, seed, by_count, timed)
     return evaluations
+
+
+def _spec_jobs(s: int, spec: Spec, drawn, trials: int, seed: int, n_subsets: int, physics: bool):
+    """The jobs of ``spec`` (the ``s``-th; ``drawn``: its scenario's pool and test cases):
+    one per demo count and subset, ``(s, n, chunk, j)``.  Sets ``spec.demo_counts`` (the
+    scenario's where it gives none) after checking them."""
+    from ..sim import get_scenario
+
+    scenario = get_scenario(spec.scenario)
+    counts = list(spec.demo_counts or scenario.demo_counts)
+    for n in counts:
+        if not 2 <= n <= scenario.pool_size:
+            raise InputError(
+                "--demos",
+                "",
+                f"{n} demonstrations: {spec.scenario} has 2 to {scenario.pool_size}",
+            )
+    spec.demo_counts = counts
+    pool, cases = drawn
+    limit = spec.physics_trials if spec.physics_trials is not None else (trials if physics else 0)
+    jobs = []
+    for n in counts:
+        executed = spec.physics_counts is None or n in spec.physics_counts
+        for j in range(n_subsets):
+            chosen = list(range(j, trials, n_subsets))
+            members = [cases[t] for t in chosen]
+            flags = [executed and t < limit for t in chosen]
+            indices = subset_indices(seed, scenario.pool_size, n, j)
+            chunk = (spec.scenario, spec.method, spec.params, pool, indices, members, flags)
+            jobs.append((s, n, chunk, j))
+    return jobs
 
 
 def _evaluation(spec: Spec, s: int, seed: int, by_count: dict, timed: list) -> Evaluation:

@@ -116,10 +116,8 @@ class WhatToImitate(Estimator):
         demonstrations, so ``neighbours`` None or at least 3; with fewer it does
         nothing.
     trajectory_smoothing : float
-        Improvement, 0 in the paper: the reproduced trajectory replays the nearest
-        demonstration's jitter; it is filtered with a Gaussian of this many seconds,
-        its start and its goal kept exactly (:func:`~imitrec.method.reproduction.smooth_track`).
-        The goal, and so every success rate, does not depend on it.
+        Improvement, 0 in the paper: the trajectory's jitter filtered with a Gaussian
+        of this many seconds, its ends kept (goals do not depend on it).
     fair_support : bool
         Improvement, off in the paper: every feature's entropy rests on all ``D``
         demonstrations -- one where the feature was not seen counts as an end of its
@@ -128,13 +126,9 @@ class WhatToImitate(Estimator):
         its small support alone (an entropy from 2 demonstrations is at most ln 2).
     property_roles : bool
         Improvement, off in the paper: roles may also be bound by a rule over the
-        declared properties ("the object whose color is red") learnt from the
-        demonstrations -- one that picks exactly one present object in each of them
-        (:mod:`imitrec.method.property_roles`) -- competing with the bindings by
-        name in model selection; the held role too when the gripper holds a
-        different object from one demonstration to the next.  In a new scene a rule
-        takes the one object it picks, declared by the demonstrations or by the
-        scene itself.
+        declared properties ("the object whose color is red") that picks exactly one
+        object in each demonstration (:mod:`imitrec.method.property_roles`), competing
+        with the bindings by name; in a new scene it takes the one object it picks.
     grasped_frame : bool
         Improvement, off in the paper: an action that ends with the gripper closing on
         an object (a reaching step of a whole task, whose grasped object the task
@@ -148,13 +142,10 @@ class WhatToImitate(Estimator):
         that ``tilt`` adds (:func:`~imitrec.method.stages.candidates.added_tilts`) count in
         the likelihood but not in ``L`` of Eq. (10) (constant for everything upright).
     uninformative_reward : bool
-        True (the paper's and, for now, ``robust``'s); False: the features that stay
-        within a bin width at every demonstration's start and end in *every* frame they
-        are measured in (:func:`~imitrec.method.selection.uninformative_features`: the
-        roll and pitch of everything upright under marker noise, a flat drawing's
-        height) count in the likelihood but neither in ``L`` of Eq. (10) nor as
-        regressors of the goal (``regression``); a tilt that varies somewhere (pouring)
-        stays rewarded.
+        True (the paper's and, for now, ``robust``'s); False: the features within a bin
+        width at every start and end in every frame they are measured in
+        (:func:`~imitrec.method.selection.uninformative_features`) count in the
+        likelihood but neither in ``L`` of Eq. (10) nor as regressors of the goal.
     nudges : bool
         Improvement, off in the paper (which does not denoise): with ``denoise``, an
         object pushed without being held -- its rest position shifts beyond its noise

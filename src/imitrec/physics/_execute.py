@@ -207,6 +207,28 @@ class _Sim:
         return True
 
 
+def _set_up(sim, truth, start: np.ndarray) -> dict:
+    """Put the table, the floor, the gripper (at ``start``) and the objects of ``truth``
+    in ``sim`` (the held one in the gripper by its grasp, welded); the start's poses."""
+    model, data = sim.model, sim.data
+    centre = model.body_pos[sim.body["table"]][:2]
+    sim.set_mocap("table", np.array([*centre, truth.table_z, 0, 0, 0, 1.0]))
+    sim.set_mocap("floor", np.array([0, 0, truth.table_z - FLOOR_BELOW_TABLE, 0, 0, 0, 1.0]))
+    sim.set_mocap(GRIPPER, start)
+    for name in sim.names:
+        if name == sim.held:
+            sim.set_object(name, compose(start, truth.grasp))
+        else:
+            sim.set_object(name, truth.poses[name])
+    if sim.held is not None:
+        grasp = model.eq("grasp").id
+        model.eq_data[grasp, 3:6] = truth.grasp[:3]
+        model.eq_data[grasp, 6:10] = wxyz(truth.grasp[3:])
+        data.eq_active[grasp] = 1
+    sim.mj.mj_forward(model, data)
+    return sim.poses()
+
+
 def execute(scenario, case, decision, release: bool = True, on_frame=None) -> Outcome:
     """Execute ``decision`` in the true state of ``case`` and let the scene settle.
 
@@ -254,24 +276,7 @@ def execute(scenario, case, decision, release: bool = True, on_frame=None) -> Ou
     sim = _Sim(scenario, truth)
     mj, model, data = sim.mj, sim.model, sim.data
     dt = float(model.opt.timestep)
-
-    centre = model.body_pos[sim.body["table"]][:2]
-    sim.set_mocap("table", np.array([*centre, truth.table_z, 0, 0, 0, 1.0]))
-    sim.set_mocap("floor", np.array([0, 0, truth.table_z - FLOOR_BELOW_TABLE, 0, 0, 0, 1.0]))
-    start = trajectory[0]
-    sim.set_mocap(GRIPPER, start)
-    for name in sim.names:
-        if name == sim.held:
-            sim.set_object(name, compose(start, truth.grasp))
-        else:
-            sim.set_object(name, truth.poses[name])
-    if sim.held is not None:
-        grasp = model.eq("grasp").id
-        model.eq_data[grasp, 3:6] = truth.grasp[:3]
-        model.eq_data[grasp, 6:10] = wxyz(truth.grasp[3:])
-        data.eq_active[grasp] = 1
-    mj.mj_forward(model, data)
-    start_poses = sim.poses()
+    start_poses = _set_up(sim, truth, trajectory[0])
     if on_frame is not None:
         on_frame("start", model, data)
 

@@ -287,8 +287,11 @@ def read_recording(
     return _recording(source, name, collected, start_ns, end_ns, mapping, options, warn)
 
 
-def _collect(reader, fallback, source, mapping, options, progress):
-    """Read the messages of the topics the map needs; (collected, start_ns, end_ns)."""
+def _select(reader, source, mapping, options):
+    """The connections the map needs, checked (their topics present, of the right type),
+    and per kind of topic what it gives: ``(selected, tf_topics, markers, poses, joints)``
+    -- tf topic -> static, marker topic -> id -> entity, pose topic -> entities, joint
+    topic -> joint -> end effector."""
     topics: dict[str, list] = {}
     for connection in reader.connections:
         topics.setdefault(connection.topic, []).append(connection)
@@ -341,6 +344,12 @@ def _collect(reader, fallback, source, mapping, options, progress):
                     f"has type {connection.msgtype}, not {' or '.join(types)}",
                 )
             selected.append(connection)
+    return selected, tf_topics, markers, poses, joints
+
+
+def _collect(reader, fallback, source, mapping, options, progress):
+    """Read the messages of the topics the map needs; (collected, start_ns, end_ns)."""
+    selected, tf_topics, markers, poses, joints = _select(reader, source, mapping, options)
     collected = _Collected()
     try:
         start_ns = reader.start_time
