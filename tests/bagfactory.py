@@ -122,6 +122,7 @@ class Scenario:
     opening: Callable[[np.ndarray], np.ndarray] | None = None  # the gripper joint over time
     joint_rate: float = 30.0
     saucer_quaternion: tuple | None = None  # written as is in every PoseStamped (bad data)
+    extra_statics: tuple[tuple[str, str], ...] = ()  # more static (parent, child) edges
 
     # -- the truth
 
@@ -270,6 +271,8 @@ def messages(scenario: Scenario, build: _Messages) -> list[tuple[str, str, int, 
         statics.append(build.transform(T0, "head_pan_link", "head_tilt_link", TILT))
         if s.static_chain:
             statics.append(build.transform(T0, "head_tilt_link", CAMERA, OPTICAL))
+        for parent, child in s.extra_statics:  # identity transforms (a cycle, two parents)
+            statics.append(build.transform(T0, parent, child, pose_from_xyz_yaw([0, 0, 0])))
         out.append(("/tf_static", s.tf_type, T0, build.tf(s.tf_type, statics)))
     if "tf" in s.streams:
         times = np.arange(0.0, s.duration + 1e-9, 1 / s.tf_rate)

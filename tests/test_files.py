@@ -264,9 +264,9 @@ def test_bad_scenes():
 
 def test_writers_leave_no_partial_file(tmp_path, rng):
     demos = place_on_coaster(rng, n=2)
-    demos.demonstrations[0].times[1] = np.nan  # cannot be written as JSON
+    demos.demonstrations[0].times[1] = np.nan  # cannot be written as JSON nor read
     target = tmp_path / "demos.json"
-    with pytest.raises(ValueError, match="Out of range float"):
+    with pytest.raises(InputError, match="demonstration 'demo-01': a time beyond"):
         save_demonstrations(demos, target)
     assert list(tmp_path.iterdir()) == []
 
@@ -456,7 +456,6 @@ def stdlib_read(text: str):
     "text",
     [
         json.dumps(scene_document()),
-        '{"a": 1, "b": 2, "a": 3}',  # the last of duplicate keys, where the first stood
         "[-0.0, 0, -0, 1E5, 1e-400, 2.5e+3, 12345678901234567890, 1.0]",
         '{"x": -9999999999999999999, "y": 0.0031223391730672207}',  # json reads the integer
         '{"name": "tab\\tand \\"quotes\\" and \\\\", "t": true, "f": false, "n": null}',
@@ -471,6 +470,32 @@ def test_plain_lines_read_as_the_standard_library_reads_them(text):
     assert [type(v) for v in (got if isinstance(got, list) else got.values())] == [
         type(v) for v in (expected if isinstance(expected, list) else expected.values())
     ]
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        '{"a": 1, "b": 2, "a": 3}',  # plain: orjson would keep the last
+        '{"a": {"x\\u00e9": 1, "x\\u00e9": 2}}',  # not plain: json would keep the last
+        '{"a": NaN, "a": 1}',
+    ],
+)
+def test_a_key_given_twice_is_refused_naming_it(text):
+    from imitrec.files import parse_json
+
+    with pytest.raises(InputError, match="the key .* is given twice in one object"):
+        parse_json(text, "x.jsonl", 1)
+
+
+def test_a_yaml_key_given_twice_is_refused_naming_it_and_its_line(tmp_path):
+    path = tmp_path / "d.yaml"
+    path.write_text("frame: base\nentities: {}\nframe: world\n", encoding="utf-8")
+    with pytest.raises(InputError, match=r"d\.yaml: line 3: the key 'frame' is given twice"):
+        load_demonstrations(path)
+    path.write_text("a: &x {k: 1}\nb:\n  <<: *x\n  k: 2\n", encoding="utf-8")  # an override
+    from imitrec.files import read_document
+
+    assert read_document(path) == {"a": {"k": 1}, "b": {"k": 2}}
 
 
 def test_plain_numbers_read_to_the_same_doubles():

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import sys
 import tempfile
 from collections.abc import Iterable, Iterator
@@ -306,11 +307,18 @@ def parse_json(text: str, source: str, line: int | None = None) -> Any:
     plain = _plainly_safe(text)
     if plain and not _long_integer(text):
         try:  # the usual scene line; anything orjson refuses is read again below
-            return orjson.loads(text)
+            data = orjson.loads(text)
         except orjson.JSONDecodeError:
             pass
+        else:
+            if _key_count(text) == _key_count(orjson.dumps(data).decode()):
+                return data
+            # orjson kept the last of two keys: read again below, to name the key
     try:
-        data = json.loads(text, parse_constant=_reject_constant)
+        data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
+    except DuplicateKey as error:
+        what = f"the key {printable(error.key)} is given twice in one object (which one holds?)"
+        raise InputError(source, at, what) from None
     except json.JSONDecodeError as error:
         place = (
             f"line {error.lineno} column {error.colno}"
@@ -325,6 +333,38 @@ def parse_json(text: str, source: str, line: int | None = None) -> Any:
     if not plain:
         check_tree(data, source, at)
     return data
+
+
+class DuplicateKey(ValueError):
+    """A key given twice in one JSON object or YAML mapping."""
+
+    def __init__(self, key):
+        super().__init__(str(key))
+        self.key = str(key)
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict:
+    """A JSON object's dict; :class:`DuplicateKey` if a key is given twice (:mod:`json`
+    would keep the last silently)."""
+    out = dict(pairs)
+    if len(out) != len(pairs):
+        seen = set()
+        for key, _ in pairs:
+            if key in seen:
+                raise DuplicateKey(key)
+            seen.add(key)
+    return out
+
+
+#: The end of a key in JSON text: a quote not escaped (an even run of backslashes before
+#: it), then a colon.  Inside a string an unescaped quote cannot stand, so every match
+#: ends a key.
+_KEY_END = re.compile(r'(?<!\\)(?:\\\\)*"\s*:')
+
+
+def _key_count(text: str) -> int:
+    """How many keys JSON ``text`` writes (every object's, duplicates counted)."""
+    return len(_KEY_END.findall(text))
 
 
 def _long_integer(text: str) -> bool:
@@ -366,7 +406,10 @@ def _parse_text(text: str, source: str, yaml_ok: bool) -> Any:
     import yaml
 
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_unique_key_loader())  # noqa: S506 - a SafeLoader
+    except DuplicateKey as error:
+        what = f"the key {printable(error.key)} is given twice in one mapping (which one holds?)"
+        raise InputError(source, getattr(error, "where", ""), what) from None
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f"line {mark.line + 1} column {mark.column + 1}" if mark else ""
@@ -381,11 +424,65 @@ def _parse_text(text: str, source: str, yaml_ok: bool) -> Any:
     return data
 
 
+def read_bounded_text(path: Path) -> str:
+    """The UTF-8 text of ``path``, its size checked before it is read: at most
+    ``DOCUMENT_BYTES`` (:mod:`imitrec.limits`), else :class:`InputError`.  A FIFO or a
+    device is read up to the limit.  ``OSError`` and ``UnicodeDecodeError`` as
+    :meth:`pathlib.Path.read_text` raises them."""
+    from .limits import how_to_raise, limit
+
+    most = limit("DOCUMENT_BYTES")
+    with open(path, "rb") as file:
+        size = os.fstat(file.fileno()).st_size
+        if size > most:
+            raise InputError(
+                str(path), "", f"{size:,} bytes, beyond {how_to_raise('DOCUMENT_BYTES')}"
+            )
+        data = file.read(most + 1)
+    if len(data) > most:
+        beyond = how_to_raise("DOCUMENT_BYTES")
+        raise InputError(str(path), "", f"more than {most:,} bytes, {beyond}")
+    return data.decode("utf-8")
+
+
+_LOADER = None
+
+
+def _unique_key_loader():
+    """PyYAML's safe loader refusing a key given twice in one mapping (:class:`DuplicateKey`,
+    its ``where`` the line); the safe loader keeps the last silently."""
+    global _LOADER
+    if _LOADER is None:
+        import yaml
+
+        class UniqueKeyLoader(yaml.SafeLoader):
+            def construct_mapping(self, node, deep=False):
+                if isinstance(node, yaml.MappingNode):
+                    seen = set()
+                    for key_node, _ in node.value:  # the mapping's own keys: a merged
+                        if key_node.tag == "tag:yaml.org,2002:merge":  # one is overridden
+                            continue
+                        key = self.construct_object(key_node, deep=deep)
+                        try:
+                            duplicate = key in seen
+                            seen.add(key)
+                        except TypeError:  # an unhashable key: the safe loader refuses it
+                            continue
+                        if duplicate:
+                            error = DuplicateKey(key)
+                            error.where = f"line {key_node.start_mark.line + 1}"
+                            raise error
+                return super().construct_mapping(node, deep=deep)
+
+        _LOADER = UniqueKeyLoader
+    return _LOADER
+
+
 def read_document(path: str | Path) -> Any:
     """The parsed content of a JSON or YAML file; :class:`InputError` if unreadable."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_bounded_text(path)
     except FileNotFoundError:
         raise InputError(str(path), "", "no such file") from None
     except IsADirectoryError:
@@ -566,7 +663,7 @@ def scene_lines(path: str | Path) -> tuple[str, Iterable[tuple[int, str]]]:
         lines: Iterable[str] = sys.stdin
     else:
         try:
-            lines = Path(path).read_text(encoding="utf-8").splitlines()
+            lines = read_bounded_text(Path(path)).splitlines()
         except FileNotFoundError:
             raise InputError(source, "", "no such file") from None
         except (OSError, UnicodeDecodeError) as error:
@@ -861,8 +958,55 @@ def dumps(document: Any) -> str:
 
 
 def save_demonstrations(demos: DemonstrationSet, path: str | Path) -> None:
-    """Write a demonstrations file (one sample per line), atomically."""
+    """Write a demonstrations file (one sample per line), atomically.
+
+    What the reader would refuse is refused first (:func:`check_readable`): what
+    imitrec writes, it can read."""
+    check_readable(demos)
     write_atomic(path, demonstrations_text(demonstrations_to_dict(demos)))
+
+
+def check_readable(demos: DemonstrationSet) -> None:
+    """:class:`InputError` (naming the demonstration set's source) if the reader would
+    refuse the file of ``demos``: a position, an opening or a numeric property beyond
+    :data:`MAX_MAGNITUDE`, a time beyond :data:`MAX_TIME`, a name with a control
+    character or a lone surrogate."""
+    source = demos.source or "<demonstrations>"
+    names = [("action", demos.action), ("frame", demos.frame)]
+    names += [(f"entities.{printable(n)}", n) for n in demos.entities]
+    for name, entity in demos.entities.items():
+        for key, value in entity.properties.items():
+            where = f"entities.{printable(name)}.properties.{printable(key)}"
+            names.append((where, key))
+            if isinstance(value, str):
+                names.append((where, value))
+            elif isinstance(value, int | float) and not isinstance(value, bool):
+                if not abs(value) <= MAX_MAGNITUDE:
+                    raise InputError(source, where, f"{value:g} is beyond +-{MAX_MAGNITUDE:g}")
+    names += [(f"demonstration {printable(d.name)}", d.name) for d in demos.demonstrations]
+    for where, text in names:
+        problem = string_problem(text)
+        if problem:
+            raise InputError(source, where, f"the name {printable(text)} {problem}")
+    for demo in demos.demonstrations:
+        where = f"demonstration {printable(demo.name)}"
+        times = np.asarray(demo.times, dtype=float)
+        if len(times) and not (np.abs(times) <= MAX_TIME).all():
+            raise InputError(
+                source, where, f"a time beyond +-{MAX_TIME:g} s, the longest a file holds"
+            )
+        for name, track in [*demo.poses.items(), *demo.openings.items()]:
+            values = np.asarray(track, dtype=float)
+            values = values[..., :3] if values.ndim == 2 else values
+            with np.errstate(invalid="ignore"):
+                far = np.abs(values) > MAX_MAGNITUDE  # NaN (unseen) is left out
+            if far.any():
+                raise InputError(
+                    source,
+                    f"{where}: {printable(name)}",
+                    f"a position or opening beyond +-{MAX_MAGNITUDE:g}, the largest a file "
+                    "holds (is the unit right?)",
+                )
 
 
 def save_scenes(scenes: Iterable[Scene], path: str | Path) -> None:

@@ -77,9 +77,14 @@ def fit_estimator(
     demonstrations, method: str, alpha, bin_length, bin_angle, experts, quiet: bool = False
 ):
     """The fitted estimator for ``demonstrations``: the method itself, or for
-    demonstrations with openings a :class:`~imitrec.task.Task` of it (one per step)."""
-    from ..consistency import check_demonstrations
+    demonstrations with openings a :class:`~imitrec.task.Task` of it (one per step).
 
+    Demonstrations too large to decide on in bounded memory are refused first
+    (:func:`~imitrec.limits.check_decision_size`)."""
+    from ..consistency import check_demonstrations
+    from ..limits import check_decision_size
+
+    check_decision_size(demonstrations)
     check_demonstrations(demonstrations)
     estimator = build_method(method, alpha, bin_length, bin_angle, experts, quiet)
     if demonstrations.has_openings:

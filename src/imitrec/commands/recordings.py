@@ -305,6 +305,14 @@ def import_hdf5_command(
         str | None,
         typer.Option(help="Name of the action (default: the map's 'action', else empty)."),
     ] = None,
+    allow_external: Annotated[
+        bool,
+        typer.Option(
+            "--allow-external",
+            help="Follow external links and read external and virtual datasets (data in "
+            "other files), refused by default: only for files you trust.",
+        ),
+    ] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No warnings.")] = False,
 ) -> None:
     """Demonstrations from robomimic-style HDF5 files and robosuite recordings (no robosuite
@@ -331,6 +339,7 @@ def _hdf5_options(rate, dt, mask, demos, model, speed, duration, motion):
         mask=mask,
         demos=[d for d in (demos or "").split(",") if d.strip()],
         model=model,
+        allow_external=allow_external,
         standstill_speed=speed,
         standstill_duration=duration,
         min_motion_duration=motion,

@@ -459,7 +459,7 @@ def _recording(source, name, collected, start_ns, end_ns, mapping, options, warn
         valid, pose = _valid_poses(pose)
         if valid.all():
             static[edge] = pose[0]
-    tree = TfTree(static, dynamic)
+    tree = TfTree(static, dynamic, source)
     target = mapping.frame
     tracks: dict[str, EntityTrack] = {}
     for entity_name, entity in mapping.entities.items():
@@ -638,4 +638,5 @@ def import_bags(
         mapping.frame,
         mapping.entity_objects(),
         demos,
+        ", ".join(map(str, paths)),
     )

@@ -29,6 +29,7 @@ from typing import Literal, Protocol
 import numpy as np
 
 from ..errors import InputError
+from ..limits import how_to_raise, limit
 from ..scene import Demonstration
 from .mapping import TimeRange
 from .tracks import Gap, Intervals, PoseTrack, ValueTrack, clip, intersect, with_offset
@@ -75,11 +76,12 @@ class CutOptions:
     ranges_source: str = "<ranges>"
     times: np.ndarray | None = None
 
-    def grid(self, start: float, end: float) -> np.ndarray:
+    def grid(self, start: float, end: float, source: str = "") -> np.ndarray:
         """The sample times from ``start`` to ``end``: :attr:`times` inside them, or
-        :func:`sample_grid` at :attr:`rate`."""
+        :func:`sample_grid` at :attr:`rate` (``source`` names the recording in its
+        refusal of a grid too large)."""
         if self.times is None:
-            return sample_grid(start, end, self.rate)
+            return sample_grid(start, end, self.rate, source)
         inside = (self.times >= start - 1e-9) & (self.times <= end + 1e-9)
         return np.asarray(self.times[inside], dtype=float)
 
@@ -161,13 +163,24 @@ class Recording:
     times: np.ndarray | None = None
 
 
-def sample_grid(start: float, end: float, rate: float) -> np.ndarray:
+def sample_grid(start: float, end: float, rate: float, source: str = "") -> np.ndarray:
     """Times ``(T,)`` from ``start`` every ``1/rate`` s, ending exactly at ``end``.
 
     The last step is shorter than ``1/rate`` when ``end - start`` is not a whole
-    number of periods.
+    number of periods.  A grid of more than ``GRID_SAMPLES`` samples
+    (:mod:`imitrec.limits`) is refused before it is made (:class:`InputError`
+    naming ``source``).
     """
-    steps = int(math.floor((end - start) * rate + 1e-9))
+    count = (end - start) * rate
+    if not math.isfinite(count) or count + 1 > limit("GRID_SAMPLES"):
+        raise InputError(
+            source or "<recording>",
+            "",
+            f"{end - start:.6g} s at {rate:g} Hz is {count + 1:.3g} samples in one demonstration, "
+            f"beyond {how_to_raise('GRID_SAMPLES')} (a lower --rate, --split, or a time stamp "
+            "far off?)",
+        )
+    steps = int(math.floor(count + 1e-9))
     grid = start + np.arange(steps + 1) / rate
     if end - grid[-1] > 1e-6:
         grid = np.append(grid, end)
@@ -267,7 +280,7 @@ def demonstrations_from_recording(
         windows = [_Window(recording.name, first, last)]
     out = []
     for window in windows:
-        grid = options.grid(window.start, window.end)
+        grid = options.grid(window.start, window.end, recording.source)
         poses = {n: t.at(grid, options.max_gap) for n, t in recording.tracks.items()}
         _report_gaps(recording, window, options, warn)
         out.append(
@@ -326,7 +339,7 @@ def _standstill(recording, mapping, options, known, warn) -> list[Demonstration]
     it, trimmed to the samples at which every entity is known.
     """
     first, last = known[0][0], known[-1][1]
-    grid = options.grid(first, last)
+    grid = options.grid(first, last, recording.source)
     poses = {n: t.at(grid, options.max_gap) for n, t in recording.tracks.items()}
     openings = _openings(recording, grid, options)
     effectors = [n for n, e in mapping.entities.items() if e.kind == "end_effector"]

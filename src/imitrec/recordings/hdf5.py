@@ -29,7 +29,6 @@ demonstration and the key (a missing key lists the keys there are).
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -37,9 +36,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, one_line
+from ..files import MAX_TIME, parse_json, printable, string_problem
+from ..limits import how_to_raise, limit
 from ..poses import pose_from_matrix, relative_pose
 from ..scene import Demonstration, DemonstrationSet
+from . import hdf5_checks as checks
 from .cutting import (
     CutOptions,
     EntityTrack,
@@ -84,6 +86,9 @@ class Hdf5Options(CutOptions):
         ranges of numbers (``0-49``).  Empty: all (of the mask).
     model : Path or None
         One MuJoCo XML for every demonstration, instead of the file's own.
+    allow_external : bool
+        Follow external links and read external and virtual datasets (other files):
+        only for files the user trusts (:mod:`.hdf5_checks`).
     """
 
     rate: float | None = None
@@ -91,6 +96,7 @@ class Hdf5Options(CutOptions):
     mask: str | None = None
     demos: list[str] = field(default_factory=list)
     model: Path | None = None
+    allow_external: bool = False
 
 
 # --------------------------------------------------------------------------- the file
@@ -115,11 +121,7 @@ def open_file(path: str | Path):
     """The open :class:`h5py.File` (read only); :class:`InputError` if it is not one."""
     source = str(path)
     h5py = _h5py(source)
-    path = Path(path)
-    if not path.exists():
-        raise InputError(source, "", "no such file")
-    if path.is_dir():
-        raise InputError(source, "", "is a directory, not an HDF5 file")
+    checks.check_regular_file(path, source)
     try:
         return h5py.File(path, "r")
     except Exception as error:  # noqa: BLE001 - h5py raises OSError of many kinds
@@ -131,9 +133,13 @@ def _listing(names: Sequence[str], limit: int = 16) -> str:
     return ", ".join(names[:limit]) + (", ..." if len(names) > limit else "") or "none"
 
 
+#: Digits of a demonstration's number at most (``demo_7``; longer runs are no number).
+MAX_DIGITS = 18
+
+
 def _number(name: str) -> int | None:
     match = re.search(r"(\d+)$", name)
-    return int(match[1]) if match else None
+    return int(match[1]) if match and len(match[1]) <= MAX_DIGITS else None
 
 
 def _natural(name: str):
@@ -141,9 +147,9 @@ def _natural(name: str):
     return (name[: len(name) - len(str(number))] if number is not None else name, number or 0)
 
 
-def _data(file, source: str):
+def _data(file, source: str, allow_external: bool = False):
     h5py = _h5py(source)
-    data = file.get("data")
+    data = checks.child(file, "data", source, "data", allow_external)
     if not isinstance(data, h5py.Group):
         raise InputError(
             source,
@@ -154,11 +160,19 @@ def _data(file, source: str):
     return data
 
 
-def demonstration_names(file, source: str) -> list[str]:
-    """The demonstrations under ``data/``, in natural order (``demo_2`` before ``demo_10``)."""
+def demonstration_names(file, source: str, allow_external: bool = False) -> list[str]:
+    """The demonstrations under ``data/``, in natural order (``demo_2`` before ``demo_10``).
+
+    A demonstration's name becomes a name in the output: one with a control character
+    or that is not UTF-8 is refused."""
     h5py = _h5py(source)
-    data = _data(file, source)
-    names = sorted((n for n, g in data.items() if isinstance(g, h5py.Group)), key=_natural)
+    data = _data(file, source, allow_external)
+    groups = checks.members(data, source, "data", allow_external)
+    names = sorted((n for n, g in groups.items() if isinstance(g, h5py.Group)), key=_natural)
+    for name in names:
+        problem = string_problem(name)
+        if problem:
+            raise InputError(source, f"data/{one_line(name)}", f"the name {problem}")
     if not names:
         raise InputError(source, "data", "holds no demonstration (no group under data/)")
     return names
@@ -168,30 +182,50 @@ def _text(value) -> str:
     return value.decode("utf-8", "replace") if isinstance(value, bytes) else str(value)
 
 
-def _mask(file, source: str, mask: str) -> list[str]:
-    h5py = _h5py(source)
-    masks = file.get("mask")
-    if not isinstance(masks, h5py.Group):
-        raise InputError(source, "--mask", f"the file has no mask/ group (asked for {mask!r})")
-    if mask not in masks or not isinstance(masks[mask], h5py.Dataset):
+def _mask_names(node, source: str, where: str) -> list[str]:
+    """The names of a mask dataset, its size checked before it is read."""
+    checks.check_dataset(node, source, where)
+    count = int(np.prod(node.shape))
+    if count > limit("MASK_NAMES"):
         raise InputError(
-            source, "--mask", f"no mask {mask!r} (masks: {_listing(sorted(masks.keys()))})"
+            source, where, f"lists {count:,} names, beyond {how_to_raise('MASK_NAMES')}"
         )
-    return [_text(v) for v in np.atleast_1d(masks[mask][()])]
+    if node.dtype.kind not in "SUO":
+        raise InputError(source, where, f"is not a list of names (dtype {node.dtype})")
+    try:
+        return [_text(v) for v in np.atleast_1d(node[()])]
+    except Exception as error:  # noqa: BLE001 - a damaged file
+        raise InputError(source, where, f"cannot read ({_reason(error)})") from None
+
+
+def _mask(file, source: str, mask: str, allow_external: bool = False) -> list[str]:
+    h5py = _h5py(source)
+    masks = checks.child(file, "mask", source, "mask", allow_external)
+    if not isinstance(masks, h5py.Group):
+        raise InputError(
+            source, "--mask", f"the file has no mask/ group (asked for {printable(mask)})"
+        )
+    node = checks.child(masks, mask, source, f"mask/{one_line(mask)}", allow_external)
+    if isinstance(node, h5py.Group):
+        raise InputError(source, f"mask/{one_line(mask)}", "is a group, not a list of names")
+    if not isinstance(node, h5py.Dataset):
+        listed = _listing(sorted(map(one_line, checks.member_names(masks, source, "mask"))))
+        raise InputError(source, "--mask", f"no mask {printable(mask)} (masks: {listed})")
+    return _mask_names(node, source, f"mask/{one_line(mask)}")
 
 
 def select_demonstrations(file, source: str, options: Hdf5Options) -> list[str]:
     """The demonstrations ``options`` ask for, in the file's natural order."""
-    names = demonstration_names(file, source)
+    names = demonstration_names(file, source, options.allow_external)
     chosen = list(names)
     if options.mask is not None:
-        listed = _mask(file, source, options.mask)
+        listed = _mask(file, source, options.mask, options.allow_external)
         missing = [n for n in listed if n not in names]
         if missing:
             raise InputError(
                 source,
                 f"mask/{options.mask}",
-                f"names {missing[0]!r}, which is not under data/",
+                f"names {printable(missing[0])}, which is not under data/",
             )
         chosen = [n for n in names if n in set(listed)]
     if options.demos:
@@ -199,10 +233,10 @@ def select_demonstrations(file, source: str, options: Hdf5Options) -> list[str]:
         wanted: set[str] = set()
         for item in options.demos:
             item = item.strip()
-            span = re.fullmatch(r"(\d+)-(\d+)", item)
+            span = re.fullmatch(rf"(\d{{1,{MAX_DIGITS}}})-(\d{{1,{MAX_DIGITS}}})", item)
             if item in names:
                 wanted.add(item)
-            elif item.isdigit() and int(item) in by_number:
+            elif item.isdigit() and len(item) <= MAX_DIGITS and int(item) in by_number:
                 wanted.add(by_number[int(item)])
             elif span and int(span[1]) <= int(span[2]):
                 inside = [
@@ -219,7 +253,8 @@ def select_demonstrations(file, source: str, options: Hdf5Options) -> list[str]:
                 raise InputError(
                     source,
                     "--demos",
-                    f"no demonstration {item!r} (give names, numbers or ranges such as 0-9; "
+                    f"no demonstration {printable(item)} (give names, numbers or ranges such as "
+                    "0-9; "
                     f"{_span(names)})",
                 )
         chosen = [n for n in chosen if n in wanted]
@@ -233,18 +268,32 @@ def select_demonstrations(file, source: str, options: Hdf5Options) -> list[str]:
 
 
 def _span(names: list[str]) -> str:
+    first, last = (printable(n, 40)[1:-1] for n in (names[0], names[-1]))
     if len(names) == 1:
-        return f"the file holds {names[0]}"
-    return f"the file holds {len(names)}: {names[0]} to {names[-1]}"
+        return f"the file holds {first}"
+    return f"the file holds {len(names)}: {first} to {last}"
 
 
-def _attribute_json(data, name: str):
-    value = data.attrs.get(name)
+def _attribute(node, name: str, source: str, where: str):
+    """An attribute's value, None if there is none; :class:`InputError` if unreadable."""
+    try:
+        if name not in node.attrs:
+            return None
+        return node.attrs[name]
+    except Exception as error:  # noqa: BLE001 - an attribute of a type h5py cannot read
+        raise InputError(source, f"{where}: {name}", f"cannot read ({_reason(error)})") from None
+
+
+def _attribute_json(data, name: str, source: str = "<hdf5>"):
+    """The JSON document of an attribute (nesting and size checked), None if it is none."""
+    value = _attribute(data, name, source, "data")
     if value is None:
         return None
     try:
-        return json.loads(_text(value))
-    except (ValueError, TypeError):
+        return parse_json(_text(value), source)
+    except InputError as error:
+        if "nested deeper" in error.what or "more than" in error.what:
+            raise InputError(source, f"data: {name}", error.what) from None
         return None
 
 
@@ -263,12 +312,24 @@ def _find(document, key: str):
     return None
 
 
-def file_time_step(file, source: str) -> tuple[float | None, str]:
+#: The rates (Hz) a file's ``control_freq`` may give: beyond them it is not a rate.
+CONTROL_FREQ_RANGE = (1e-3, 1e6)
+
+
+def file_time_step(file, source: str, allow_external: bool = False) -> tuple[float | None, str]:
     """``(dt, where)``: seconds per step from ``control_freq`` in ``data``'s attributes."""
-    data = _data(file, source)
+    data = _data(file, source, allow_external)
     for name in ("env_args", "env_info"):
-        frequency = _find(_attribute_json(data, name), "control_freq")
+        frequency = _find(_attribute_json(data, name, source), "control_freq")
         if isinstance(frequency, int | float) and not isinstance(frequency, bool) and frequency > 0:
+            low, high = CONTROL_FREQ_RANGE
+            if not low <= frequency <= high:
+                raise InputError(
+                    source,
+                    f"data: {name}",
+                    f"control_freq {float(frequency):g} Hz is not a rate of {low:g} to {high:g} "
+                    "Hz (give --dt)",
+                )
             return 1.0 / float(frequency), f"control_freq {frequency:g} Hz in data's {name}"
     return None, ""
 
@@ -279,9 +340,10 @@ def file_time_step(file, source: str) -> tuple[float | None, str]:
 class _Reader:
     """Reads the datasets of one demonstration, each once, checked."""
 
-    def __init__(self, file, source: str, name: str):
+    def __init__(self, file, source: str, name: str, allow_external: bool = False):
         self.h5py = _h5py(source)
-        self.group = file["data"][name]
+        self.allow_external = allow_external
+        self.group = checks.resolve(file, f"data/{name}", source, f"data/{name}", allow_external)
         self.source = source
         self.name = name
         self.where = f"data/{name}"
@@ -295,20 +357,21 @@ class _Reader:
         """The whole dataset at ``path`` (relative to the demonstration) as floats."""
         if path in self.cache:
             return self.cache[path]
-        node = self.group.get(path)
+        where = self.place(path)
+        node = checks.resolve(self.group, path, self.source, where, self.allow_external)
         if not isinstance(node, self.h5py.Dataset):
-            raise InputError(self.source, self.place(path), self._missing(path, node))
+            raise InputError(self.source, where, self._missing(path, node))
+        if node.dtype.kind not in "fiub":
+            raise InputError(self.source, where, f"is not numeric (dtype {node.dtype})")
+        checks.check_dataset(node, self.source, where, self.allow_external)
         try:
             raw = node[()]
         except Exception as error:  # noqa: BLE001 - a damaged file
-            raise InputError(
-                self.source, self.place(path), f"cannot read ({_reason(error)})"
-            ) from None
-        if raw.dtype.kind not in "fiub":
-            raise InputError(self.source, self.place(path), f"is not numeric (dtype {raw.dtype})")
-        values = np.asarray(raw, dtype=float)
-        if values.ndim == 0:
-            raise InputError(self.source, self.place(path), "is a single number, not one per step")
+            raise InputError(self.source, where, f"cannot read ({_reason(error)})") from None
+        with np.errstate(over="ignore", invalid="ignore"):  # float16's inf, checked below
+            values = np.asarray(raw, dtype=float)
+        if len(values) == 0:
+            raise InputError(self.source, where, "has no steps (length 0)")
         if self.steps is None:
             self.steps = (len(values), path)
         elif len(values) != self.steps[0]:
@@ -329,11 +392,15 @@ class _Reader:
         if node is not None:
             return "is a group, not a dataset"
         parent, _, _ = path.rpartition("/")
-        group = self.group.get(parent) if parent else self.group
+        group = (
+            checks.resolve(self.group, parent, self.source, self.where, self.allow_external)
+            if parent
+            else self.group
+        )
         if not isinstance(group, self.h5py.Group):
-            here = sorted(self.group.keys())
+            here = sorted(map(one_line, checks.member_names(self.group, self.source, self.where)))
             return f"no such key: no group {parent}/ (the demonstration holds: {_listing(here)})"
-        keys = sorted(group.keys())
+        keys = sorted(map(one_line, checks.member_names(group, self.source, self.where)))
         return f"no such key ({parent or 'the demonstration'} holds: {_listing(keys, 40)})"
 
     def columns(self, key: KeyRef, width: int | None = None) -> np.ndarray:
@@ -405,36 +472,90 @@ class _Reader:
 
 
 def _model_xml(file, source: str, name: str, options: Hdf5Options) -> tuple[str, str]:
-    """``(xml, where)``: the MuJoCo model of a demonstration."""
+    """``(xml, where)``: the MuJoCo model of a demonstration.
+
+    From ``--model``, from the ``model_file`` attribute (XML text), or from a file in
+    the ``models/`` folder beside the HDF5 file that the attribute names (or
+    ``models/<demonstration>.xml``): never from anywhere else (no absolute path, no
+    ``..``, no symlink leading out of the folder).
+    """
     if options.model is not None:
-        try:
-            return Path(options.model).read_text(encoding="utf-8"), str(options.model)
-        except OSError as error:
-            raise InputError(str(options.model), "", f"cannot read ({error.strerror})") from None
-    group = file["data"][name]
+        return _read_model(Path(options.model), str(options.model)), str(options.model)
     where = f"data/{name}"
+    group = checks.resolve(file, where, source, where, options.allow_external)
     folder = Path(source).parent / "models"
-    value = group.attrs.get("model_file")
+    value = _attribute(group, "model_file", source, where)
     if value is not None:
         text = _text(value)
         if text.lstrip().startswith("<"):
+            if len(text.encode("utf-8", "surrogatepass")) > limit("MODEL_BYTES"):
+                raise InputError(
+                    source,
+                    f"{where}: model_file",
+                    f"{len(text):,} characters of XML, beyond {how_to_raise('MODEL_BYTES')}",
+                )
             return text, f"{where}: model_file"
-        for candidate in (folder / text, Path(source).parent / text):
-            if candidate.is_file():
-                return candidate.read_text(encoding="utf-8"), str(candidate)
-        raise InputError(
-            source,
-            f"{where}: model_file",
-            f"names {text!r}, which is neither MuJoCo XML nor a file in {folder}",
-        )
+        candidate = _in_models(folder, text, source, f"{where}: model_file")
+        return _read_model(candidate, str(candidate)), str(candidate)
     candidate = folder / f"{name}.xml"
-    if candidate.is_file():
-        return candidate.read_text(encoding="utf-8"), str(candidate)
+    if candidate.is_file() and _inside(folder, candidate):
+        return _read_model(candidate, str(candidate)), str(candidate)
     raise InputError(
         source,
         where,
         f"no MuJoCo model: no model_file attribute and no {candidate} (give one with --model)",
     )
+
+
+def _in_models(folder: Path, text: str, source: str, where: str) -> Path:
+    """The file of ``models/`` that a ``model_file`` attribute names, or :class:`InputError`."""
+    shown = printable(text)
+    if len(text) > 255 or string_problem(text) or "\x00" in text:
+        raise InputError(source, where, f"is neither MuJoCo XML nor a file name ({shown})")
+    relative = Path(text)
+    if relative.is_absolute() or ".." in relative.parts:
+        raise InputError(
+            source,
+            where,
+            f"names {shown}: a model is read only from the models/ folder beside the file "
+            "(no absolute path, no ..): give --model to use another",
+        )
+    candidate = folder / relative
+    if not candidate.is_file():
+        raise InputError(
+            source, where, f"names {shown}, which is neither MuJoCo XML nor a file in {folder}"
+        )
+    if not _inside(folder, candidate):
+        raise InputError(
+            source,
+            where,
+            f"names {shown}, a symlink out of {folder}: give --model to use another model",
+        )
+    return candidate
+
+
+def _inside(folder: Path, path: Path) -> bool:
+    """Whether ``path``, symlinks resolved, lies in ``folder`` (symlinks resolved)."""
+    try:
+        return path.resolve().is_relative_to(folder.resolve())
+    except (OSError, RuntimeError):  # a symlink loop
+        return False
+
+
+def _read_model(path: Path, source: str) -> str:
+    """The XML text of a model file: a regular file of at most ``MODEL_BYTES``, UTF-8."""
+    checks.check_regular_file(path, source, "a MuJoCo XML file")
+    size = path.stat().st_size
+    if size > limit("MODEL_BYTES"):
+        raise InputError(source, "", f"{size:,} bytes, beyond {how_to_raise('MODEL_BYTES')}")
+    try:
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise InputError(
+            source, "", f"not MuJoCo XML (not UTF-8 text at byte {error.start})"
+        ) from None
+    except OSError as error:
+        raise InputError(source, "", f"cannot read ({error.strerror})") from None
 
 
 class _Models:
@@ -487,7 +608,7 @@ def read_demonstration(
         from the time column of ``states``.
     options : Hdf5Options
     """
-    reader = _Reader(file, source, name)
+    reader = _Reader(file, source, name, options.allow_external)
     kinematics = qpos = None
     world: dict[tuple[str, str], np.ndarray] = {}
     if mapping.uses_states():
@@ -502,7 +623,8 @@ def read_demonstration(
                     frames.append((kinematics.frame_kind(other, f"{reader.where}: opening"), other))
         world = kinematics.poses(qpos, frames, f"{reader.where}: model")
     times = None
-    if dt is None and isinstance(reader.group.get("states"), reader.h5py.Dataset):
+    states_node = checks.child(reader.group, "states", source, reader.place("states"))
+    if dt is None and isinstance(states_node, reader.h5py.Dataset):
         times = _states_times(reader.dataset("states"))
     poses = {
         entity: _pose(reader, mapping, src, world) for entity, src in mapping.sources().items()
@@ -518,8 +640,22 @@ def read_demonstration(
             "no time column in states): give --dt, seconds per step",
         )
     if times is None:
+        if (steps - 1) * dt > MAX_TIME:
+            raise InputError(
+                source,
+                reader.where,
+                f"{steps:,} steps of {dt:g} s last beyond {MAX_TIME:g} s, the longest time a "
+                "demonstrations file holds (is --dt or control_freq right?)",
+            )
         times = np.arange(steps) * dt
     else:
+        if times[-1] > MAX_TIME:
+            raise InputError(
+                source,
+                reader.place("states"),
+                f"its time column spans {times[-1]:g} s, beyond {MAX_TIME:g} s, the longest "
+                "time a demonstrations file holds (give --dt)",
+            )
         dt = float(np.median(np.diff(times)))
     frame = mapping.frame_source
     if frame is not None:
@@ -553,13 +689,15 @@ def _states_times(states: np.ndarray) -> np.ndarray | None:
     return column - column[0]
 
 
-def _time_column_text(group) -> str:
+def _time_column_text(group, source: str = "<hdf5>") -> str:
     """The ``time step:`` line of :func:`list_keys` for a demonstration without
     ``control_freq``: its states' time column, or none."""
-    states = group.get("states")
+    states = checks.child(group, "states", source, "states")
     try:
+        if states is not None:
+            checks.check_dataset(states, source, "states")
         times = _states_times(np.asarray(states[()], dtype=float)) if states is not None else None
-    except (TypeError, ValueError, OSError):
+    except (TypeError, ValueError, OSError, InputError):
         times = None
     if times is None:
         return "time step: none in the file (give --dt)"
@@ -652,7 +790,7 @@ def robosuite_layout(
     options = options or Hdf5Options()
     source = str(path)
     with open_file(path) as file:
-        info = recording_info(_data(file, source).attrs)
+        info = recording_info(_data(file, source, options.allow_external).attrs)
         if info is None:
             return None
         first = select_demonstrations(file, source, options)[0]
@@ -809,7 +947,7 @@ def import_hdf5(
         source = str(path)
         with open_file(path) as file:
             names = select_demonstrations(file, source, options)
-            dt, _ = file_time_step(file, source)
+            dt, _ = file_time_step(file, source, options.allow_external)
             if options.dt is not None:
                 if dt is not None and warn and abs(dt - options.dt) > 1e-9 * dt:
                     warn(f"{source}: --dt {options.dt:g} s overrides the file's {dt:g} s per step")
@@ -847,6 +985,7 @@ def import_hdf5(
         maps[0].frame_name,
         maps[0].entity_objects(),
         demos,
+        ", ".join(map(str, paths)),
     )
 
 
@@ -858,52 +997,67 @@ def list_keys(path: str | Path, options: Hdf5Options | None = None) -> str:
 
     The keys are those of the first selected demonstration, with their shape per
     step and type; the model's bodies, sites and joints are listed when the
-    demonstration has a model and the ``mujoco`` package is installed.
+    demonstration has a model and the ``mujoco`` package is installed.  Every name
+    is printed escaped (no control character reaches the terminal), links are
+    checked as an import checks them and dangling ones left out.
     """
     options = options or Hdf5Options()
     source = str(path)
     h5py = _h5py(source)
+    external = options.allow_external
     lines = []
     with open_file(path) as file:
         names = select_demonstrations(file, source, options)
-        all_names = demonstration_names(file, source)
-        data = file["data"]
+        all_names = demonstration_names(file, source, external)
+        data = _data(file, source, external)
         steps = []
         for name in all_names:
-            states = data[name].get("actions") or data[name].get("states")
-            steps.append(len(states) if isinstance(states, h5py.Dataset) else 0)
+            group = checks.child(data, name, source, f"data/{name}", external)
+            states = None
+            for key in ("actions", "states"):
+                node = checks.child(group, key, source, f"data/{name}/{key}", external)
+                if isinstance(node, h5py.Dataset) and node.shape:
+                    states = node
+                    break
+            steps.append(int(states.shape[0]) if states is not None else 0)
         lines.append(
             f"{source}: {len(all_names)} demonstrations "
             f"({all_names[0]}{f' to {all_names[-1]}' if len(all_names) > 1 else ''})"
             + (f", {sum(steps)} steps" if any(steps) else "")
         )
-        env = _find(_attribute_json(data, "env_args"), "env_name") or _text(
-            data.attrs.get("env", "")
+        env = _find(_attribute_json(data, "env_args", source), "env_name") or _text(
+            _attribute(data, "env", source, "data") or ""
         )
-        dt, why = file_time_step(file, source)
+        dt, why = file_time_step(file, source, external)
         if env:
-            lines.append(f"environment: {env}")
+            lines.append(f"environment: {_text(env)}")
         info = recording_info(data.attrs)
-        lines.append(f"time step: {dt:g} s ({why})" if dt else _time_column_text(data[names[0]]))
-        masks = file.get("mask")
-        if isinstance(masks, h5py.Group) and len(masks):
-            counts = [f"{m} ({len(np.atleast_1d(masks[m][()]))})" for m in sorted(masks.keys())]
-            lines.append("masks: " + ", ".join(counts))
-        else:
-            lines.append("masks: none")
+        lines.append(
+            f"time step: {dt:g} s ({why})" if dt else _time_column_text(data[names[0]], source)
+        )
+        masks = checks.child(file, "mask", source, "mask", external)
+        counts = []
+        if isinstance(masks, h5py.Group):
+            for m, node in sorted(checks.members(masks, source, "mask", external).items()):
+                if isinstance(node, h5py.Dataset):
+                    count = int(np.prod(node.shape)) if node.shape else 0
+                    counts.append(f"{m} ({count})")
+        lines.append("masks: " + (", ".join(counts) or "none"))
         first = names[0]
         lines.append(f"keys of data/{first} (shape per step, type):")
         entries: list[tuple[str, str, str]] = []
 
-        def visit(key, node):
+        def visit(key, node):  # hard links only: external and soft links are not followed
             if isinstance(node, h5py.Dataset):
-                entries.append((key, str(tuple(node.shape[1:])), str(node.dtype)))
+                shape = "()" if not node.shape else str(tuple(node.shape[1:]))
+                entries.append((key, shape, str(node.dtype)))
 
-        data[first].visititems(visit)
+        group = checks.resolve(file, f"data/{first}", source, f"data/{first}", external)
+        group.visititems(visit)
         width = max((len(k) for k, _, _ in entries), default=0)
         for key, shape, dtype in entries:
             lines.append(f"  {key:<{width}}  {shape:<10} {dtype}")
-        attrs = sorted(data[first].attrs.keys())
+        attrs = sorted(group.attrs.keys())
         if attrs:
             lines.append(f"attributes of data/{first}: {', '.join(attrs)}")
         try:
@@ -919,7 +1073,7 @@ def list_keys(path: str | Path, options: Hdf5Options | None = None) -> str:
                 lines.append(f"MuJoCo model ({where}): {error.what}")
     if info is not None:
         lines.append(_robosuite_lines(path, info, options))
-    return "\n".join(lines)
+    return "\n".join(one_line(line) for text in lines for line in text.split("\n"))
 
 
 def _robosuite_lines(path, info: RecordingInfo, options: Hdf5Options) -> str:

@@ -31,6 +31,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..poses import quat_from_matrix
+from .mjcf_checks import check_model_xml
 
 
 def _reason(error: BaseException) -> str:
@@ -71,6 +72,7 @@ def model_without_assets(xml: str, source: str, where: str):
         Body, site and joint frames as in the full model.
     """
     mujoco = _mujoco(source)
+    check_model_xml(xml, source, where)  # no other file read, a bounded size
     try:
         spec = mujoco.MjSpec.from_string(xml)
     except Exception as error:  # noqa: BLE001 - mujoco raises plain ValueErrors
@@ -86,6 +88,7 @@ def model_without_assets(xml: str, source: str, where: str):
         material.textures = [""] * len(material.textures)
     for element in [*spec.skins, *spec.meshes, *spec.hfields, *spec.textures]:
         spec.delete(element)
+    spec.compiler.LRopt.mode = mujoco.mjtLRMode.mjLRMODE_NONE  # no simulation to compile
     try:
         return spec.compile()
     except Exception as error:  # noqa: BLE001

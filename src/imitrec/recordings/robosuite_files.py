@@ -25,11 +25,11 @@ Nothing here needs robosuite: the model comes from the file (:mod:`.robosuite`).
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 from ..errors import InputError
+from ..files import parse_json
 
 #: robot names that prefix 0.3's environment names (``SawyerLift``).
 ROBOTS = ("Panda", "Sawyer", "Baxter", "IIWA", "Jaco", "Kinova3", "UR5e")
@@ -238,10 +238,10 @@ def recording_info(attributes) -> RecordingInfo | None:
     """
     info: dict = {}
     if "env_info" in attributes:
-        try:
-            parsed = json.loads(_text(attributes["env_info"]))
+        try:  # nesting and size checked (a hostile attribute is one line, exit 2)
+            parsed = parse_json(_text(attributes["env_info"]), "<env_info>")
             info = parsed if isinstance(parsed, dict) else {}
-        except (ValueError, TypeError):
+        except InputError:
             info = {}
     name = info.get("env_name") or (_text(attributes["env"]) if "env" in attributes else "")
     if not isinstance(name, str) or not name:

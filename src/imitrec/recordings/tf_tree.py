@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
+from ..files import printable
 from ..poses import compose, inverse
 from .tracks import Gap, Intervals, PoseTrack, StaticPose, identity_at, intersect
 
@@ -97,18 +99,28 @@ class TfTree:
     dynamic : dict of (str, str) to PoseTrack
         ``(parent, child)`` to its poses over time.  An edge both static and
         dynamic keeps its dynamic samples.
+    source : str
+        The recording, for messages.
+
+    Raises
+    ------
+    InputError
+        If a frame has two parents or the transforms form a cycle: tf's tree is a
+        tree, and a path through such a graph would be whichever the search finds first.
     """
 
     def __init__(
         self,
         static: dict[tuple[str, str], np.ndarray],
         dynamic: dict[tuple[str, str], PoseTrack],
+        source: str = "<tf>",
     ):
         self.edges: dict[tuple[str, str], Edge] = {}
         for (parent, child), pose in static.items():
             self.edges[parent, child] = Edge(parent, child, StaticPose(pose))
         for (parent, child), track in dynamic.items():
             self.edges[parent, child] = Edge(parent, child, track)
+        _check_tree(self.edges, source)
         self._neighbours: dict[str, list[tuple[str, Edge, bool]]] = {}
         for edge in self.edges.values():
             self._neighbours.setdefault(edge.parent, []).append((edge.child, edge, True))
@@ -145,3 +157,30 @@ class TfTree:
             frame, edge, forward = link
             steps.append((edge, forward))
         return TfChain(target, source, tuple(reversed(steps)))
+
+
+def _check_tree(edges, source: str) -> None:
+    """:class:`InputError` naming the frames if a frame has two parents or a cycle exists."""
+    parent_of: dict[str, str] = {}
+    for parent, child in sorted(edges):
+        if child in parent_of and parent_of[child] != parent:
+            raise InputError(
+                source,
+                "tf",
+                f"frame {printable(child)} has two parents, {printable(parent_of[child])} and "
+                f"{printable(parent)}: tf's transforms must form a tree",
+            )
+        parent_of[child] = parent
+    done: set[str] = set()
+    for start in sorted(parent_of):
+        path, frame = [], start
+        while frame in parent_of and frame not in done:
+            if frame in path:
+                cycle = path[path.index(frame) :] + [frame]
+                shown = " -> ".join(printable(f) for f in reversed(cycle))
+                raise InputError(
+                    source, "tf", f"the transforms form a cycle ({shown}): tf's must form a tree"
+                )
+            path.append(frame)
+            frame = parent_of[frame]
+        done.update(path)
