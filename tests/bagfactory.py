@@ -339,10 +339,11 @@ def messages(scenario: Scenario, build: _Messages) -> list[tuple[str, str, int, 
     return out
 
 
-def write_bag(path: Path, fmt: str, scenario: Scenario) -> Path:
+def write_bag(path: Path, fmt: str, scenario: Scenario, compression: str = "") -> Path:
     """Record ``scenario`` at ``path`` as ``fmt`` (``ros1``, ``sqlite3`` or ``mcap``).
 
-    ``path`` is the ``.bag`` file for ROS 1 and the bag directory for ROS 2.
+    ``path`` is the ``.bag`` file for ROS 1 and the bag directory for ROS 2;
+    ``compression`` (ROS 1): ``bz2`` or ``lz4`` chunks.
     """
     from rosbags.rosbag1 import Writer as Writer1
     from rosbags.rosbag2 import StoragePlugin
@@ -354,6 +355,8 @@ def write_bag(path: Path, fmt: str, scenario: Scenario) -> Path:
     items = messages(scenario, build)
     if ros1:
         writer = Writer1(path)
+        if compression:
+            writer.set_compression(Writer1.CompressionFormat[compression.upper()])
     else:
         plugin = StoragePlugin.MCAP if fmt == "mcap" else StoragePlugin.SQLITE3
         writer = Writer2(path, version=9, storage_plugin=plugin)

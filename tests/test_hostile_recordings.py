@@ -297,6 +297,55 @@ def _tf_bag(extra):
     return build
 
 
+def _bag(fmt="ros1", compression="", change=None):
+    """A case: a small recording (``bagfactory``), changed by ``change(path)``."""
+
+    def build(tmp):
+        pytest.importorskip("rosbags")
+        import bagfactory
+
+        from imitrec.poses import pose_from_xyz_yaw
+
+        start = pose_from_xyz_yaw([0.5, -0.3, 0.0], 0.2)
+        goal = pose_from_xyz_yaw([0.6, 0.1, -0.1])
+        scenario = bagfactory.Scenario(
+            gripper=bagfactory.reach(start, goal, rest=0.5, move=1.0, duration=2.0),
+            duration=2.0,
+        )
+        path = tmp / ("r.bag" if fmt == "ros1" else "r")
+        bag = bagfactory.write_bag(path, fmt, scenario, compression)
+        if change is not None:
+            change(bag)
+        mapping = write_map(tmp, bagfactory.MAP, "map.json")
+        return ["import-bag", str(bag), "-m", str(mapping), "-o", str(tmp / "out.json")]
+
+    return build
+
+
+def _metadata_bomb(bag: Path) -> None:
+    bomb = "bomb0: &a0 [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"bomb{k}: &a{k} [" + ", ".join([f"*a{k - 1}"] * 10) + "]\n" for k in range(1, 9)
+    )
+    with open(bag / "metadata.yaml", "a") as file:
+        file.write(bomb)
+
+
+def _metadata_duplicate(bag: Path) -> None:
+    with open(bag / "metadata.yaml", "a") as file:
+        file.write("rosbag2_bagfile_information: {}\n")
+
+
+def _endless_view(bag: Path) -> None:
+    import sqlite3
+
+    (database,) = bag.glob("*.db3")
+    with sqlite3.connect(database) as connection:
+        connection.execute(
+            "CREATE VIEW endless AS WITH RECURSIVE c(x) AS (SELECT 1 UNION ALL "
+            "SELECT x + 1 FROM c) SELECT x FROM c"
+        )
+
+
 def _limited(variable, value, argv):
     def build(tmp):
         os.environ[variable] = value  # the test restores the environment
@@ -354,6 +403,7 @@ CASES = {
     },
     HANGS: {
         "input-fifo": _input_fifo,
+        "bag-db3-endless-view": _bag("sqlite3", change=_endless_view),
         "model-file-fifo": states_case("pipe.xml", {"pipe.xml": "FIFO"}),
         "model-option-fifo": _model_fifo,
         "external-link-fifo": obs_case(
@@ -394,6 +444,10 @@ CASES = {
         ),
         "grid-rate": obs_case(lambda f, t: None, "--dt", "100", "--rate", "1e5"),
         "document-bytes": _limited("IMITREC_LIMIT_DOCUMENT_BYTES", "1000", _demos_cmd("reproduce")),
+        "bag-metadata-alias-bomb": _bag("sqlite3", change=_metadata_bomb),
+        "bag-bz2-chunk": _limited("IMITREC_LIMIT_BAG_CHUNK_BYTES", "1000", _bag("ros1", "bz2")),
+        "bag-lz4-chunk": _limited("IMITREC_LIMIT_BAG_CHUNK_BYTES", "1000", _bag("ros1", "lz4")),
+        "bag-metadata-bytes": _limited("IMITREC_LIMIT_BAG_METADATA_BYTES", "100", _bag("sqlite3")),
         "model-bytes": _limited("IMITREC_LIMIT_MODEL_BYTES", "1000", states_case(hf.XML)),
     },
     TRACEBACKS: {
@@ -471,6 +525,7 @@ CASES = {
             ),  # fmt: skip
             str(EXAMPLES / "scene.json"),
         ],
+        "bag-metadata-duplicate-key": _bag("sqlite3", change=_metadata_duplicate),
         "tf-cycle": _tf_bag((("head_tilt_link", "base_link"),)),
         "tf-two-parents": _tf_bag((("head_pan_link", "r_shoulder_pan_link"),)),
     },
@@ -485,6 +540,19 @@ CASES = {
     },
 }
 
+#: What the line of a case must say, where exit 2 could come from elsewhere (a bag of one
+#: demonstration is refused at its end anyway).
+EXPECT = {
+    "bag-db3-endless-view": "holds a view",
+    "bag-metadata-alias-bomb": "more than 20,000,000 values",
+    "bag-bz2-chunk": "a chunk decompresses to more than",
+    "bag-lz4-chunk": "a chunk decompresses to more than",
+    "bag-metadata-bytes": "IMITREC_LIMIT_BAG_METADATA_BYTES",
+    "bag-metadata-duplicate-key": "is given twice",
+    "tf-cycle": "form a cycle",
+    "tf-two-parents": "has two parents",
+}
+
 #: Cases of each class that ``make test`` runs; CI runs them all (the others are slow).
 FAST_CASES = 3
 
@@ -493,6 +561,7 @@ def _params():
     for klass, cases in CASES.items():
         for k, (name, build) in enumerate(cases.items()):
             marks = [pytest.mark.fuzz(klass)] + [pytest.mark.slow] * (k >= FAST_CASES)
+            build.expect = EXPECT.get(name, "")
             yield pytest.param(build, id=f"{klass.partition(' ')[2]}:{name}", marks=marks)
 
 
@@ -519,6 +588,7 @@ def test_every_hostile_recording_gives_one_line_and_exit_2(tmp_path, capsys, mon
         return
     assert code == 2, (code, err[-500:])
     assert len(lines) == 1 and lines[0].startswith("imitrec: "), err[-500:]
+    assert build.expect in lines[0], lines[0]
     assert sorted(p.name for p in tmp_path.rglob("*")) == before  # nothing written
 
 

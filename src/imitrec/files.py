@@ -424,23 +424,21 @@ def _parse_text(text: str, source: str, yaml_ok: bool) -> Any:
     return data
 
 
-def read_bounded_text(path: Path) -> str:
+def read_bounded_text(path: Path, limit_name: str = "DOCUMENT_BYTES") -> str:
     """The UTF-8 text of ``path``, its size checked before it is read: at most
     ``DOCUMENT_BYTES`` (:mod:`imitrec.limits`), else :class:`InputError`.  A FIFO or a
     device is read up to the limit.  ``OSError`` and ``UnicodeDecodeError`` as
     :meth:`pathlib.Path.read_text` raises them."""
     from .limits import how_to_raise, limit
 
-    most = limit("DOCUMENT_BYTES")
+    most = limit(limit_name)
     with open(path, "rb") as file:
         size = os.fstat(file.fileno()).st_size
         if size > most:
-            raise InputError(
-                str(path), "", f"{size:,} bytes, beyond {how_to_raise('DOCUMENT_BYTES')}"
-            )
+            raise InputError(str(path), "", f"{size:,} bytes, beyond {how_to_raise(limit_name)}")
         data = file.read(most + 1)
     if len(data) > most:
-        beyond = how_to_raise("DOCUMENT_BYTES")
+        beyond = how_to_raise(limit_name)
         raise InputError(str(path), "", f"more than {most:,} bytes, {beyond}")
     return data.decode("utf-8")
 

@@ -113,6 +113,82 @@ def resolve_bag(path: Path) -> tuple[Path, str]:
     raise InputError(source, "", "not a ROS bag (give a ROS 1 .bag file or a ROS 2 bag directory)")
 
 
+def check_ros2_bag(path: Path, source: str) -> None:
+    """What rosbags would read of a ROS 2 bag without bounds, checked first.
+
+    Its ``metadata.yaml`` is read as imitrec reads YAML (at most ``BAG_METADATA_BYTES``,
+    values, nesting and aliases counted, keys given twice refused) before rosbags
+    parses it; a ``.db3`` database may hold no view (a view may be a query that never
+    ends where rosbags expects a table).
+    """
+    import sqlite3
+
+    from ..files import _parse_text, read_bounded_text
+
+    metadata = path / "metadata.yaml"
+    where = str(metadata)
+    try:
+        text = read_bounded_text(metadata, "BAG_METADATA_BYTES")
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(where, "", f"cannot read ({_reason(error)})") from None
+    _parse_text(text, where, True)
+    for database in sorted(path.glob("*.db3")):
+        try:
+            with sqlite3.connect(f"file:{database}?mode=ro", uri=True) as connection:
+                views = connection.execute(
+                    "SELECT name FROM sqlite_master WHERE type = 'view'"
+                ).fetchall()
+        except sqlite3.Error as error:
+            raise InputError(str(database), "", f"not a readable database ({error})") from None
+        if views:
+            raise InputError(
+                str(database),
+                "",
+                f"holds a view ({views[0][0]!r}): a ROS 2 bag's tables are tables",
+            )
+
+
+def bound_chunks(reader, source: str) -> None:
+    """Make every ROS 1 chunk decompress to at most ``BAG_CHUNK_BYTES`` (and to the size
+    its header declares): a few kilobytes of bz2 may inflate to gigabytes."""
+    import bz2
+
+    from ..limits import how_to_raise, limit
+
+    try:
+        import lz4.frame as lz4_frame
+    except ImportError:  # pragma: no cover - rosbags needs it
+        lz4_frame = None
+    most = limit("BAG_CHUNK_BYTES")
+
+    def bounded(make):
+        def decompress(data: bytes) -> bytes:
+            decompressor = make()
+            out = decompressor.decompress(data, max_length=most + 1)
+            if len(out) > most or not decompressor.eof:
+                raise InputError(
+                    source,
+                    "",
+                    f"a chunk decompresses to more than {most:,} bytes, beyond "
+                    f"{how_to_raise('BAG_CHUNK_BYTES')}",
+                )
+            return out
+
+        return decompress
+
+    makers = {bz2.decompress: bz2.BZ2Decompressor}
+    if lz4_frame is not None:
+        makers[lz4_frame.decompress] = lz4_frame.LZ4FrameDecompressor
+    for one in getattr(reader, "readers", []):
+        chunks = getattr(one, "chunks", None)
+        if not isinstance(chunks, dict):
+            continue
+        for position, chunk in chunks.items():
+            make = makers.get(chunk.decompressor)
+            if make is not None:
+                chunks[position] = chunk._replace(decompressor=bounded(make))
+
+
 def _reason(error: BaseException) -> str:
     """A one-line description of a reader's exception."""
     text = " ".join(str(error).split()) or type(error).__name__
@@ -271,10 +347,15 @@ def read_recording(
             source, "", "reading bags needs the rosbags package (pip install 'imitrec[bags]')"
         ) from None
     ros1 = bag_path.suffix == ".bag" and bag_path.is_file()
+    if not ros1:
+        check_ros2_bag(bag_path, source)
     fallback = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
     try:
         reader = AnyReader([bag_path], default_typestore=fallback)
         reader.open()
+        bound_chunks(reader, source)
+    except InputError:
+        raise
     except Exception as error:
         raise InputError(source, "", f"cannot read the bag ({_reason(error)})") from None
     try:
