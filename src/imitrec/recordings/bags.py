@@ -139,11 +139,12 @@ def check_ros2_bag(path: Path, source: str) -> None:
                     "SELECT name FROM sqlite_master WHERE type = 'view'"
                 ).fetchall()
         except sqlite3.Error as error:
-            raise InputError(str(database), "", f"not a readable database ({error})") from None
+            what = f"cannot read the bag ({database.name}: {_reason(error)})"
+            raise InputError(source, "", what) from None
         if views:
             raise InputError(
-                str(database),
-                "",
+                source,
+                database.name,
                 f"holds a view ({views[0][0]!r}): a ROS 2 bag's tables are tables",
             )
 
