@@ -23,6 +23,9 @@ import numpy as np
 import pytest
 import yaml
 
+from imitrec.physics._backend import configure_gl  # noqa: E402
+
+configure_gl()  # before MuJoCo's first import (collected before the physics tests)
 pytest.importorskip("h5py")
 pytest.importorskip("mujoco")
 
