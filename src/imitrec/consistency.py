@@ -202,14 +202,24 @@ def own_choices(estimator) -> list:
     scenes = [
         Scene(demos.frame, {n: p[0] for n, p in d.poses.items()}) for d in demos.demonstrations
     ]
-    batch, rows = estimator.score_many(scenes)
-    out = [
-        estimator.fitted_.theta[int(batch.ranking[r][0])]
-        for r in rows
-        if not isinstance(r, InputError)
-    ]
+    # scored in chunks: a batch of M scenes holds M x D x F numbers, so all D starts at
+    # once would grow with the square of the demonstrations (a scene's scores are the
+    # same in any batch)
+    chunk = max(1, OWN_CHOICES_PAIRS // len(scenes))
+    out = []
+    for start in range(0, len(scenes), chunk):
+        batch, rows = estimator.score_many(scenes[start : start + chunk])
+        out += [
+            estimator.fitted_.theta[int(batch.ranking[r][0])]
+            for r in rows
+            if not isinstance(r, InputError)
+        ]
     estimator._own_choices = out
     return out
+
+
+#: Scenes times demonstrations of one batch of :func:`own_choices` at most.
+OWN_CHOICES_PAIRS = 40_000
 
 
 def fallback_warning(estimator, scene: Scene, decision) -> str:

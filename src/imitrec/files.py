@@ -623,9 +623,16 @@ def scene_from_dict(data: Any, source: str = "<scene>", prefix: str = "") -> Sce
     )
 
 
-def load_demonstrations(path: str | Path) -> DemonstrationSet:
-    """Read and validate a demonstrations file (JSON or YAML)."""
-    return demonstrations_from_dict(read_document(path), str(path))
+def load_demonstrations(path: str | Path, check=None) -> DemonstrationSet:
+    """Read and validate a demonstrations file (JSON or YAML).
+
+    ``check(document, source)``, if given, sees the parsed document before it is
+    validated (a refusal by its size comes then at once:
+    :func:`~imitrec.limits.check_document_size`)."""
+    document = read_document(path)
+    if check is not None:
+        check(document, str(path))
+    return demonstrations_from_dict(document, str(path))
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -107,3 +107,26 @@ def check_leave_one_out_size(demonstrations) -> None:
             f"{how_to_raise('LEAVE_ONE_OUT_DEMONSTRATIONS')}: check a subset (import-hdf5 "
             "--demos 0-499)",
         )
+
+
+class _Counts:
+    """What :func:`check_decision_size` reads of a demonstration set, from a document."""
+
+    def __init__(self, document, source: str):
+        document = document if isinstance(document, dict) else {}
+        entities = document.get("entities")
+        demonstrations = document.get("demonstrations")
+        self.entities = entities if isinstance(entities, dict) else {}
+        self.demonstrations = demonstrations if isinstance(demonstrations, list) else []
+        self.source = source
+
+
+def check_document_size(document, source: str) -> None:
+    """:func:`check_decision_size` on a parsed demonstrations document, before it is
+    validated: a refusal within a second, whatever the size of the file."""
+    check_decision_size(_Counts(document, source))
+
+
+def check_leave_one_out_document(document, source: str) -> None:
+    """:func:`check_leave_one_out_size` on a parsed demonstrations document."""
+    check_leave_one_out_size(_Counts(document, source))

@@ -42,12 +42,11 @@ def leave_one_out_command(
     from ..evaluation.leave_one_out import leave_one_out
     from ..evaluation.task_leave_one_out import is_whole_task
     from ..files import load_demonstrations
-    from ..limits import check_leave_one_out_size
+    from ..limits import check_leave_one_out_document
     from ..methods import method_names
     from .evaluate import shared_params
 
-    data = load_demonstrations(demos)
-    check_leave_one_out_size(data)
+    data = load_demonstrations(demos, check=check_leave_one_out_document)
     names = [m.strip() for m in methods.split(",") if m.strip()]
     for name in names:
         if name not in method_names():

@@ -84,6 +84,7 @@ def reproduce(
     even computed): the smallest answer for a robot that plans its own motion.
     """
     from ..files import check_output, is_scene_stream, load_demonstrations, write_atomic_chunks
+    from ..limits import check_document_size
 
     if jobs < 1:
         raise InputError("--jobs", "", f"must be at least 1, got {jobs}")
@@ -96,7 +97,7 @@ def reproduce(
         )
     if output is not None:
         check_output(output)  # before any input is read
-    demonstrations = load_demonstrations(demos)
+    demonstrations = load_demonstrations(demos, check=check_document_size)
     estimator = fit_estimator(demonstrations, method, alpha, bin_length, bin_angle, experts)
     check_step(estimator, step)
     if explain:
