@@ -33,7 +33,7 @@ DEFAULTS: dict[str, int] = {
     "ENTITIES": 100,
     "PAIRS_BY_DEMONSTRATIONS": 1_000_000,
     # leave-one-out fits once per demonstration
-    "LEAVE_ONE_OUT_DEMONSTRATIONS": 1_000,
+    "LEAVE_ONE_OUT_DEMONSTRATIONS": 200,
     # a ROS 1 bag's chunk, decompressed, and a ROS 2 bag's metadata.yaml, in bytes
     "BAG_CHUNK_BYTES": 256_000_000,
     "BAG_METADATA_BYTES": 10_000_000,
@@ -105,7 +105,7 @@ def check_leave_one_out_size(demonstrations) -> None:
             "demonstrations",
             f"{count:,} demonstrations: leave-one-out fits once per demonstration, "
             f"{how_to_raise('LEAVE_ONE_OUT_DEMONSTRATIONS')}: check a subset (import-hdf5 "
-            "--demos 0-499)",
+            "--demos 0-99)",
         )
 
 
