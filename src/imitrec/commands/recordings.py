@@ -320,6 +320,7 @@ def import_hdf5_command(
     options = _hdf5_options(
         rate, dt, mask, demos, model, standstill_speed, standstill_duration, min_motion
     )
+    options.allow_external = allow_external
     _import_hdf5_files(files, map_file, output, list_keys, options, split, action, quiet)
 
 
@@ -339,7 +340,6 @@ def _hdf5_options(rate, dt, mask, demos, model, speed, duration, motion):
         mask=mask,
         demos=[d for d in (demos or "").split(",") if d.strip()],
         model=model,
-        allow_external=allow_external,
         standstill_speed=speed,
         standstill_duration=duration,
         min_motion_duration=motion,
