@@ -91,3 +91,27 @@ def test_task_refuses_unknown_names_and_checks_ranges():
         Task("magic")
     task = Task("robust", resting_heights=False)
     assert task.resting_heights is False and task.params == {}
+
+
+def test_the_stage_map_names_every_option_in_its_stage_s_row():
+    """docs/development.md's one-page map: each hyper-parameter in the row of the stage
+    that reads it (a new option not added there fails here)."""
+    text = (Path(__file__).parents[1] / "docs" / "development.md").read_text()
+    order = [
+        "preprocessing",
+        "candidates",
+        "features",
+        "entropy",
+        "selection",
+        "nearest",
+        "goal",
+        "trajectory",
+    ]
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.split("|")]
+        if len(cells) > 3 and cells[1].isdigit() and 1 <= int(cells[1]) <= len(order):
+            rows[order[int(cells[1]) - 1]] = cells[3]
+    assert set(rows) == set(order)
+    for p in PARAMETERS:
+        assert f"`{p.name}`" in rows[p.stage], (p.name, p.stage)
