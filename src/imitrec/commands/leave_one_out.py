@@ -58,12 +58,7 @@ def leave_one_out_command(
         return
     results = [leave_one_out(data, name, params) for name in names]
     if as_json:
-        document = {"demonstrations": str(demos), "results": [r.to_dict() for r in results]}
-        if tolerance is not None:
-            document["tolerance"] = tolerance
-            for r, d in zip(results, document["results"], strict=True):
-                d["within_tolerance"] = r.within(tolerance)
-        typer.echo(json.dumps(document))
+        _echo_json({"demonstrations": str(demos)}, results, tolerance)
         return
     table = Table(title=f"Leave-one-out on {demos}: goal error per demonstration")
     table.add_column("demonstration")
@@ -89,17 +84,7 @@ def _task_leave_one_out(data, demos: Path, names, params, tolerance, as_json: bo
     results = [task_leave_one_out(data, name, params) for name in names]
     steps = results[0].steps
     if as_json:
-        document = {
-            "demonstrations": str(demos),
-            "task": True,
-            "steps": steps,
-            "results": [r.to_dict() for r in results],
-        }
-        if tolerance is not None:
-            document["tolerance"] = tolerance
-            for r, d in zip(results, document["results"], strict=True):
-                d["within_tolerance"] = r.within(tolerance)
-        typer.echo(json.dumps(document))
+        _echo_json({"demonstrations": str(demos), "task": True, "steps": steps}, results, tolerance)
         return
     table = Table(
         title=f"Leave-one-out on {demos}, a whole task: per step, the planned gripper goal's "
@@ -158,3 +143,14 @@ def _whole(trial) -> str:
     if trial.problem:
         return "no plan"
     return f"{trial.error:.3g}" + (" ✓" if trial.objects_right else " ✗")
+
+
+def _echo_json(document: dict, results: list, tolerance: float | None) -> None:
+    """``--json``: ``document`` with every method's ``results`` (and, given a ``tolerance``,
+    whether each is within it) on standard output."""
+    document["results"] = [r.to_dict() for r in results]
+    if tolerance is not None:
+        document["tolerance"] = tolerance
+        for r, d in zip(results, document["results"], strict=True):
+            d["within_tolerance"] = r.within(tolerance)
+    typer.echo(json.dumps(document))
