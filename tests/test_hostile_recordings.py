@@ -278,21 +278,28 @@ def _big_positions(file, tmp):
     file["data/demo_0/obs/robot0_eef_pos"] = data + 1e10
 
 
+def _reach_scenario(**options):
+    """The small recording the bag cases start from: a 2 s reach (``bagfactory``)."""
+    import bagfactory
+
+    from imitrec.poses import pose_from_xyz_yaw
+
+    start = pose_from_xyz_yaw([0.5, -0.3, 0.0], 0.2)
+    goal = pose_from_xyz_yaw([0.6, 0.1, -0.1])
+    return bagfactory.Scenario(
+        gripper=bagfactory.reach(start, goal, rest=0.5, move=1.0, duration=2.0),
+        duration=2.0,
+        **options,
+    )
+
+
 def _tf_bag(extra):
     def build(tmp):
         pytest.importorskip("rosbags")
         import bagfactory
         from test_hostile import _write_bag  # noqa: F401 - the same recording
 
-        from imitrec.poses import pose_from_xyz_yaw
-
-        start = pose_from_xyz_yaw([0.5, -0.3, 0.0], 0.2)
-        goal = pose_from_xyz_yaw([0.6, 0.1, -0.1])
-        scenario = bagfactory.Scenario(
-            gripper=bagfactory.reach(start, goal, rest=0.5, move=1.0, duration=2.0),
-            duration=2.0,
-            extra_statics=extra,
-        )
+        scenario = _reach_scenario(extra_statics=extra)
         bag = bagfactory.write_bag(tmp / "tf.bag", "ros1", scenario)
         mapping = write_map(tmp, bagfactory.MAP, "map.json")
         return ["import-bag", str(bag), "-m", str(mapping), "-o", str(tmp / "out.json")]
@@ -307,14 +314,7 @@ def _bag(fmt="ros1", compression="", change=None):
         pytest.importorskip("rosbags")
         import bagfactory
 
-        from imitrec.poses import pose_from_xyz_yaw
-
-        start = pose_from_xyz_yaw([0.5, -0.3, 0.0], 0.2)
-        goal = pose_from_xyz_yaw([0.6, 0.1, -0.1])
-        scenario = bagfactory.Scenario(
-            gripper=bagfactory.reach(start, goal, rest=0.5, move=1.0, duration=2.0),
-            duration=2.0,
-        )
+        scenario = _reach_scenario()
         path = tmp / ("r.bag" if fmt == "ros1" else "r")
         bag = bagfactory.write_bag(path, fmt, scenario, compression)
         if change is not None:
