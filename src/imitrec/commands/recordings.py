@@ -116,6 +116,17 @@ def _import_and_save(read, output: Path, quiet: bool) -> None:
         _summary(demos, output)
 
 
+# options the importers share (typer copies each before use)
+_OUTPUT = typer.Option(
+    "--output", "-o", help="Demonstrations file to write (JSON).", show_default=False
+)
+_STANDSTILL_SPEED = typer.Option(help="--split standstill: still below this speed, m/s.")
+_STANDSTILL_DURATION = typer.Option(help="--split standstill: a standstill lasts at least this, s.")
+_MIN_MOTION = typer.Option(help="--split standstill: drop motions shorter than this, s.")
+_MAP_ACTION = typer.Option(help="Name of the action (default: the map's 'action', else empty).")
+_QUIET_WARNINGS = typer.Option("--quiet", "-q", help="No warnings.")
+
+
 @app.command("import-bag")
 def import_bag(
     bags: Annotated[
@@ -136,12 +147,7 @@ def import_bag(
             show_default=False,
         ),
     ],
-    output: Annotated[
-        Path,
-        typer.Option(
-            "--output", "-o", help="Demonstrations file to write (JSON).", show_default=False
-        ),
-    ],
+    output: Annotated[Path, _OUTPUT],
     rate: Annotated[float, typer.Option(help="Resampling rate, Hz.")] = 10.0,
     max_gap: Annotated[
         float,
@@ -158,26 +164,16 @@ def import_bag(
             "{name, start, end[, bag]}, seconds from the bag's start).",
         ),
     ] = "none",
-    standstill_speed: Annotated[
-        float, typer.Option(help="--split standstill: still below this speed, m/s.")
-    ] = 0.01,
-    standstill_duration: Annotated[
-        float, typer.Option(help="--split standstill: a standstill lasts at least this, s.")
-    ] = 1.0,
-    min_motion: Annotated[
-        float,
-        typer.Option(help="--split standstill: drop motions shorter than this, s."),
-    ] = 0.5,
+    standstill_speed: Annotated[float, _STANDSTILL_SPEED] = 0.01,
+    standstill_duration: Annotated[float, _STANDSTILL_DURATION] = 1.0,
+    min_motion: Annotated[float, _MIN_MOTION] = 0.5,
     tf_topic: Annotated[str, typer.Option(help="tf topic (tf2_msgs/TFMessage).")] = "/tf",
     tf_static_topic: Annotated[str, typer.Option(help="Static tf topic.")] = "/tf_static",
     marker_topic: Annotated[
         str, typer.Option(help="ar_track_alvar_msgs/AlvarMarkers topic.")
     ] = "/ar_pose_marker",
-    action: Annotated[
-        str | None,
-        typer.Option(help="Name of the action (default: the map's 'action', else empty)."),
-    ] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No warnings.")] = False,
+    action: Annotated[str | None, _MAP_ACTION] = None,
+    quiet: Annotated[bool, _QUIET_WARNINGS] = False,
 ) -> None:
     """Demonstrations from ROS bags (no ROS needed): tf, AlvarMarkers and PoseStamped."""
     from ..recordings.bags import BagOptions, import_bags
@@ -239,12 +235,7 @@ def import_hdf5_command(
             show_default=False,
         ),
     ] = None,
-    output: Annotated[
-        Path | None,
-        typer.Option(
-            "--output", "-o", help="Demonstrations file to write (JSON).", show_default=False
-        ),
-    ] = None,
+    output: Annotated[Path | None, _OUTPUT] = None,
     list_keys: Annotated[
         bool,
         typer.Option(
@@ -291,20 +282,10 @@ def import_hdf5_command(
         ),
     ] = None,
     split: Annotated[str, typer.Option(help=_SPLIT_HELP)] = "none",
-    standstill_speed: Annotated[
-        float, typer.Option(help="--split standstill: still below this speed, m/s.")
-    ] = 0.01,
-    standstill_duration: Annotated[
-        float, typer.Option(help="--split standstill: a standstill lasts at least this, s.")
-    ] = 1.0,
-    min_motion: Annotated[
-        float,
-        typer.Option(help="--split standstill: drop motions shorter than this, s."),
-    ] = 0.5,
-    action: Annotated[
-        str | None,
-        typer.Option(help="Name of the action (default: the map's 'action', else empty)."),
-    ] = None,
+    standstill_speed: Annotated[float, _STANDSTILL_SPEED] = 0.01,
+    standstill_duration: Annotated[float, _STANDSTILL_DURATION] = 1.0,
+    min_motion: Annotated[float, _MIN_MOTION] = 0.5,
+    action: Annotated[str | None, _MAP_ACTION] = None,
     allow_external: Annotated[
         bool,
         typer.Option(
@@ -313,7 +294,7 @@ def import_hdf5_command(
             "other files), refused by default: only for files you trust.",
         ),
     ] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No warnings.")] = False,
+    quiet: Annotated[bool, _QUIET_WARNINGS] = False,
 ) -> None:
     """Demonstrations from robomimic-style HDF5 files and robosuite recordings (no robosuite
     needed): observation keys, or MuJoCo bodies and sites posed from the recorded states."""
@@ -396,12 +377,7 @@ def join_command(
             show_default=False,
         ),
     ],
-    output: Annotated[
-        Path,
-        typer.Option(
-            "--output", "-o", help="Demonstrations file to write (JSON).", show_default=False
-        ),
-    ],
+    output: Annotated[Path, _OUTPUT],
     action: Annotated[
         str | None,
         typer.Option(help="Name of the action (default: the first file's)."),
@@ -426,12 +402,7 @@ def import_pbdlib_command(
         Path,
         typer.Argument(help="pbdlib-python demonstration file (.npy pickle).", show_default=False),
     ],
-    output: Annotated[
-        Path,
-        typer.Option(
-            "--output", "-o", help="Demonstrations file to write (JSON).", show_default=False
-        ),
-    ],
+    output: Annotated[Path, _OUTPUT],
     rate: Annotated[
         float, typer.Option(help="Samples per second (sample k is at k / rate s).")
     ] = 20.0,

@@ -30,7 +30,7 @@ demonstration and the key (a missing key lists the keys there are).
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -886,6 +886,44 @@ def file_labels(paths: Sequence[str | Path]) -> list[str]:
     return [str(p) for p in paths]
 
 
+def _file_demonstrations(
+    path: str | Path,
+    mapping: Hdf5Map,
+    options: Hdf5Options,
+    warn: Warn | None,
+    progress: Progress | None,
+) -> Iterator[Demonstration]:
+    """The demonstrations of one file of :func:`import_hdf5`, in the file's order.
+
+    Each selected ``data/demo_N`` is read with the file's time step (or ``--dt``'s,
+    with a warning when they differ), then cut by ``options``' split; samples keep
+    their own times when the file's are irregular and no rate is asked for.
+    """
+    source = str(path)
+    with open_file(path) as file:
+        names = select_demonstrations(file, source, options)
+        dt, _ = file_time_step(file, source, options.allow_external)
+        if options.dt is not None:
+            if dt is not None and warn and abs(dt - options.dt) > 1e-9 * dt:
+                warn(f"{source}: --dt {options.dt:g} s overrides the file's {dt:g} s per step")
+            dt = options.dt
+        models = _Models()
+        if progress:
+            progress(source, 0, len(names))
+        for done, name in enumerate(names, start=1):
+            recording, step = read_demonstration(
+                file, source, name, mapping, dt, options, models, warn
+            )
+            cut = replace(options, rate=options.rate or 1.0 / step)
+            if options.rate is None and not regular(recording.times):
+                cut.times = recording.times  # every step at its own time
+            yield from demonstrations_from_recording(
+                recording, mapping, cut, warn, prefix_range_names=True
+            )
+            if progress:
+                progress(source, done, len(names))
+
+
 def import_hdf5(
     paths: Sequence[str | Path],
     mapping: Hdf5Map | Sequence[Hdf5Map],
@@ -944,40 +982,18 @@ def import_hdf5(
     demos: list[Demonstration] = []
     origin: dict[str, str] = {}
     for path, mapping, label in zip(paths, maps, labels, strict=True):
-        source = str(path)
-        with open_file(path) as file:
-            names = select_demonstrations(file, source, options)
-            dt, _ = file_time_step(file, source, options.allow_external)
-            if options.dt is not None:
-                if dt is not None and warn and abs(dt - options.dt) > 1e-9 * dt:
-                    warn(f"{source}: --dt {options.dt:g} s overrides the file's {dt:g} s per step")
-                dt = options.dt
-            models = _Models()
-            if progress:
-                progress(source, 0, len(names))
-            for done, name in enumerate(names, start=1):
-                recording, step = read_demonstration(
-                    file, source, name, mapping, dt, options, models, warn
+        for demo in _file_demonstrations(path, mapping, options, warn, progress):
+            if len(paths) > 1:
+                demo.name = f"{label}-{demo.name}"
+            if demo.name in origin:
+                raise InputError(
+                    str(path),
+                    "",
+                    f"a second demonstration named {demo.name!r} (the first is from "
+                    f"{origin[demo.name]}); rename one of the files",
                 )
-                cut = replace(options, rate=options.rate or 1.0 / step)
-                if options.rate is None and not regular(recording.times):
-                    cut.times = recording.times  # every step at its own time
-                for demo in demonstrations_from_recording(
-                    recording, mapping, cut, warn, prefix_range_names=True
-                ):
-                    if len(paths) > 1:
-                        demo.name = f"{label}-{demo.name}"
-                    if demo.name in origin:
-                        raise InputError(
-                            source,
-                            "",
-                            f"a second demonstration named {demo.name!r} (the first is from "
-                            f"{origin[demo.name]}); rename one of the files",
-                        )
-                    origin[demo.name] = source
-                    demos.append(demo)
-                if progress:
-                    progress(source, done, len(names))
+            origin[demo.name] = str(path)
+            demos.append(demo)
     if not demos:  # pragma: no cover - every selection and split above refuses to be empty
         raise InputError(", ".join(map(str, paths)), "", "no demonstration")
     return DemonstrationSet(
