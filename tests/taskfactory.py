@@ -236,11 +236,18 @@ def two_blocks_demonstration(name: str, rng: np.random.Generator, first: str) ->
     """Each block onto the pad of its colour, ``first``'s first, then withdraw 12 cm."""
     layout = two_blocks_layout(rng)
     order = [first, *(c for c in COLOURS if c != first)]
+    return placing(name, rng, layout, [(f"{c}_block", f"{c}_pad") for c in order])
+
+
+def placing(
+    name: str, rng: np.random.Generator, layout: dict[str, np.ndarray], order: list[tuple[str, str]]
+) -> Demonstration:
+    """Each ``(object, target)`` of ``order`` in turn: reach the object, close, carry it
+    onto the target (``ON_PAD``), open; then withdraw 12 cm.  ``layout``: the start."""
     gripper = [random_gripper_start(rng)[None]]
     opening = [np.array([OPEN])]
     tracks = {n: [p[None]] for n, p in layout.items()}
-    for colour in order:
-        block, pad = f"{colour}_block", f"{colour}_pad"
+    for block, pad in order:
         at_block = compose(layout[block], inverse(GRASP))
         placed = compose(layout[pad], ON_PAD)
         at_pad = compose(placed, inverse(GRASP))
@@ -287,6 +294,60 @@ def two_blocks(rng: np.random.Generator, firsts: str) -> DemonstrationSet:
 
 def two_blocks_scene(rng: np.random.Generator) -> Scene:
     layout = two_blocks_layout(rng)
+    return Scene(
+        FRAME, {"gripper": random_gripper_start(rng), **layout}, openings={"gripper": OPEN}
+    )
+
+
+#: NutAssembly's pegs: fixed to the table, the same in every demonstration and scene.
+PEGS = {
+    "square_peg": pose_from_xyz_yaw([0.62, -0.12, TABLE], 0.0),
+    "round_peg": pose_from_xyz_yaw([0.62, -0.32, TABLE], 0.0),
+}
+SHAPES = ("square", "round")
+
+
+def two_nuts_entities() -> dict[str, Entity]:
+    """A square and a round nut (category ``nut``), each with its peg (category ``peg``)."""
+    entities = {"gripper": Entity("gripper", "end_effector")}
+    for shape in SHAPES:
+        entities[f"{shape}_nut"] = Entity(
+            f"{shape}_nut", "object", {"category": "nut", "shape": shape}
+        )
+    for shape in SHAPES:
+        entities[f"{shape}_peg"] = Entity(
+            f"{shape}_peg", "object", {"category": "peg", "shape": shape}
+        )
+    return entities
+
+
+def two_nuts_layout(rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """The nuts anywhere on the near half of the table, 10 cm apart at least; the pegs fixed."""
+    while True:
+        nuts = [[rng.uniform(0.45, 0.7), rng.uniform(0.05, 0.3)] for _ in SHAPES]
+        if np.linalg.norm(np.subtract(*nuts)) >= 0.1:
+            break
+    out = {
+        f"{shape}_nut": pose_from_xyz_yaw([*xy, TABLE + 0.03], rng.uniform(-3, 3))
+        for shape, xy in zip(SHAPES, nuts, strict=True)
+    }
+    return {**out, **PEGS}
+
+
+def two_nuts(rng: np.random.Generator, firsts: str) -> DemonstrationSet:
+    """NutAssembly as the robots were recorded: each nut onto its peg; one demonstration per
+    letter of ``firsts`` (``"ssr"``: the square nut first twice, the round nut first once)."""
+    demos = []
+    for d, c in enumerate(firsts):
+        order = list(SHAPES) if c == "s" else list(reversed(SHAPES))
+        layout = two_nuts_layout(rng)
+        pairs = [(f"{shape}_nut", f"{shape}_peg") for shape in order]
+        demos.append(placing(f"demo-{d + 1:02d}", rng, layout, pairs))
+    return DemonstrationSet("two_nuts", FRAME, two_nuts_entities(), demos)
+
+
+def two_nuts_scene(rng: np.random.Generator) -> Scene:
+    layout = two_nuts_layout(rng)
     return Scene(
         FRAME, {"gripper": random_gripper_start(rng), **layout}, openings={"gripper": OPEN}
     )

@@ -73,3 +73,23 @@ def test_an_object_lying_still_by_a_short_carry_is_not_carried():
         recordings.append(replace(demo, poses=poses))
     _, carry = segment(replace(demos, demonstrations=recordings))
     assert carrying_detection(carry, "gripper") is None
+
+
+def test_grasp_by_contact_is_a_task_option_on_for_robust():
+    """A grasp the next step's held test does not confirm (here: a held test of 5 mm on a
+    cup read with 4 mm of noise) takes the object that stays with the gripper as the
+    reach's grasped object with ``grasp_by_contact`` (robust's task preset), not without."""
+    demos = lifts(0.04)
+    rng = np.random.default_rng(3)
+    noisy = []
+    for demo in demos.demonstrations:
+        cup = demo.poses["cup"].copy()
+        cup[GRASPED:, :3] += rng.normal(0.0, 0.004, (len(cup) - GRASPED, 3))
+        noisy.append(replace(demo, poses={**demo.poses, "cup": cup}))
+    demos = replace(demos, demonstrations=noisy)
+    tight = HeldDetection(tolerance_length=0.005)
+    for option, grasped in ((None, {"gripper": "cup"}), (True, {"gripper": "cup"}), (False, {})):
+        task = Task("robust", grasp_by_contact=option, held_detection=tight).fit(demos)
+        assert task.held_[1] == {"gripper": None}
+        assert task.step_demonstrations_[0].grasped == grasped
+    assert Task("paper", held_detection=tight).fit(demos).step_demonstrations_[0].grasped == {}

@@ -156,3 +156,20 @@ def test_no_warning_where_each_demonstration_holds_another_object_or_an_alias_st
         save_scenes([cases[0].scene], scene)
         code, _, err = run(capsys, "reproduce", demos, scene, "-o", tmp_path / "out.json")
         assert (code, err) == (0, ""), name
+
+
+def test_a_whole_task_scene_without_a_later_steps_goal_object_warns_naming_the_step(
+    tmp_path, capsys
+):
+    """The check is made per step: the coaster is not what step 1 (reach the cup) is
+    about, but every demonstration's step 2 puts the cup relative to it."""
+    demos = EXAMPLES / "whole_task" / "pick_and_place.json"
+    scene = json.loads((EXAMPLES / "whole_task" / "scene.json").read_text(encoding="utf-8"))
+    del scene["poses"]["coaster"]
+    code, out, err = run(capsys, "reproduce", demos, written(tmp_path / "no-coaster.json", scene))
+    assert code == 0 and err.count("\n") == 1
+    step = json.loads(out)["steps"][1]
+    assert "no-coaster.json (step 2): 'coaster' is not in the scene" in err
+    assert f"decided by the fallback {step['template']}" in err
+    code, _, err = run(capsys, "reproduce", demos, EXAMPLES / "whole_task" / "scene.json")
+    assert code == 0 and err == ""

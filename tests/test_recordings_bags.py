@@ -463,14 +463,35 @@ def test_bad_ranges_and_options(tmp_path, capsys, scenario):
     assert len(err.splitlines()) == 1
     code, _, err = run(capsys, "import-bag", bag, "-m", map_file, "-o", tmp_path / "no" / "d.json")
     assert code == 2 and "no directory" in err
-    # one bag, no split: one demonstration is not a demonstrations file
-    code, _, err = run(capsys, "import-bag", bag, "-m", map_file, "-o", out)
-    assert code == 2 and f"imitrec: {bag}: only 1 demonstration" in err
     # two bags of the same name
     twin = record(tmp_path / "twin", "session", "mcap", scenario)
     code, _, err = run(capsys, "import-bag", bag, twin, "-m", map_file, "-o", out)
     assert code == 2 and "a second demonstration named 'session'" in err
     assert not out.exists()
+
+
+def test_one_bag_is_a_file_of_one_demonstration_joined_with_another(tmp_path, capsys, scenario):
+    """A bag of one demonstration (no --split) is imported, as import-hdf5 imports a
+    robosuite file of one; fitting needs two, so two such files are joined and fitted."""
+    map_file = write_map(tmp_path)
+    singles = []
+    for name, storage in (("first", "ros1"), ("second", "mcap")):
+        bag = record(tmp_path / name, name, storage, scenario)
+        out = tmp_path / f"{name}.json"
+        code, _, err = run(capsys, "import-bag", bag, "-m", map_file, "-o", out)
+        assert code == 0, err
+        assert [d.name for d in load_demonstrations(out).demonstrations] == [name]
+        singles.append(out)
+    joined = tmp_path / "both.json"
+    code, _, err = run(capsys, "join", *singles, "-o", joined)
+    assert code == 0, err
+    assert [d.name for d in load_demonstrations(joined).demonstrations] == ["first", "second"]
+    scene = tmp_path / "scene.json"
+    assert run(capsys, "make-scene", joined, "-o", scene)[0] == 0
+    code, _, err = run(capsys, "reproduce", singles[0], scene)
+    assert code == 2 and "too few demonstrations (need 2)" in err
+    code, out, err = run(capsys, "reproduce", joined, scene)
+    assert code == 0 and json.loads(out)["goal"], err
 
 
 def test_entities_never_seen_together(tmp_path, scenario):

@@ -5,11 +5,12 @@ are lined up by what each step does."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from factories import write_demonstrations, write_scene
-from taskfactory import ON_PAD, two_blocks, two_blocks_scene
+from taskfactory import ON_PAD, two_blocks, two_blocks_scene, two_nuts, two_nuts_scene
 from test_cli_reproduce import run
 
 from imitrec.files import load_scene
@@ -55,6 +56,42 @@ def test_explain_says_which_demonstrations_were_lined_up(capsys, files):
     )
     assert "'demo-06' takes the objects in another order" in text
     assert "'demo-01' takes" not in text
+
+
+def test_nuts_taken_in_either_order_by_two_robots_each_go_onto_their_fixed_peg(tmp_path, capsys):
+    """NutAssembly as recorded: two demonstrations take the square nut first (the
+    Sawyers), one the round nut (the Panda), the two nuts of one category told apart by
+    their shape, the pegs fixed to the table (the same pose in every demonstration, so
+    a nut's goal is as predictable relative to its peg as to the robot or to the other
+    peg).  Each robot's recordings are imported on their own and joined; the plan for a
+    new scene puts each nut on its own peg."""
+    demos = two_nuts(np.random.default_rng(5), "ssr")
+    sawyer = write_demonstrations(
+        tmp_path / "sawyer.json", replace(demos, demonstrations=demos.demonstrations[:2])
+    )
+    panda = write_demonstrations(
+        tmp_path / "panda.json", replace(demos, demonstrations=demos.demonstrations[2:])
+    )
+    joined = tmp_path / "nuts.json"
+    code, _, err = run(capsys, "join", sawyer, panda, "-o", joined)
+    assert code == 0, err
+    scene = write_scene(tmp_path / "scene.json", two_nuts_scene(np.random.default_rng(9)))
+    code, out, err = run(capsys, "reproduce", joined, scene, "--explain")
+    text = " ".join(out.split())
+    assert code == 0, err
+    assert (
+        "'demo-03' takes the objects in another order: 'round_nut' plays 'square_nut''s part"
+        in text
+    )
+    code, out, err = run(capsys, "reproduce", joined, scene)
+    steps = json.loads(out)["steps"]
+    assert [s["held"] for s in steps] == [None, "square_nut", None, "round_nut", None]
+    given = load_scene(scene)
+    for step, shape in ((steps[1], "square"), (steps[3], "round")):
+        placed = np.array(step["goal"][f"{shape}_nut"]["position"])
+        assert np.linalg.norm(placed - compose(given.poses[f"{shape}_peg"], ON_PAD)[:3]) < 0.005
+    for step, shape in ((steps[0], "square"), (steps[2], "round")):
+        assert step["binding"]["X"] == f"{shape}_nut"
 
 
 def test_by_name_the_steps_would_not_line_up():

@@ -222,11 +222,13 @@ def own_choices(estimator) -> list:
 OWN_CHOICES_PAIRS = 40_000
 
 
-def fallback_warning(estimator, scene: Scene, decision) -> str:
+def fallback_warning(estimator, scene: Scene, decision, step: int | None = None) -> str:
     """The warning for a decision made without an object every demonstration's own
     choice is relative to (the goal object, absent from ``scene``): it names the object
     and the fallback; ``""`` when the scene has it, or the demonstrations' own choices
-    share no object."""
+    share no object.  ``step`` (1-based): the decision is that step of a whole task,
+    ``estimator`` the step's, ``scene`` the one the step starts from; the warning
+    names the step."""
     if not hasattr(estimator, "fitted_") or not hasattr(estimator, "score_many"):
         return ""
     frame = estimator.demonstrations_.frame
@@ -251,9 +253,11 @@ def fallback_warning(estimator, scene: Scene, decision) -> str:
         f"{k}={v}" for k, v in decision.binding.items() if k not in ("gripper", "held")
     )
     fallback = f"{decision.template}({free})" if free else decision.template
+    where = f" (step {step})" if step is not None else ""
     return (
-        f"{scene.source}: {', '.join(map(repr, missing))} is not in the scene, and every "
-        f"demonstration's own start is decided relative to it ({', '.join(templates)}): "
+        f"{scene.source}{where}: {', '.join(map(repr, missing))} is not in the scene, and "
+        f"every demonstration's own start{' of the step' if where else ''} is decided "
+        f"relative to it ({', '.join(templates)}): "
         f"decided by the fallback {fallback} instead; check that the scene shows "
         "the object the action is about"
     )

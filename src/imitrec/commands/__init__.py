@@ -137,22 +137,34 @@ def decide(estimator, scene, step: int = 1, demonstrations=None):
     Given the ``demonstrations`` (as loaded), the scene is first checked against them
     (:func:`~imitrec.consistency.check_scene`: unit, quaternion order), and a decision
     made without the object every demonstration's own choice uses is warned about
-    (:func:`~imitrec.consistency.fallback_warning`).
+    (:func:`~imitrec.consistency.fallback_warning`; for a whole task per step, each
+    step against its own demonstrations, from the scene it starts from).
     """
-    if demonstrations is not None:
-        from ..consistency import check_scene
+    if demonstrations is None:
+        if is_task(estimator):
+            return estimator.reproduce(scene, step=step)
+        return estimator.reproduce(scene)
+    from ..consistency import check_scene, fallback_warning
 
-        check_scene(demonstrations, scene)
+    check_scene(demonstrations, scene)
     if is_task(estimator):
-        return estimator.reproduce(scene, step=step)
-    decision = estimator.reproduce(scene)
-    if demonstrations is not None:
-        from ..consistency import fallback_warning
-
-        warning = fallback_warning(estimator, scene, decision)
-        if warning:
-            warn(warning)
-    return decision
+        plan = estimator.reproduce(scene, step=step)
+        count = len(estimator.steps_)
+        warnings = [
+            fallback_warning(
+                estimator.steps_[s.number - 1],
+                s.scene,
+                s.decision,
+                s.number if count > 1 else None,
+            )
+            for s in plan.steps
+        ]
+    else:
+        plan = estimator.reproduce(scene)
+        warnings = [fallback_warning(estimator, scene, plan)]
+    for warning in filter(None, warnings):
+        warn(warning)
+    return plan
 
 
 #: The shared options, by the hyper-parameter each one sets.

@@ -66,8 +66,8 @@ one fixes (measured in the README and the report):
   look less certain than an unrelated object's: the step is reproduced in the
   grasped object's frame alone.  Demonstrations without a grasp at their end
   decide as before.
-* ``resting_heights`` and ``grasp_approach`` (whole tasks only) are options of the task
-  layer, on :class:`~imitrec.task.Task`, on there for ``robust``.
+* ``resting_heights``, ``grasp_approach`` and ``grasp_by_contact`` (whole tasks only)
+  are options of the task layer, on :class:`~imitrec.task.Task`, on there for ``robust``.
 * ``grasp_prior=True`` -- the grasp seen in the new scene is a single noisy marker
   observation; it is fused with the demonstrations' grasps by precision.
 * ``trajectory_smoothing=0.15`` -- the reproduced trajectory replayed the

@@ -681,7 +681,9 @@ def import_bags(
     Returns
     -------
     DemonstrationSet
-        At least two demonstrations, uniquely named.
+        The demonstrations, uniquely named: one a bag (or a range of
+        ``--split``) each.  A file of one is written; fitting needs two, so import
+        several bags or put files together with ``imitrec join``.
 
     Raises
     ------
@@ -707,14 +709,9 @@ def import_bags(
                 )
             origin[demo.name] = str(path)
             demos.append(demo)
-    if len(demos) < 2:
+    if not demos:
         source = str(paths[0]) if len(paths) == 1 else ", ".join(map(str, paths))
-        raise InputError(
-            source,
-            "",
-            f"only {len(demos)} demonstration; a demonstrations file needs at least 2 "
-            "(give more bags, or cut the recording with --split)",
-        )
+        raise InputError(source, "", "no demonstration in the recording")
     return DemonstrationSet(
         action if action is not None else mapping.action,
         mapping.frame,

@@ -34,8 +34,11 @@ from .steps import segment, shown_steps, task_events
 #: The task options each method has on unless told otherwise (``Task(...,
 #: resting_heights=False)``): the improvements of ``robust`` that act on whole tasks only.
 TASK_PRESETS: dict[str, dict[str, bool]] = {
-    "robust": {"resting_heights": True, "grasp_approach": True},
+    "robust": {"resting_heights": True, "grasp_approach": True, "grasp_by_contact": True},
 }
+
+#: The task options, as ``Task`` takes them (each None: as :data:`TASK_PRESETS` say).
+TASK_OPTIONS = ("resting_heights", "grasp_approach", "grasp_by_contact")
 
 
 class Task:
@@ -57,6 +60,12 @@ class Task:
         A step that ends with a grasp ends its trajectory with the straight approach
         the demonstrations end with, reached from above (:mod:`imitrec.task.approach`);
         goals do not change.  None: as the method's :data:`TASK_PRESETS` say.
+    grasp_by_contact : bool, optional
+        A step that ends with a grasp the next step's held test does not confirm (a
+        recording that ends soon after the grasp: the object is lifted too little)
+        takes as its grasped object the one that stays with the gripper throughout
+        the next step (:func:`~imitrec.method.contact.grasped_by_contact`).  None: as
+        the method's :data:`TASK_PRESETS` say (on for ``robust``).
     **params
         Hyper-parameters of the method, as for :func:`~imitrec.methods.make_method`
         (only with a method's name); a name the method does not have is refused.
@@ -110,12 +119,14 @@ class Task:
         *,
         resting_heights: bool | None = None,
         grasp_approach: bool | None = None,
+        grasp_by_contact: bool | None = None,
         **params,
     ):
         self.method = method
         self.detection = detection
         self.resting_heights = resting_heights
         self.grasp_approach = grasp_approach
+        self.grasp_by_contact = grasp_by_contact
         self.params = params
         if isinstance(method, str):
             from ..methods import method_names, method_params
@@ -123,7 +134,7 @@ class Task:
             if method not in method_names():
                 known = ", ".join(method_names())
                 raise ValueError(f"unknown method {method!r} (known: {known})")
-            known = [*method_params(method), "detection", "resting_heights", "grasp_approach"]
+            known = [*method_params(method), "detection", *TASK_OPTIONS]
             problem = unknown_names(params, known, f"Task({method!r})")
             if problem:
                 raise TypeError(problem)
@@ -138,8 +149,8 @@ class Task:
         return copy.deepcopy(self.method)
 
     def _option(self, name: str) -> bool:
-        """The task option ``name`` (``resting_heights``, ``grasp_approach``): as given, or
-        as :data:`TASK_PRESETS` say for the method."""
+        """The task option ``name`` (one of :data:`TASK_OPTIONS`): as given, or as
+        :data:`TASK_PRESETS` say for the method."""
         value = getattr(self, name)
         if value is None:
             value = TASK_PRESETS.get(self.method_name, {}).get(name, False)
@@ -164,7 +175,7 @@ class Task:
         demos = demonstrations
         if len(demos.demonstrations) < 2:
             raise InputError(demos.source, "demonstrations", "too few demonstrations (need 2)")
-        resting_heights, grasp_approach = map(self._option, ("resting_heights", "grasp_approach"))
+        resting_heights, grasp_approach, by_contact = map(self._option, TASK_OPTIONS)
         events = task_events(demos, self.detection)
         # objects taken in different orders: renamed by the part each plays (roles)
         lined_up, self.alignments_ = align_roles(demos, events) if any(events) else (demos, [])
@@ -183,7 +194,7 @@ class Task:
         for k in reversed(range(len(parts))):
             part = parts[k]
             grasped = grasped_objects(self.events_, k, held[k + 1] if k + 1 < len(parts) else {})
-            if not grasped and k + 1 < len(parts) and self._by_contact():
+            if not grasped and k + 1 < len(parts) and by_contact:
                 grasped = grasped_by_contact(self.events_, k, parts[k + 1])
             if grasped:
                 part = parts[k] = replace(part, grasped=grasped)
@@ -213,12 +224,6 @@ class Task:
         )
         self.demonstrations_ = demos
         return self
-
-    def _by_contact(self) -> bool:
-        """Whether the steps' method decides by contact (``contact_ties``, ``robust``):
-        then a step that ends with a grasp the next step's held test does not confirm
-        learns its object from :func:`~imitrec.method.contact.grasped_by_contact`."""
-        return bool(getattr(self._new_estimator(), "contact_ties", False))
 
     def _fit_step(self, part: DemonstrationSet, k: int):
         """Step ``k``'s (0-based) fitted estimator.  A carrying step (after a grasp) whose
