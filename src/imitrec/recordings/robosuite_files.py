@@ -55,6 +55,11 @@ GRIPPER = "gripper"
 #: the name of the frame (the robot's base).
 FRAME = "base"
 
+#: the gripper's properties: robosuite's grippers (the Panda's, Rethink's) are two parallel
+#: fingers that close along the grip site's x axis, the same hand turned by a half turn
+#: about its z axis, the approach (:mod:`imitrec.task.symmetric_grasps`).
+GRIPPER_PROPERTIES = {"symmetric_about": "z"}
+
 
 @dataclass(frozen=True)
 class TaskObject:
@@ -129,6 +134,7 @@ class Layout:
         entities: dict = {
             GRIPPER: {
                 "kind": "end_effector",
+                "properties": dict(GRIPPER_PROPERTIES),
                 "site": self.grip_site,
                 "opening": {"between": list(self.fingers)},
             }

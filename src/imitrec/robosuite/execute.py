@@ -12,8 +12,9 @@ describe); then, at robosuite's 20 control steps a second:
 2. **converge** on the step's goal, planned again from the scene as it is then (objects
    robosuite's reset leaves above the table have settled), within :data:`REACHED` metres
    and radians, at most :data:`CONVERGE_STEPS` steps;
-3. the **grip** command at the step's end: close (:data:`CLOSE_STEPS` steps) or open
-   (:data:`OPEN_STEPS`).
+3. the **grip** command at the step's end, close or open, held until the fingers stop
+   (:meth:`Executor.grip`: on the object, or fully open; the Panda's fingers take about
+   15 steps to open from a grasp, and a step that starts with them half open is refused).
 
 A step that ends with a grasp is checked by robosuite's own grasp test
 (``env._check_grasp``) on the object the next step carries; a step the plan refuses
@@ -37,8 +38,12 @@ from .simulation import CONTROL_FREQ, View, grasping, servo_action, success
 
 REACHED = (0.004, 0.05)
 CONVERGE_STEPS = 30
-CLOSE_STEPS = 15
-OPEN_STEPS = 10
+#: the least steps of a grip command (close, open), and the most: the fingers move until
+#: they stop (on the object, or fully open), a step moving them less than GRIP_SETTLED.
+CLOSE_STEPS = 10
+OPEN_STEPS = 5
+GRIP_MAX_STEPS = 40
+GRIP_SETTLED = 0.0005
 HOLD_STEPS = 10
 
 OPEN, CLOSE = -1.0, 1.0
@@ -151,6 +156,18 @@ class Executor:
         for _ in range(count):
             self._act(goal, grip)
 
+    def grip(self, goal: np.ndarray, grip: float, least: int) -> None:
+        """Hold ``goal`` commanding ``grip`` for at least ``least`` steps, then until the
+        fingers stop (a step moves them less than :data:`GRIP_SETTLED`), at most
+        :data:`GRIP_MAX_STEPS` in all."""
+        before = self.view.opening()
+        for count in range(1, GRIP_MAX_STEPS + 1):
+            self._act(goal, grip)
+            now = self.view.opening()
+            if count >= least and abs(now - before) < GRIP_SETTLED:
+                return
+            before = now
+
     def _replanned_goal(self, k: int, goal: np.ndarray, planning: list[float]) -> np.ndarray:
         """Step ``k``'s goal position planned again from the scene as it is when its
         trajectory ends (robosuite's resets leave objects a little above the table, and they
@@ -197,10 +214,10 @@ class Executor:
             self.converge(goal, grip)
             if step.grip == "close":
                 grip = CLOSE
-                self.hold(goal, grip, CLOSE_STEPS)
+                self.grip(goal, grip, CLOSE_STEPS)
             elif step.grip == "open":
                 grip = OPEN
-                self.hold(goal, grip, OPEN_STEPS)
+                self.grip(goal, grip, OPEN_STEPS)
             if self.on_frame:
                 self.on_frame(f"step {k} end", self.env)
             if step.grip == "close" and k < count:
@@ -210,7 +227,7 @@ class Executor:
                     return failed(k, f"the grasp of {held!r} missed (robosuite's grasp check)")
         if grip == CLOSE and ends_open(self.task):
             grip = OPEN
-            self.hold(goal, grip, OPEN_STEPS)
+            self.grip(goal, grip, OPEN_STEPS)
         self.hold(goal, grip, HOLD_STEPS)
         if success(self.env):
             return Episode(True, None, "", self.steps, time.process_time() - start, planning)

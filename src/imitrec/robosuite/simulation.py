@@ -17,7 +17,14 @@ from scipy.spatial.transform import Rotation
 
 from ..errors import InputError
 from ..poses import relative_pose
-from ..recordings.robosuite_files import ENVIRONMENTS, FRAME, GRIPPER, Layout, find_layout
+from ..recordings.robosuite_files import (
+    ENVIRONMENTS,
+    FRAME,
+    GRIPPER,
+    GRIPPER_PROPERTIES,
+    Layout,
+    find_layout,
+)
 from ..scene import Entity, Scene
 from . import require
 
@@ -132,7 +139,7 @@ class View:
         """The scene as the simulator has it now: poses in the base frame and the opening."""
         poses = {GRIPPER: self.gripper()}
         poses.update({e: self.object(e) for e in self.objects})
-        entities = {GRIPPER: Entity(GRIPPER, "end_effector", {})}
+        entities = {GRIPPER: Entity(GRIPPER, "end_effector", dict(GRIPPER_PROPERTIES))}
         for obj in ENVIRONMENTS[self.layout.environment]:
             entities[obj.entity] = Entity(obj.entity, "object", dict(obj.properties))
         return Scene(FRAME, poses, entities, source, "", {GRIPPER: self.opening()})

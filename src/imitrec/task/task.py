@@ -30,6 +30,14 @@ from .plan import Plan, Step
 from .resting import RestingHeights
 from .roles import align_roles
 from .steps import segment, shown_steps, task_events
+from .symmetric_grasps import (
+    StepHands,
+    aligned_steps,
+    hand_symmetries,
+    least_turn,
+    turned_decision,
+    turned_scene,
+)
 
 #: The task options each method has on unless told otherwise (``Task(...,
 #: resting_heights=False)``): the improvements of ``robust`` that act on whole tasks only.
@@ -66,6 +74,13 @@ class Task:
         takes as its grasped object the one that stays with the gripper throughout
         the next step (:func:`~imitrec.method.contact.grasped_by_contact`).  None: as
         the method's :data:`TASK_PRESETS` say (on for ``robust``).
+    symmetric_grasps : bool, optional
+        An end effector that declares itself the same turned by a half turn
+        (``"symmetric_about"``, a two-finger hand) holds an object one way or the other
+        as one grasp (:mod:`imitrec.task.symmetric_grasps`): its demonstrations aligned,
+        a carrying step planned with the grasp the scene shows, any other step planned
+        both ways and the least turning kept.  On unless False, for every method (it is
+        what the declaration means); no end effector declaring it: no change.
     **params
         Hyper-parameters of the method, as for :func:`~imitrec.methods.make_method`
         (only with a method's name); a name the method does not have is refused.
@@ -110,6 +125,9 @@ class Task:
         Per step that ends with a grasp, the approach the demonstrations end it with,
         given to the step's trajectory (:mod:`imitrec.task.approach`), with
         ``grasp_approach``; None otherwise.
+    hands_ : list of StepHands
+        Per step, the end effectors declared symmetric (:mod:`imitrec.task.symmetric_grasps`):
+        those carrying, with their aligned grasp, and the free ones; empty for none.
     """
 
     def __init__(
@@ -120,6 +138,7 @@ class Task:
         resting_heights: bool | None = None,
         grasp_approach: bool | None = None,
         grasp_by_contact: bool | None = None,
+        symmetric_grasps: bool | None = None,
         **params,
     ):
         self.method = method
@@ -127,6 +146,7 @@ class Task:
         self.resting_heights = resting_heights
         self.grasp_approach = grasp_approach
         self.grasp_by_contact = grasp_by_contact
+        self.symmetric_grasps = symmetric_grasps
         self.params = params
         if isinstance(method, str):
             from ..methods import method_names, method_params
@@ -185,6 +205,42 @@ class Task:
         self.events_ = [(e.kind, e.end_effector) for e in longest]
         self.grips_ = [e.grip for e in longest] + [None]
         self.shown_ = shown_steps(demos, events) if len(parts) > 1 else []
+        parts, fitted = self._fit_parts(parts, resting_heights, grasp_approach, by_contact)
+        self.hands_ = [StepHands() for _ in parts]
+        if len(parts) > 1 and self.symmetric_grasps is not False:
+            hands = hand_symmetries(demos.entities, demos.source)
+            if hands:
+                aligned, self.hands_ = aligned_steps(parts, fitted[1], hands)
+                if any(a is not p for a, p in zip(aligned, parts, strict=True)):
+                    parts, fitted = self._fit_parts(
+                        aligned, resting_heights, grasp_approach, by_contact
+                    )
+        steps, held, resting, approaches = fitted
+        self.step_demonstrations_ = parts
+        self.steps_ = steps
+        self.held_ = held
+        self.resting_ = resting
+        self.approaches_ = approaches
+        # what a predicted scene says of the fingers: the opening during each step
+        self.openings_ = [step_openings(part) for part in parts]
+        # what an observed scene must show to start each step (reproduce checks it)
+        self.starts_ = step_starts(
+            self.events_, self.openings_, parts, held, start_openings(demos, self.shown_)
+        )
+        self.demonstrations_ = demos
+        return self
+
+    def _fit_parts(
+        self,
+        parts: list[DemonstrationSet],
+        resting_heights: bool,
+        grasp_approach: bool,
+        by_contact: bool,
+    ):
+        """Fit every step's estimator on ``parts`` with the task options given: the parts
+        (with the object each step ends closing on), and per step the estimators, held
+        objects, resting heights and approaches."""
+        parts = list(parts)
         # last step first: a step that ends with a grasp learns which object it closes
         # on from the object the next step holds (DemonstrationSet.grasped)
         steps: list = [None] * len(parts)
@@ -211,19 +267,7 @@ class Task:
                 resting[k] = RestingHeights.learn(part, exclude=carried)
             if grasped and len(parts) > 1 and grasp_approach:
                 approaches[k] = Approach.learn(part, next(iter(grasped)))
-        self.step_demonstrations_ = parts
-        self.steps_ = steps
-        self.held_ = held
-        self.resting_ = resting
-        self.approaches_ = approaches
-        # what a predicted scene says of the fingers: the opening during each step
-        self.openings_ = [step_openings(part) for part in parts]
-        # what an observed scene must show to start each step (reproduce checks it)
-        self.starts_ = step_starts(
-            self.events_, self.openings_, parts, held, start_openings(demos, self.shown_)
-        )
-        self.demonstrations_ = demos
-        return self
+        return parts, (steps, held, resting, approaches)
 
     def _fit_step(self, part: DemonstrationSet, k: int):
         """Step ``k``'s (0-based) fitted estimator.  A carrying step (after a grasp) whose
@@ -266,6 +310,12 @@ class Task:
         plan = Plan(self.method_name)
         current = scene
         for k in range(step - 1, count):
+            if self._hands(k):
+                decision = self._decide_symmetric(k, [current])[0]
+                if isinstance(decision, InputError):
+                    raise _at_step(decision, k + 1, count)
+                current = self._take_step(plan, k, current, decision)
+                continue
             try:
                 decision = self.steps_[k].reproduce(self._perceived(k, current))
             except InputError as error:
@@ -315,9 +365,12 @@ class Task:
         for k in range(step - 1, count):
             if not alive:
                 break
-            decisions = _decide_each(
-                self.steps_[k], [self._perceived(k, current[i]) for i in alive]
-            )
+            if self._hands(k):
+                decisions = self._decide_symmetric(k, [current[i] for i in alive])
+            else:
+                decisions = _decide_each(
+                    self.steps_[k], [self._perceived(k, current[i]) for i in alive]
+                )
             still, decided = [], []
             for i, decision in zip(alive, decisions, strict=True):
                 if isinstance(decision, InputError):
@@ -325,7 +378,8 @@ class Task:
                     continue
                 still.append(i)
                 decided.append(decision)
-            for i, decision in zip(still, self._shaped(k, decided), strict=True):
+            shaped = decided if self._hands(k) else self._shaped(k, decided)
+            for i, decision in zip(still, shaped, strict=True):
                 current[i] = self._take_step(results[i], k, current[i], decision)
             alive = still
         return batch_results(results, errors)
@@ -337,9 +391,44 @@ class Task:
         resting = self.resting_[k]
         return scene if resting is None else resting.fuse(scene)
 
+    def _hands(self, k: int) -> StepHands:
+        """Step ``k``'s (0-based) symmetric hands (none for a task fitted before they were)."""
+        hands = getattr(self, "hands_", None)
+        return hands[k] if hands else StepHands()
+
+    def _decide_symmetric(self, k: int, scenes: list[Scene]) -> list:
+        """Step ``k``'s (0-based) decision (or ``InputError``) for each of ``scenes``, its
+        hands declared symmetric (:mod:`imitrec.task.symmetric_grasps`): decided from
+        every variant of the scene (:meth:`StepHands.variants`) at once, shaped, handed
+        back in the hands' own axes; per scene the one that turns its free hands least
+        (the scene as it is on a tie), the first variant's error if all are refused."""
+        hands = self._hands(k)
+        owners, turns, variants = [], [], []
+        for i, scene in enumerate(scenes):
+            for chosen in hands.variants(scene):
+                owners.append(i)
+                turns.append(chosen)
+                variants.append(self._perceived(k, turned_scene(scene, chosen)))
+        decided = _decide_each(self.steps_[k], variants)
+        ok = [j for j, d in enumerate(decided) if not isinstance(d, InputError)]
+        for j, d in zip(ok, self._shaped(k, [decided[j] for j in ok]), strict=True):
+            decided[j] = turned_decision(d, turns[j])
+        out: list = [None] * len(scenes)
+        best = [np.inf] * len(scenes)
+        for i, d in zip(owners, decided, strict=True):
+            if isinstance(d, InputError):
+                out[i] = d if out[i] is None else out[i]
+                continue
+            turn = least_turn(scenes[i], d, list(hands.free))
+            if turn < best[i]:
+                out[i], best[i] = d, turn
+        return out
+
     def _check_observed(self, scene: Scene, step: int) -> None:
-        """InputError if the observed ``scene`` disagrees with step ``step``'s start."""
+        """InputError if the observed ``scene`` disagrees with step ``step``'s start (a
+        symmetric hand's grasp compared as the demonstrations hold the object)."""
         count = len(self.steps_)
+        scene = turned_scene(scene, self._hands(step - 1).held_as_shown(scene))
         try:
             check_start(self.starts_[step - 1], scene, step, self.held_[step - 1])
         except InputError as error:
