@@ -266,3 +266,35 @@ def test_the_conversions_give_rotations_bits_and_leave_their_input_alone():
     assert np.array_equal(rotvecs_of_matrices(products), expected.as_rotvec())
     rotvec = rng.normal(size=(200, 3)) * 2.0
     assert np.array_equal(matrices_of_rotvecs(rotvec), Rotation.from_rotvec(rotvec).as_matrix())
+
+
+@pytest.mark.parametrize("kernels", [True, False])
+def test_the_conversions_are_the_same_with_or_without_scipys_private_kernels(monkeypatch, kernels):
+    """Without the kernels (another scipy) the public calls give the same numbers."""
+    import imitrec.poses as poses
+
+    monkeypatch.setattr(poses, "_KERNELS", kernels and poses._KERNELS)
+    quat = np.random.default_rng(3).normal(size=(50, 4))
+    matrices = Rotation.from_quat(quat).as_matrix()
+    assert np.array_equal(matrices_of_quats(quat), matrices)
+    assert np.array_equal(unit_quats(quat), Rotation.from_quat(quat).as_quat())
+    assert np.array_equal(
+        quats_of_matrices(matrices), Rotation.from_matrix(matrices, assume_valid=True).as_quat()
+    )
+    rotvec = Rotation.from_quat(quat).as_rotvec()
+    assert np.array_equal(matrices_of_rotvecs(rotvec), Rotation.from_rotvec(rotvec).as_matrix())
+
+
+def test_private_kernels_that_changed_are_not_used(monkeypatch):
+    """A scipy whose private kernels take other arguments is noticed at import."""
+    import imitrec.poses as poses
+
+    class Changed:
+        @staticmethod
+        def from_quat(quat):  # another signature
+            return quat
+
+    monkeypatch.setattr(poses, "_kernels", Changed)
+    assert poses._kernels_agree() is False
+    monkeypatch.setattr(poses, "_kernels", None)
+    assert poses._kernels_agree() is False

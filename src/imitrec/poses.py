@@ -20,13 +20,51 @@ from scipy.spatial.transform import RigidTransform, Rotation
 
 try:  # the compiled kernels scipy's Rotation hands numpy arrays of (N, 4) and (N, 3, 3) to
     from scipy.spatial.transform import _rotation_cy as _kernels
-
-    _KERNELS = all(
-        callable(getattr(_kernels, name, None))
-        for name in ("from_quat", "as_matrix", "from_matrix", "as_quat", "as_rotvec", "from_rotvec")
-    )
 except ImportError:  # pragma: no cover - another scipy: its public calls, the same numbers
-    _KERNELS = False
+    _kernels = None
+
+
+def _kernels_agree() -> bool:
+    """Whether scipy's private kernels are there and give Rotation's own bits.
+
+    They are not scipy's public interface: a scipy whose kernels are missing, take
+    other arguments or give other numbers makes :func:`unit_quats` and the conversions
+    below use Rotation's public calls instead (checked once, at import, on a small
+    batch).
+    """
+    if _kernels is None:
+        return False
+    quat = np.array([[0.1, -0.7, 0.3, 0.6], [0.0, 0.0, 0.0, 2.0], [0.5, 0.5, -0.5, 0.5]])
+    try:
+        rotation = Rotation.from_quat(quat)
+        unit = _kernels.from_quat(quat, normalize=True, copy=True, scalar_first=False)
+        matrix = _kernels.as_matrix(unit)
+        pairs = [
+            (unit, rotation.as_quat()),
+            (matrix, rotation.as_matrix()),
+            (
+                _kernels.as_quat(
+                    _kernels.from_matrix(matrix, assume_valid=True),
+                    canonical=False,
+                    scalar_first=False,
+                ),
+                Rotation.from_matrix(matrix, assume_valid=True).as_quat(),
+            ),
+            (
+                _kernels.as_rotvec(_kernels.from_matrix(matrix, assume_valid=True), degrees=False),
+                Rotation.from_matrix(matrix, assume_valid=True).as_rotvec(),
+            ),
+            (
+                _kernels.as_matrix(_kernels.from_rotvec(rotation.as_rotvec(), degrees=False)),
+                Rotation.from_rotvec(rotation.as_rotvec()).as_matrix(),
+            ),
+        ]
+        return all(np.array_equal(np.asarray(a), b) for a, b in pairs)
+    except Exception:  # noqa: BLE001 - any failure of a private call means: do not use it
+        return False
+
+
+_KERNELS = _kernels_agree()
 
 IDENTITY_POSE = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 
