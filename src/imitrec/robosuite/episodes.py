@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..scene import DemonstrationSet
+from .done import as_done
 from .execute import Episode, Executor
 from .simulation import make_env
 
@@ -155,7 +156,7 @@ def run_cell(
     cell = Cell(environment, robot, method, count)
     began = time.process_time()
     try:
-        task = Task(method).fit(first(demos, count))
+        task = Task(method).fit(as_done(first(demos, count)))
     except InputError as error:
         raise InputError(
             error.source, error.where, f"{method} on {count} demonstrations: {error.what}"

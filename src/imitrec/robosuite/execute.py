@@ -40,8 +40,10 @@ REACHED = (0.004, 0.05)
 CONVERGE_STEPS = 30
 #: the least steps of a grip command (close, open), and the most: the fingers move until
 #: they stop (on the object, or fully open), a step moving them less than GRIP_SETTLED.
+#: robosuite ramps a two-finger gripper's command over 8 control steps (0.01 a simulation
+#: step), during which fingers on an object do not move yet.
 CLOSE_STEPS = 10
-OPEN_STEPS = 5
+OPEN_STEPS = 10
 GRIP_MAX_STEPS = 40
 GRIP_SETTLED = 0.0005
 HOLD_STEPS = 10

@@ -11,7 +11,8 @@ random draws of its ``rng`` (every length in metres, in the robot's base frame):
 * **varied speed** (0.12 to 0.3 m/s, slower near the object) and **hand jitter** (about
   1.5 mm a step on the command);
 * the close, the lift to a varied height, the carry over the goal (the other cube, the
-  bin's compartment, the peg), the release and the withdrawal.
+  bin's compartment, the peg; a square nut turned the least way to square its hole with
+  the peg), the release and the withdrawal.
 
 The demonstration ends as robosuite's own collect script ends one: once the task
 has been judged successful (``env._check_success()``) for 10 consecutive steps.
@@ -154,6 +155,18 @@ class Teacher:
             target = np.array([peg[0], peg[1], self.view.object("nut")[2] + 0.005])
         return target + offset + self.rng.normal(0.0, 0.002, 3) * [1, 1, 0]
 
+    def _peg_turn(self) -> float:
+        """The least turn about the vertical that squares the held nut with its peg."""
+        nut, peg = (Rotation.from_quat(self.view.object(e)[3:]) for e in ("nut", "peg"))
+        return _nearest_turn(_yaw_of(peg) - _yaw_of(nut), np.pi / 2)
+
+    def _place_turned(self, grasp: np.ndarray, place: np.ndarray, turn: float) -> np.ndarray:
+        """Where the gripper releases once the hand has turned by ``turn`` about the nut's
+        middle (the nut's middle goes where it went unturned)."""
+        offset = grasp - self.view.object("nut")[:3]
+        turned = Rotation.from_euler("z", turn).apply(offset)
+        return place - offset + turned
+
     # ------------------------------------------------------------------ the plan
 
     def _speed(self, low: float = 0.12, high: float = 0.3) -> float:
@@ -177,6 +190,10 @@ class Teacher:
         place = self._place(grasp)
         lift[2] = max(lift[2], place[2] + self.rng.uniform(0.08, 0.14))
         yield Waypoint(lift, rotation, CLOSE, self._speed(0.1, 0.2), 0, 0.02)
+        if name == "NutAssemblySquare":  # the square hole turned onto the square peg
+            turn = self._peg_turn()
+            rotation = _turned(rotation, turn)
+            place = self._place_turned(grasp, place, turn)
         over = np.array([place[0], place[1], lift[2]])
         yield Waypoint(over, rotation, CLOSE, self._speed(), 0, 0.012)
         # the nut is judged on its peg while still held (the grip is 5-6 cm from its middle):
