@@ -15,6 +15,7 @@ import json
 import pytest
 from workloads import paper_task, synthetic_task
 
+from imitrec.encoding import decision_document
 from imitrec.methods import make_method
 
 METHODS = ["paper", "robust"]
@@ -99,4 +100,4 @@ def test_decision_to_json(benchmark, paper_sized):
     """One decision as its JSON line (the trajectory already built): the serialisation cost."""
     demos, scenes = paper_sized
     decision = decide_whole(make_method("paper").fit(demos), scenes[0])
-    benchmark(lambda: json.dumps(decision.to_dict(), allow_nan=False))
+    benchmark(lambda: json.dumps(decision_document(decision), allow_nan=False))

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from imitrec.cli import main
+from imitrec.encoding import decision_document
 from imitrec.poses import compose, pose_from_xyz_yaw, relative_pose
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
@@ -656,7 +657,8 @@ def test_json_lines_read_back_as_the_decisions_documents(capsys, tmp_path):
     estimator = make_method("paper").fit(load_demonstrations(DEMOS))
     for line, scene in zip(out.splitlines(), scenes, strict=True):
         decision = estimator.reproduce(scene_from_dict(scene))
-        assert json.loads(line) == json.loads(json.dumps(decision.to_dict(), allow_nan=False))
+        document = decision_document(decision)
+        assert json.loads(line) == json.loads(json.dumps(document, allow_nan=False))
 
 
 def test_fields_give_a_compact_decision(capsys, tmp_path):

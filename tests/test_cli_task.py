@@ -12,7 +12,7 @@ from factories import write_demonstrations, write_scene
 from taskfactory import ON_CUP, OPEN, expected_goals, pick_and_place, pick_and_place_scene
 from test_cli_reproduce import COMMAND, DEMOS, SCENE, run
 
-from imitrec.encoding import dumps_line
+from imitrec.encoding import decision_document, dumps_line, plan_document
 from imitrec.errors import InputError
 from imitrec.files import load_demonstrations, load_scene, scene_to_dict
 from imitrec.methods import make_method
@@ -234,8 +234,8 @@ def test_files_without_openings_decide_byte_identically(capsys, method):
     code, out, err = run(capsys, "reproduce", DEMOS, SCENE, "--method", method)
     assert (code, err) == (0, "")
     direct = make_method(method).fit(load_demonstrations(DEMOS)).reproduce(load_scene(SCENE))
-    assert out == dumps_line(direct.to_dict()) + "\n"
-    assert json.loads(out) == json.loads(json.dumps(direct.to_dict(), allow_nan=False))
+    assert out == dumps_line(decision_document(direct)) + "\n"
+    assert json.loads(out) == json.loads(json.dumps(decision_document(direct), allow_nan=False))
     assert "steps" not in json.loads(out)
     code, again, _ = run(capsys, "reproduce", DEMOS, SCENE, "--method", method, "--step", "1")
     assert (code, again) == (0, out)
@@ -328,7 +328,7 @@ def test_the_python_api_matches_the_command(capsys, files):
         .fit(load_demonstrations(files["demos"]))
         .reproduce(load_scene(files["scene"]))
     )
-    assert plan.to_dict() == plan_of(capsys, files["demos"], files["scene"])
+    assert plan_document(plan) == plan_of(capsys, files["demos"], files["scene"])
     assert isinstance(plan.steps[0].scene, Scene)
 
 

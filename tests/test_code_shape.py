@@ -61,3 +61,12 @@ def test_physics_does_not_import_the_evaluation():
         for p in _modules(SRC / "physics")
     }
     assert not {k: v for k, v in bad.items() if v}
+
+
+def test_decisions_and_plans_do_not_import_the_file_formats():
+    # their documents are made with the formats (imitrec.encoding), not by them
+    bad = {
+        name: sorted(m for m in _imports(SRC / name) if m in ("imitrec.files", "imitrec.encoding"))
+        for name in ("method/decision.py", "task/plan.py")
+    }
+    assert not {k: v for k, v in bad.items() if v}

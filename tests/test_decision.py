@@ -9,6 +9,7 @@ import numpy as np
 from factories import place_scene
 
 from imitrec import WhatToImitate
+from imitrec.encoding import decision_document
 from imitrec.method.decision import LazyCandidates, LazyTrajectory
 from imitrec.method.features import FeatureTable
 from imitrec.poses import matrix_from_pose
@@ -37,16 +38,16 @@ def test_a_decision_read_late_equals_one_read_at_once(place_demos, rng):
     model = WhatToImitate().fit(place_demos)
     scene = place_scene(rng)
     early = model.reproduce(scene)
-    document = early.to_dict()  # reads the trajectory and the candidates
+    document = decision_document(early)  # reads the trajectory and the candidates
     late = model.reproduce(scene)
     assert late.goal.keys() == early.goal.keys()
     for name in early.goal:
         np.testing.assert_array_equal(late.goal[name], early.goal[name])
-    assert json.dumps(late.to_dict()) == json.dumps(document)
+    assert json.dumps(decision_document(late)) == json.dumps(document)
     assert len(document["trajectory"]) == len(late.times)
     assert [c["template"] for c in document["candidates"]][0] == late.template
     copy = pickle.loads(pickle.dumps(late))
-    assert json.dumps(copy.to_dict()) == json.dumps(document)
+    assert json.dumps(decision_document(copy)) == json.dumps(document)
 
 
 def test_feature_values_from_matrices_equal_those_from_poses(place_demos):

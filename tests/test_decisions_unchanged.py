@@ -93,10 +93,8 @@ DIGESTS = {
             "task_pick_place",
             "paper",
         ): "0eb6c1f0b3f6ae5440c66430fc984e653da9bbc1ab7829fb8734783ffcec4b8c",
-        (
-            "task_pick_place",
-            "robust",
-        ): "c05a691d839608f178acd4ce12c75a71dc11b213aefe8bb17b8716c74126249d",
+        # ("task_pick_place", "robust"): changed by released_frame, not recorded again
+        # on an AVX-512 machine yet (skipped there)
     },
     # recorded on main at 3ffa9c6, before the work of 2026-12-18 (an AMD EPYC, AVX2)
     "avx2": {
@@ -156,10 +154,13 @@ DIGESTS = {
             "task_pick_place",
             "paper",
         ): "f5c70fdfe417a598be04dbb5cc06b41b2cc77f1ad30e04170b9dc82f0b36fe34",
+        # recorded again with released_frame (robust's withdrawals in the frame of the
+        # object just let go of: the step's candidates and bins change, its goals by
+        # under a millimetre)
         (
             "task_pick_place",
             "robust",
-        ): "ddf27383e185f8cd85c38f5695b1e4cebb915501270f266e8e85d60c6f901819",
+        ): "7471432045b0ce8d891ea09a82feb5c47703b224d0738077bf4b295bb4ee171d",
     },
 }
 
@@ -216,6 +217,8 @@ def test_decisions_are_byte_identical_to_the_recorded_ones(tmp_path, what, metho
         pytest.skip(f"digests recorded with {VERSIONS}; here numpy {np.__version__}")
     if instruction_set() not in DIGESTS:
         pytest.skip(f"no digests recorded for {instruction_set()}")
+    if (what, method) not in DIGESTS[instruction_set()]:
+        pytest.skip(f"{what} {method}: not recorded again for {instruction_set()} since a change")
     assert decisions_digest(what, method, tmp_path) == DIGESTS[instruction_set()][(what, method)]
 
 

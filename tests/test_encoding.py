@@ -11,14 +11,28 @@ from test_cli_reproduce import DEMOS, SCENE
 
 from imitrec.encoding import (
     DECISION_FIELDS,
+    decision_document,
+    decision_json,
     dumps_line,
     encoded_samples,
+    plan_document,
+    plan_json,
     samples_json,
     trajectory_samples,
 )
 from imitrec.files import load_demonstrations, load_scene
 from imitrec.methods import make_method
-from imitrec.task import Task
+from imitrec.task import Plan, Task
+
+
+def document_of(result, fields=None) -> dict:
+    """The document of a decision or of a plan."""
+    make = plan_document if isinstance(result, Plan) else decision_document
+    return make(result, fields)
+
+
+def json_of(result, fields=None) -> bytes:
+    return (plan_json if isinstance(result, Plan) else decision_json)(result, fields)
 
 
 def stdlib(document) -> str:
@@ -38,7 +52,7 @@ def decisions() -> dict:
 
 @pytest.mark.parametrize("which", ["paper", "robust", "tpgmm", "plan"])
 def test_read_back_it_is_the_document_the_standard_library_wrote(decisions, which):
-    document = decisions[which].to_dict()
+    document = document_of(decisions[which])
     text = dumps_line(document)
     assert "\n" not in text
     assert json.loads(text) == json.loads(stdlib(document)) == document
@@ -94,8 +108,8 @@ def test_text_that_is_not_ascii_is_utf8():
 
 @pytest.mark.parametrize("which", ["robust", "plan"])
 def test_fields_keep_the_documents_order_and_nothing_else(decisions, which):
-    full = decisions[which].to_dict()
-    compact = decisions[which].to_dict(["score", "goal", "template"])
+    full = document_of(decisions[which])
+    compact = document_of(decisions[which], ["score", "goal", "template"])
     top = [k for k in full if k in ("template", "score", "goal")]
     assert [k for k in compact if k != "steps"] == top
     assert all(compact[k] == full[k] for k in top)
@@ -108,9 +122,9 @@ def test_fields_keep_the_documents_order_and_nothing_else(decisions, which):
 def test_a_compact_decision_does_not_map_the_trajectory(decisions):
     demos, scene = load_demonstrations(DEMOS), load_scene(SCENE)
     decision = make_method("robust").fit(demos).reproduce(scene)
-    decision.to_dict(["goal", "binding"])
+    decision_document(decision, ["goal", "binding"])
     assert decision.trajectory._items is None and decision.candidates._items is None
-    assert decision.to_dict(DECISION_FIELDS) == decision.to_dict()
+    assert decision_document(decision, DECISION_FIELDS) == decision_document(decision)
 
 
 def random_numbers(rng, shape) -> np.ndarray:
@@ -169,4 +183,4 @@ def test_samples_the_arrays_cannot_give_are_left_to_the_dicts(times, tracks):
 @pytest.mark.parametrize("fields", [None, ("goal",), ("trajectory", "score")])
 def test_a_documents_json_is_the_text_of_its_dict(decisions, which, fields):
     decision = decisions[which]
-    assert decision.to_json(fields) == dumps_line(decision.to_dict(fields)).encode("utf-8")
+    assert json_of(decision, fields) == dumps_line(document_of(decision, fields)).encode("utf-8")

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from imitrec.cli import main
+from imitrec.encoding import plan_document
 from imitrec.evaluation.tasks import (
     TaskSpec,
     closed_loop,
@@ -87,7 +88,7 @@ def test_closed_loop_many_is_closed_loop_case_by_case():
         if plan is None:
             assert together[t][1] is None
         else:
-            assert together[t][1].to_dict() == plan.to_dict()
+            assert plan_document(together[t][1]) == plan_document(plan)
     assert any(v[0] for v, _ in together)  # the task is not failed from the start
 
 

@@ -9,11 +9,16 @@ from scipy.spatial.transform import Rotation
 from imitrec.poses import (
     compose,
     inverse,
+    matrices_of_quats,
+    matrices_of_rotvecs,
     pose_from_transform,
     pose_from_xyz_yaw,
     pose_is_missing,
+    quats_of_matrices,
     relative_pose,
+    rotvecs_of_matrices,
     transform_from_pose,
+    unit_quats,
     weighted_mean_pose,
     wrap_angle,
     yaw_of,
@@ -240,3 +245,56 @@ def test_stacked_rotation_means_are_scipys_mean_along_the_first_axis(rng):
         weights[0, 0] = 0.0
         expected = Rotation(quat, normalize=False).mean(weights=weights, axis=0).as_quat()
         np.testing.assert_array_equal(stacked_rotation_means(quat, weights), expected)
+
+
+def test_the_conversions_give_rotations_bits_and_leave_their_input_alone():
+    rng = np.random.default_rng(11)
+    quat = rng.normal(size=(200, 4)) * rng.uniform(0.1, 10.0, (200, 1))  # not normalised
+    strided = np.repeat(quat, 2, axis=1)[:, ::2]  # the same numbers, not contiguous
+    before = strided.copy()
+    matrices = Rotation.from_quat(quat).as_matrix()
+    assert np.array_equal(matrices_of_quats(strided), matrices)
+    assert np.array_equal(strided, before)  # normalised in a copy
+    assert np.array_equal(unit_quats(quat), Rotation.from_quat(quat).as_quat())
+    unit = Rotation.from_quat(quat).as_quat()
+    assert np.array_equal(
+        matrices_of_quats(unit, normalize=False), Rotation(unit, normalize=False).as_matrix()
+    )
+    products = matrices @ matrices[::-1]  # orthonormal to rounding, as the method's are
+    expected = Rotation.from_matrix(products, assume_valid=True)
+    assert np.array_equal(quats_of_matrices(products), expected.as_quat())
+    assert np.array_equal(rotvecs_of_matrices(products), expected.as_rotvec())
+    rotvec = rng.normal(size=(200, 3)) * 2.0
+    assert np.array_equal(matrices_of_rotvecs(rotvec), Rotation.from_rotvec(rotvec).as_matrix())
+
+
+@pytest.mark.parametrize("kernels", [True, False])
+def test_the_conversions_are_the_same_with_or_without_scipys_private_kernels(monkeypatch, kernels):
+    """Without the kernels (another scipy) the public calls give the same numbers."""
+    import imitrec.poses as poses
+
+    monkeypatch.setattr(poses, "_KERNELS", kernels and poses._KERNELS)
+    quat = np.random.default_rng(3).normal(size=(50, 4))
+    matrices = Rotation.from_quat(quat).as_matrix()
+    assert np.array_equal(matrices_of_quats(quat), matrices)
+    assert np.array_equal(unit_quats(quat), Rotation.from_quat(quat).as_quat())
+    assert np.array_equal(
+        quats_of_matrices(matrices), Rotation.from_matrix(matrices, assume_valid=True).as_quat()
+    )
+    rotvec = Rotation.from_quat(quat).as_rotvec()
+    assert np.array_equal(matrices_of_rotvecs(rotvec), Rotation.from_rotvec(rotvec).as_matrix())
+
+
+def test_private_kernels_that_changed_are_not_used(monkeypatch):
+    """A scipy whose private kernels take other arguments is noticed at import."""
+    import imitrec.poses as poses
+
+    class Changed:
+        @staticmethod
+        def from_quat(quat):  # another signature
+            return quat
+
+    monkeypatch.setattr(poses, "_kernels", Changed)
+    assert poses._kernels_agree() is False
+    monkeypatch.setattr(poses, "_kernels", None)
+    assert poses._kernels_agree() is False

@@ -18,6 +18,7 @@ from factories import (
 from marks import fast_first
 
 from imitrec.cli import main
+from imitrec.encoding import decision_document
 from imitrec.evaluation.trials import evaluate, subset
 from imitrec.explain import role_sentences
 from imitrec.method.property_roles import PropertyRule, learn_rules, resolve, with_rule_entities
@@ -136,7 +137,7 @@ def test_a_different_red_block_each_time_is_learnt_by_rule_and_found_in_a_new_sc
         np.testing.assert_allclose(decision.goal["gripper"][:3], goal[:3], atol=0.01)
         (sentence,) = role_sentences(robust, decision)
         assert sentence.startswith("Role X took red_new by rule (color=red): the object whose")
-        document = decision.to_dict()
+        document = decision_document(decision)
         assert document["binding"]["X"] == "red_new" and document["rules"] == {"X": "color=red"}
     # without the option no name explains a red block never seen: the robot frame or worse
     plain = RobustWhatToImitate(property_roles=False).fit(demos)
@@ -182,7 +183,7 @@ def test_the_paper_binds_by_name_only_and_its_decisions_have_no_rules():
         and "color=red" not in paper.demonstrations_.entities
     )
     decision = paper.reproduce(block_scene(np.random.default_rng(5), red="red_1"))
-    assert "rules" not in decision.to_dict()
+    assert "rules" not in decision_document(decision)
 
 
 @pytest.mark.parametrize("name", fast_first(["new_red_cup", "sort_red_block"]))

@@ -15,6 +15,7 @@ import pytest
 from factories import place_on_coaster, place_scene
 from taskfactory import pick_and_place, pick_and_place_scene
 
+from imitrec.encoding import candidate_document
 from imitrec.errors import InputError
 from imitrec.methods import make_method, method_names
 from imitrec.sim import SCENARIOS, TASK_SCENARIOS
@@ -40,7 +41,9 @@ def same_trajectory(a, b) -> None:
     assert list(a.trajectory) == list(b.trajectory)
     for name in a.trajectory:
         assert np.array_equal(a.trajectory[name], b.trajectory[name]), name
-    assert [c.to_dict() for c in a.candidates] == [c.to_dict() for c in b.candidates]
+    assert [candidate_document(c) for c in a.candidates] == [
+        candidate_document(c) for c in b.candidates
+    ]
 
 
 def place_problem(seed: int = 0, scenes: int = 12):

@@ -75,6 +75,7 @@ OPTIONS = {
     "fair_support": (False, True),
     "property_roles": (False, True),
     "grasped_frame": (False, True),
+    "released_frame": (False, True),
 }
 
 

@@ -14,6 +14,7 @@ from taskfactory import (
     pick_and_place_scene,
 )
 
+from imitrec.encoding import decision_document, plan_document, step_document
 from imitrec.errors import InputError
 from imitrec.methods import make_method
 from imitrec.poses import compose, relative_pose
@@ -179,12 +180,15 @@ def test_every_step_is_learnt_by_the_method_itself(fitted, whole_task):
     alone = method.reproduce(fitted.resting_[0].fuse(scene))
     first = fitted.reproduce(scene).steps[0].decision
     approach = fitted.approaches_[0]
-    assert first.to_dict() == (alone if approach is None else approach.shape(alone)).to_dict()
-    assert first.to_dict()["goal"] == alone.to_dict()["goal"]
+    shaped = alone if approach is None else approach.shape(alone)
+    assert decision_document(first) == decision_document(shaped)
+    assert decision_document(first)["goal"] == decision_document(alone)["goal"]
     # without the two task-layer options, exactly the method's decision on the scene
     plain = Task("robust", resting_heights=False, grasp_approach=False).fit(whole_task)
     assert plain.resting_ == [None] * 3 and plain.approaches_ == [None] * 3
-    assert plain.reproduce(scene).steps[0].decision.to_dict() == method.reproduce(scene).to_dict()
+    assert decision_document(plain.reproduce(scene).steps[0].decision) == decision_document(
+        method.reproduce(scene)
+    )
 
 
 def test_a_step_ending_with_a_grasp_knows_the_object_it_closes_on(fitted, whole_task):
@@ -274,7 +278,7 @@ def test_closing_the_loop_with_nothing_moved_gives_the_same_steps(fitted):
         again = fitted.reproduce(Scene(observed.frame, dict(observed.poses)), step=k)
         assert [s.number for s in again.steps] == list(range(k, 4))
         for mine, full in zip(again.steps, plan.steps[k - 1 :], strict=True):
-            assert mine.to_dict() == full.to_dict()
+            assert step_document(mine) == step_document(full)
 
 
 def test_a_step_out_of_range_and_an_unknown_method(fitted, whole_task):
@@ -295,7 +299,7 @@ def test_an_unfitted_estimator_is_copied_for_every_step(whole_task):
 @pytest.mark.parametrize("method", ["paper", "nearest", "tpgmm", "all-features"])
 def test_the_baselines_plan_step_by_step(method, whole_task):
     plan = Task(method).fit(whole_task).reproduce(pick_and_place_scene(np.random.default_rng(2)))
-    assert len(plan.steps) == 3 and plan.to_dict()["method"] == method
+    assert len(plan.steps) == 3 and plan_document(plan)["method"] == method
     assert [s.held for s in plan.steps] == [None, "cup", None]
 
 
@@ -309,9 +313,9 @@ def test_errors_of_a_later_step_name_it(fitted):
 
 def test_the_plan_document(fitted):
     plan = fitted.reproduce(pick_and_place_scene(np.random.default_rng(9)))
-    doc = plan.to_dict()
+    doc = plan_document(plan)
     assert doc["format"] == "imitrec/decision@1" and doc["method"] == "robust"
-    assert doc["goal"] == plan.steps[-1].decision.to_dict()["goal"]
+    assert doc["goal"] == decision_document(plan.steps[-1].decision)["goal"]
     assert doc["template"] == " > ".join(s.decision.template for s in plan.steps)
     assert doc["score"] == pytest.approx(sum(s.decision.score for s in plan.steps))
     assert doc["binding"]["held"] == "cup" and "X" not in doc["binding"]
@@ -324,7 +328,7 @@ def test_the_plan_document(fitted):
     assert "cup" in doc["trajectory"][lengths[0]]["poses"]
     assert "cup" not in doc["trajectory"][0]["poses"]
     for step, expected in zip(doc["steps"], plan.steps, strict=True):
-        assert step == expected.to_dict()
+        assert step == step_document(expected)
         assert (step["held"], step["grip"]) == (expected.held, expected.grip)
 
 
@@ -343,7 +347,8 @@ def test_openings_without_events_are_one_step_deciding_as_without_openings(place
     scene = place_scene(rng)
     plan = task.reproduce(scene)
     alone = make_method("robust").fit(place_demos).reproduce(scene)
-    assert plan.steps[0].to_dict() == {"step": 1, **alone.to_dict(), "held": "cup", "grip": None}
+    expected = {"step": 1, **decision_document(alone), "held": "cup", "grip": None}
+    assert step_document(plan.steps[0]) == expected
 
 
 def test_every_seeded_variation_of_the_task_shows_one_grasp_and_one_release():

@@ -238,3 +238,59 @@ def test_robosuites_lift_recordings_of_both_robots_import_cut_and_check(tmp_path
     start.write_text(out, encoding="utf-8")
     for path in (scene, start):  # a start at the reset's opening is a start
         assert run(capsys, "reproduce", demos, path)[0] == 0
+
+
+def _two_whole(home: np.ndarray | None = None):
+    """Five demonstrations, three stopping while carrying the cup: the withdrawal is
+    learnt from two.  ``home``: the whole ones withdraw to that pose of the robot's
+    frame instead of straight up from the cup."""
+    demos = pick_and_place(np.random.default_rng(43), n=5)
+    recordings = list(demos.demonstrations)
+    for d in (1, 2, 4):
+        recordings[d] = stopped_at(recordings[d], MID_CARRY)
+    if home is not None:
+        for d in (0, 3):
+            demo = recordings[d]
+            gripper = demo.poses["gripper"].copy()
+            s = np.linspace(0.0, 1.0, len(gripper) - 57)[:, None]
+            gripper[57:, :3] = (1 - s) * gripper[56, :3] + s * home[:3]
+            recordings[d] = replace(demo, poses={**demo.poses, "gripper": gripper})
+    return replace(demos, demonstrations=recordings)
+
+
+def test_a_withdrawal_learnt_from_two_recordings_stays_in_the_released_cups_frame(tmp_path, capsys):
+    """robust's released_frame: the two whole recordings cannot tell the cup's frame from
+    the robot's by their entropies; the withdrawal is kept in the frame of the cup just
+    let go of, and ends above the cup in the new scene."""
+    from imitrec.task import Task
+
+    demos = _two_whole()
+    path = write_demonstrations(tmp_path / "demos.json", demos)
+    scene_path = write_scene(
+        tmp_path / "scene.json", pick_and_place_scene(np.random.default_rng(44))
+    )
+    steps = plan(capsys, path, scene_path)["steps"]
+    assert [(c["template"], c["binding"].get("X")) for c in steps[2]["candidates"]] == [
+        ("gripper_relative_to_X", "cup")
+    ]
+    expected = expected_goals(load_scene(scene_path))["withdraw"]
+    assert np.linalg.norm(goal(steps[2], "gripper") - expected) < 0.01
+    task = Task("robust").fit(demos)
+    assert task.step_demonstrations_[2].released == {"gripper": "cup"}
+    without = Task("robust", released_frame=False).fit(demos).steps_[2]
+    assert len(without.fitted_.theta) > len(task.steps_[2].fitted_.theta)
+
+
+def test_a_withdrawal_to_a_home_pose_keeps_the_robots_frame(tmp_path, capsys):
+    """The restriction holds unless the ends agree far better in another frame: two
+    recordings that withdraw to one pose of the robot's frame (ends 0 apart there, the
+    cups' positions apart in the cup's frame) keep every candidate and go home."""
+    home = np.array([0.35, 0.0, 0.25, 0.0, 0.0, 0.0, 1.0])
+    path = write_demonstrations(tmp_path / "demos.json", _two_whole(home))
+    scene_path = write_scene(
+        tmp_path / "scene.json", pick_and_place_scene(np.random.default_rng(44))
+    )
+    steps = plan(capsys, path, scene_path)["steps"]
+    assert steps[2]["template"] == "gripper_relative_to_robot"
+    assert len(steps[2]["candidates"]) > 1
+    assert np.linalg.norm(goal(steps[2], "gripper") - home[:3]) < 0.01

@@ -1,4 +1,9 @@
-"""JSON text of the documents the commands write by the thousand: decisions and plans.
+"""The decision's document (``imitrec/decision@1``, SPEC section 3) and its JSON text.
+
+A :class:`~imitrec.method.decision.Decision` (and a whole task's
+:class:`~imitrec.task.plan.Plan`) knows nothing of files: its document is made here,
+with the file formats (:func:`decision_document`, :func:`plan_document`), and written
+as one line of JSON (:func:`decision_json`, :func:`plan_json`), by the thousand.
 
 ``json.dumps`` of a 20 kB decision cost more than deciding it; :func:`dumps_line`
 writes the same document with orjson, about ten times faster (measured in
@@ -24,11 +29,15 @@ writes the same Python ``float``).  A document holds that text as an
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Collection, Mapping, Sequence
 from functools import lru_cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import orjson
+
+if TYPE_CHECKING:
+    from .method.decision import CandidateScore, Decision
+    from .task.plan import Plan, Step
 
 _OPTIONS = orjson.OPT_SERIALIZE_NUMPY
 
@@ -242,3 +251,166 @@ def _samples_text(names: tuple[str, ...], count: int) -> list[bytes]:
             out.append(b'],"orientation":[')
     out.append(b"]}}}]")
     return out
+
+
+# --------------------------------------------------------------------------- decisions
+
+
+def decision_document(
+    decision: Decision, fields: Collection[str] | None = None, *, encoded: bool = False
+) -> dict[str, Any]:
+    """The ``imitrec/decision@1`` document of ``decision``, or only its ``fields`` (compact).
+
+    Parameters
+    ----------
+    decision : Decision
+    fields : collection of str, optional
+        Names of :data:`DECISION_FIELDS` to keep, in the document's order whatever
+        their order here; None keeps all.  A field left out is not computed (the
+        trajectory is not mapped, the candidates not listed).
+    encoded : bool
+        The trajectory as its JSON text (an ``orjson.Fragment`` that :func:`dumps_line`
+        writes as it is, see :func:`samples_json`) instead of its samples: the same
+        line of JSON, faster.
+    """
+    from .files import DECISION_FORMAT, pose_to_dict
+
+    if encoded:
+        trajectory = lambda: encoded_samples(decision.times, decision.trajectory)  # noqa: E731
+    else:
+        trajectory = lambda: trajectory_samples(decision.times, decision.trajectory)  # noqa: E731
+    parts: list[tuple[str, Callable[[], Any]]] = [
+        ("format", lambda: DECISION_FORMAT),
+        ("method", lambda: decision.method),
+        ("template", lambda: decision.template),
+        ("binding", lambda: dict(decision.binding)),
+    ]
+    if decision.rules:
+        parts.append(("rules", lambda: dict(decision.rules)))
+    parts += [
+        ("score", lambda: float(decision.score)),
+        ("demonstration", lambda: decision.demonstration),
+        ("goal", lambda: {name: pose_to_dict(pose) for name, pose in decision.goal.items()}),
+        ("trajectory", trajectory),
+        ("candidates", lambda: [candidate_document(c) for c in decision.candidates]),
+    ]
+    return document_fields(parts, fields)
+
+
+def decision_json(decision: Decision, fields: Collection[str] | None = None) -> bytes:
+    """The document as one line of JSON in UTF-8 (no line break): the text of
+    ``dumps_line(decision_document(decision, fields))``, the trajectory written from
+    its arrays."""
+    return dumps_json(decision_document(decision, fields, encoded=True))
+
+
+def candidate_document(candidate: CandidateScore) -> dict[str, Any]:
+    """One scored candidate of a decision's ``"candidates"``."""
+    return {
+        "template": candidate.template,
+        "binding": dict(candidate.binding),
+        "score": float(candidate.score),
+        "log_likelihood": float(candidate.log_likelihood),
+        "dimensions": int(candidate.dimensions),
+        "features": [
+            {"name": f.name, "entropy": float(f.entropy), "fallback": bool(f.fallback)}
+            for f in candidate.features
+        ],
+        "experts": list(candidate.experts),
+    } | ({"rules": dict(candidate.rules)} if candidate.rules else {})
+
+
+def document_fields(
+    parts: Sequence[tuple[str, Callable[[], Any]]], fields: Collection[str] | None
+) -> dict[str, Any]:
+    """A document of ``parts`` in their order, only those named in ``fields`` (None: all).
+
+    Each part is ``(name, compute)``; a part left out is never computed, so a compact
+    decision does not map its trajectory nor list its candidates.
+    """
+    keep = (lambda name: True) if fields is None else set(fields).__contains__
+    return {name: compute() for name, compute in parts if keep(name)}
+
+
+# --------------------------------------------------------------------------- plans
+
+
+def plan_document(
+    plan: Plan, fields: Collection[str] | None = None, *, encoded: bool = False
+) -> dict[str, Any]:
+    """The ``imitrec/decision@1`` document of a whole task, with ``"steps"``
+    (:mod:`imitrec.task.plan` says what each field holds).
+
+    Parameters
+    ----------
+    plan : Plan
+    fields : collection of str, optional
+        As for :func:`decision_document`: only these fields of the whole task's
+        document and of every step's (which keeps ``"step"``, ``"held"`` and
+        ``"grip"``); ``"steps"`` is always there.
+    encoded : bool
+        As for :func:`decision_document`: every trajectory as its JSON text, for
+        :func:`dumps_line`.
+    """
+    from .files import DECISION_FORMAT, pose_to_dict
+
+    trajectory = (
+        (lambda: _encoded_plan_trajectory(plan)) if encoded else (lambda: plan_trajectory(plan))
+    )
+    out = document_fields(
+        [
+            ("format", lambda: DECISION_FORMAT),
+            ("method", lambda: plan.method),
+            ("template", lambda: plan.template),
+            ("binding", lambda: plan.binding),
+            ("score", lambda: plan.score),
+            ("demonstration", lambda: plan.demonstration),
+            ("goal", lambda: {name: pose_to_dict(pose) for name, pose in plan.goal.items()}),
+            ("trajectory", trajectory),
+            ("candidates", list),
+        ],
+        fields,
+    )
+    out["steps"] = [step_document(step, fields, encoded=encoded) for step in plan.steps]
+    return out
+
+
+def plan_json(plan: Plan, fields: Collection[str] | None = None) -> bytes:
+    """The document as one line of JSON in UTF-8 (no line break): the text of
+    ``dumps_line(plan_document(plan, fields))``, the trajectories written from their
+    arrays."""
+    return dumps_json(plan_document(plan, fields, encoded=True))
+
+
+def step_document(
+    step: Step, fields: Collection[str] | None = None, *, encoded: bool = False
+) -> dict[str, Any]:
+    """A step's decision document (or its ``fields``, as :func:`decision_document`) with
+    ``"step"``, ``"held"`` and ``"grip"``."""
+    return {
+        "step": step.number,
+        **decision_document(step.decision, fields, encoded=encoded),
+        "held": step.held,
+        "grip": step.grip,
+    }
+
+
+def plan_trajectory(plan: Plan) -> list[dict[str, Any]]:
+    """The whole trajectory as the document's samples ``{"time", "poses"}``.
+
+    The steps' samples one after the other, times running on; each sample holds
+    the entities its step moves.
+    """
+    return [
+        sample for times, tracks in plan.pieces() for sample in trajectory_samples(times, tracks)
+    ]
+
+
+def _encoded_plan_trajectory(plan: Plan) -> Any:
+    """:func:`plan_trajectory` for :func:`dumps_line`: the JSON text of each step's
+    samples (:func:`samples_json`) joined, as an ``orjson.Fragment`` (the samples
+    themselves where a step's cannot be written so)."""
+    texts = [samples_json(times, tracks) for times, tracks in plan.pieces()]
+    if any(text is None for text in texts):
+        return plan_trajectory(plan)
+    return orjson.Fragment(b"[" + b",".join(text[1:-1] for text in texts) + b"]")  # type: ignore[index]

@@ -18,6 +18,54 @@ import math
 import numpy as np
 from scipy.spatial.transform import RigidTransform, Rotation
 
+try:  # the compiled kernels scipy's Rotation hands numpy arrays of (N, 4) and (N, 3, 3) to
+    from scipy.spatial.transform import _rotation_cy as _kernels
+except ImportError:  # pragma: no cover - another scipy: its public calls, the same numbers
+    _kernels = None
+
+
+def _kernels_agree() -> bool:
+    """Whether scipy's private kernels are there and give Rotation's own bits.
+
+    They are not scipy's public interface: a scipy whose kernels are missing, take
+    other arguments or give other numbers makes :func:`unit_quats` and the conversions
+    below use Rotation's public calls instead (checked once, at import, on a small
+    batch).
+    """
+    if _kernels is None:
+        return False
+    quat = np.array([[0.1, -0.7, 0.3, 0.6], [0.0, 0.0, 0.0, 2.0], [0.5, 0.5, -0.5, 0.5]])
+    try:
+        rotation = Rotation.from_quat(quat)
+        unit = _kernels.from_quat(quat, normalize=True, copy=True, scalar_first=False)
+        matrix = _kernels.as_matrix(unit)
+        pairs = [
+            (unit, rotation.as_quat()),
+            (matrix, rotation.as_matrix()),
+            (
+                _kernels.as_quat(
+                    _kernels.from_matrix(matrix, assume_valid=True),
+                    canonical=False,
+                    scalar_first=False,
+                ),
+                Rotation.from_matrix(matrix, assume_valid=True).as_quat(),
+            ),
+            (
+                _kernels.as_rotvec(_kernels.from_matrix(matrix, assume_valid=True), degrees=False),
+                Rotation.from_matrix(matrix, assume_valid=True).as_rotvec(),
+            ),
+            (
+                _kernels.as_matrix(_kernels.from_rotvec(rotation.as_rotvec(), degrees=False)),
+                Rotation.from_rotvec(rotation.as_rotvec()).as_matrix(),
+            ),
+        ]
+        return all(np.array_equal(np.asarray(a), b) for a, b in pairs)
+    except Exception:  # noqa: BLE001 - any failure of a private call means: do not use it
+        return False
+
+
+_KERNELS = _kernels_agree()
+
 IDENTITY_POSE = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 
 
@@ -51,6 +99,56 @@ def pose_is_missing(pose: np.ndarray) -> np.ndarray:
 # ``assume_valid=True`` (no re-orthogonalisation: 9 us instead of 38 us a call).
 
 
+# scipy's Rotation, given a float64 numpy array of one batch of quaternions ``(N, 4)``,
+# matrices ``(N, 3, 3)`` or rotation vectors ``(N, 3)``, promotes it (a no-op for these),
+# picks its compiled backend (``_rotation_cy``) and calls that backend's functions, for
+# about 15 us of array-API dispatch around 1-5 us of arithmetic.  A decision makes 10-20
+# conversions; the four functions below call the same backend functions with the same
+# arguments, so they give the same bits (tested against Rotation's calls), or, where
+# that backend is not there (another scipy), Rotation's public calls.
+
+
+def unit_quats(quat: np.ndarray, normalize: bool = True) -> np.ndarray:
+    """Quaternions ``(N, 4)`` (scalar last) as ``Rotation(quat, normalize).as_quat()`` holds
+    them: normalised (unless ``normalize`` is False), a new array."""
+    if not _KERNELS:
+        return Rotation(quat, normalize=normalize).as_quat()
+    return _kernels.from_quat(quat, normalize=normalize, copy=True, scalar_first=False)
+
+
+def matrices_of_quats(quat: np.ndarray, normalize: bool = True) -> np.ndarray:
+    """``Rotation(quat, normalize).as_matrix()``: rotation matrices ``(N, 3, 3)`` of
+    quaternions ``(N, 4)`` (float64, scalar last, no NaN)."""
+    if not _KERNELS:
+        return Rotation(quat, normalize=normalize, copy=normalize).as_matrix()
+    # normalised in a copy (as Rotation.from_quat does): ``quat`` may be the caller's
+    unit = _kernels.from_quat(quat, normalize=normalize, copy=normalize, scalar_first=False)
+    return _kernels.as_matrix(unit)
+
+
+def quats_of_matrices(matrix: np.ndarray, assume_valid: bool = True) -> np.ndarray:
+    """``Rotation.from_matrix(matrix, assume_valid=assume_valid).as_quat()``: quaternions
+    ``(N, 4)`` of rotation matrices ``(N, 3, 3)`` (float64, no NaN)."""
+    if not _KERNELS:
+        return Rotation.from_matrix(matrix, assume_valid=assume_valid).as_quat()
+    quat = _kernels.from_matrix(matrix, assume_valid=assume_valid)
+    return _kernels.as_quat(quat, canonical=False, scalar_first=False)
+
+
+def rotvecs_of_matrices(matrix: np.ndarray) -> np.ndarray:
+    """``Rotation.from_matrix(matrix, assume_valid=True).as_rotvec()`` ``(N, 3)``."""
+    if not _KERNELS:
+        return Rotation.from_matrix(matrix, assume_valid=True).as_rotvec()
+    return _kernels.as_rotvec(_kernels.from_matrix(matrix, assume_valid=True), degrees=False)
+
+
+def matrices_of_rotvecs(rotvec: np.ndarray) -> np.ndarray:
+    """``Rotation.from_rotvec(rotvec).as_matrix()`` ``(N, 3, 3)`` of rotation vectors ``(N, 3)``."""
+    if not _KERNELS:
+        return Rotation.from_rotvec(rotvec).as_matrix()
+    return _kernels.as_matrix(_kernels.from_rotvec(rotvec, degrees=False))
+
+
 def _batch(values: np.ndarray, width: tuple, fill: np.ndarray):
     """``values`` as a flat ``(N, *width)`` batch, missing (NaN) rows replaced by ``fill``."""
     flat = values.reshape((-1,) + width)
@@ -65,29 +163,29 @@ def matrix_from_quat(quat: np.ndarray) -> np.ndarray:
     """Rotation matrices ``(..., 3, 3)`` of quaternions ``(..., 4)``, scalar last; NaN stays."""
     q = np.asarray(quat, dtype=float)
     flat, missing = _batch(q, (4,), np.array([0.0, 0.0, 0.0, 1.0]))
-    out = Rotation.from_quat(flat).as_matrix()
+    out = matrices_of_quats(flat)
     out[missing] = np.nan
     return out.reshape(q.shape[:-1] + (3, 3))
 
 
 def _from_matrix(matrix: np.ndarray, convert, width: int) -> np.ndarray:
-    """``convert(Rotation)`` ``(..., width)`` of rotation matrices ``(..., 3|4, 3|4)``."""
+    """``convert(matrices (N, 3, 3))`` ``(..., width)`` of rotation matrices ``(..., 3|4, 3|4)``."""
     matrix = np.asarray(matrix, dtype=float)
     shape = matrix.shape[:-2]
     flat, missing = _batch(matrix[..., :3, :3], (3, 3), np.eye(3))
-    out = convert(Rotation.from_matrix(flat, assume_valid=True))
+    out = convert(flat)
     out[missing] = np.nan
     return out.reshape(shape + (width,))
 
 
 def quat_from_matrix(matrix: np.ndarray) -> np.ndarray:
     """Quaternions ``(..., 4)`` (scalar last) of rotation matrices ``(..., 3|4, 3|4)``."""
-    return _from_matrix(matrix, Rotation.as_quat, 4)
+    return _from_matrix(matrix, quats_of_matrices, 4)
 
 
 def rotvec_from_matrix(matrix: np.ndarray) -> np.ndarray:
     """Rotation vectors ``(..., 3)`` (axis times angle, in ``[0, pi]``) of rotation matrices."""
-    return _from_matrix(matrix, Rotation.as_rotvec, 3)
+    return _from_matrix(matrix, rotvecs_of_matrices, 3)
 
 
 def rotation_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -103,7 +201,7 @@ def rotation_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def matrix_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
     """Rotation matrices ``(..., 3, 3)`` of rotation vectors ``(..., 3)``."""
     rotvec = np.asarray(rotvec, dtype=float)
-    return Rotation.from_rotvec(rotvec.reshape(-1, 3)).as_matrix().reshape(rotvec.shape + (3,))
+    return matrices_of_rotvecs(rotvec.reshape(-1, 3)).reshape(rotvec.shape + (3,))
 
 
 def matrix_from_pose(pose: np.ndarray) -> np.ndarray:
@@ -114,7 +212,7 @@ def matrix_from_pose(pose: np.ndarray) -> np.ndarray:
     lost = missing.any()
     quat = np.where(missing[:, None], IDENTITY_POSE[3:], flat[:, 3:]) if lost else flat[:, 3:]
     out = np.zeros((len(flat), 4, 4))
-    out[:, :3, :3] = Rotation.from_quat(quat).as_matrix()
+    out[:, :3, :3] = matrices_of_quats(quat)
     out[:, :3, 3] = flat[:, :3]
     out[:, 3, 3] = 1.0
     if lost:
@@ -131,7 +229,7 @@ def pose_from_matrix(matrix: np.ndarray) -> np.ndarray:
     rotation = np.where(missing[:, None, None], np.eye(3), flat[:, :3, :3]) if lost else flat
     out = np.empty((len(flat), 7))
     out[:, :3] = flat[:, :3, 3]
-    out[:, 3:] = Rotation.from_matrix(rotation[:, :3, :3], assume_valid=True).as_quat()
+    out[:, 3:] = quats_of_matrices(rotation[:, :3, :3])
     if lost:
         out[missing] = np.nan
     return out.reshape(matrix.shape[:-2] + (7,))
@@ -216,7 +314,7 @@ def weighted_mean_pose(poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
     weights = weights / weights.sum()
     flat = poses.reshape((len(weights), -1, 7))
     position = np.einsum("k,kni->ni", weights, flat[..., :3])
-    unit = Rotation.from_quat(flat[..., 3:].reshape(-1, 4)).as_quat()  # normalised
+    unit = unit_quats(flat[..., 3:].reshape(-1, 4))
     shaped = np.broadcast_to(weights[:, None], flat.shape[:2])
     quat = stacked_rotation_means(unit.reshape(flat.shape[:2] + (4,)), shaped)
     return np.concatenate([position, quat], axis=-1).reshape(poses.shape[1:])
@@ -300,9 +398,9 @@ def weighted_mean_matrix(matrices: np.ndarray, weights: np.ndarray) -> np.ndarra
         out = np.zeros(matrices.shape[1:])
         out[..., :3, 3] = (weights[..., None] * matrices[..., :3, 3]).sum(axis=0)
         shaped = weights.reshape(k, -1)
-    unit = Rotation.from_matrix(matrices[..., :3, :3].reshape((-1, 3, 3)), assume_valid=True)
-    mean = stacked_rotation_means(unit.as_quat().reshape((k, -1, 4)), shaped)
-    matrix = Rotation(mean, normalize=False, copy=False).as_matrix()
+    unit = quats_of_matrices(matrices[..., :3, :3].reshape((-1, 3, 3)))
+    mean = stacked_rotation_means(unit.reshape((k, -1, 4)), shaped)
+    matrix = matrices_of_quats(mean, normalize=False)
     out[..., :3, :3] = matrix.reshape(trailing + (3, 3))
     out[..., 3, 3] = 1.0
     return out

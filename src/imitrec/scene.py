@@ -89,7 +89,9 @@ class DemonstrationSet:
     ``grasped`` maps an end effector to the object it closes on at the end of every
     demonstration -- known to the task layer (:mod:`imitrec.task`) for a step that
     ends with a grasp, from the object the next step holds; empty otherwise (a file
-    never gives it).
+    never gives it).  ``released`` maps an end effector to the object it let go of at
+    the start of every demonstration -- for a step that starts with a release, from
+    the object the step before held; empty otherwise.
     """
 
     action: str
@@ -98,6 +100,7 @@ class DemonstrationSet:
     demonstrations: list[Demonstration]
     source: str = "<demonstrations>"
     grasped: dict[str, str] = field(default_factory=dict)
+    released: dict[str, str] = field(default_factory=dict)
 
     @property
     def has_openings(self) -> bool:

@@ -10,7 +10,7 @@ from pathlib import Path
 import typer
 
 from ..cli import app
-from ..encoding import DECISION_FIELDS
+from ..encoding import DECISION_FIELDS, decision_json, plan_json
 from ..errors import InputError
 from . import (
     ALPHA,
@@ -147,7 +147,10 @@ def parse_fields(text: str | None) -> tuple[str, ...] | None:
 
 def decision_line(result, fields: tuple[str, ...] | None = None) -> bytes:
     """One decision (or plan) as its line of JSON Lines in UTF-8, line break included."""
-    return result.to_json(fields) + b"\n"
+    from ..task.plan import Plan
+
+    write = plan_json if isinstance(result, Plan) else decision_json
+    return write(result, fields) + b"\n"
 
 
 #: Scenes decided at once (``reproduce_many``) and handed to a worker per job: large

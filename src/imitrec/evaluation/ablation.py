@@ -8,7 +8,7 @@ subsets and test cases (:func:`~imitrec.evaluation.trials.evaluate_many`), and t
 leave-one-out on real demonstrations.  Options that cannot change a goal
 (:data:`GOAL_NEUTRAL`, such as the trajectory's smoothing) are left out: the
 ablation judges goals only; so are those that change only whole tasks' steps
-(``grasped_frame``).
+(``grasped_frame``, ``released_frame``).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from .trials import Evaluation, Spec, evaluate_many
 
 #: Options of ``robust`` that never change a goal (so never a success rate), and those
 #: that change only the steps of whole tasks (the ablation's scenarios are single motions).
-GOAL_NEUTRAL = ("trajectory_smoothing", "grasped_frame")
+GOAL_NEUTRAL = ("trajectory_smoothing", "grasped_frame", "released_frame")
 
 
 def ablation_variants() -> list[tuple[str, dict[str, Any]]]:

@@ -1,15 +1,17 @@
-"""What reproduction returns: the ``imitrec/decision@1`` document (SPEC section 3)."""
+"""What reproduction returns: the decision for a scene (SPEC section 3).
+
+Its document, ``imitrec/decision@1``, is written with the file formats
+(:func:`~imitrec.encoding.decision_document`, :func:`~imitrec.encoding.decision_json`);
+this module knows nothing of files.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Collection, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
-from ..encoding import dumps_json, encoded_samples, trajectory_samples
-from ..files import DECISION_FORMAT, pose_to_dict
 from ..poses import continuous_quaternions
 
 
@@ -44,20 +46,6 @@ class CandidateScore:
             if k not in ("gripper", "held")
         )
         return f"{self.template}({free})" if free else self.template
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "template": self.template,
-            "binding": dict(self.binding),
-            "score": float(self.score),
-            "log_likelihood": float(self.log_likelihood),
-            "dimensions": int(self.dimensions),
-            "features": [
-                {"name": f.name, "entropy": float(f.entropy), "fallback": bool(f.fallback)}
-                for f in self.features
-            ],
-            "experts": list(self.experts),
-        } | ({"rules": dict(self.rules)} if self.rules else {})
 
 
 class LazyCandidates(Sequence):
@@ -134,18 +122,6 @@ class LazyTrajectory(Mapping):
         return dict, (self._dict(),)
 
 
-def document_fields(
-    parts: Sequence[tuple[str, Callable[[], Any]]], fields: Collection[str] | None
-) -> dict[str, Any]:
-    """A document of ``parts`` in their order, only those named in ``fields`` (None: all).
-
-    Each part is ``(name, compute)``; a part left out is never computed, so a compact
-    decision does not map its trajectory nor list its candidates.
-    """
-    keep = (lambda name: True) if fields is None else set(fields).__contains__
-    return {name: compute() for name, compute in parts if keep(name)}
-
-
 @dataclass
 class Decision:
     """The decision for one scene.
@@ -190,53 +166,3 @@ class Decision:
     @property
     def chosen(self) -> CandidateScore:
         return self.candidates[0]
-
-    def to_dict(
-        self, fields: Collection[str] | None = None, *, encoded: bool = False
-    ) -> dict[str, Any]:
-        """The ``imitrec/decision@1`` document, or only its ``fields`` (compact).
-
-        Parameters
-        ----------
-        fields : collection of str, optional
-            Names of :data:`~imitrec.encoding.DECISION_FIELDS` to keep, in the document's order
-            whatever their order here; None keeps all.  A field left out is not
-            computed (the trajectory is not mapped, the candidates not listed).
-        encoded : bool
-            The trajectory as its JSON text (an ``orjson.Fragment`` that
-            :func:`~imitrec.encoding.dumps_line` writes as it is, see
-            :func:`~imitrec.encoding.samples_json`) instead of its samples: the
-            same line of JSON, faster.
-        """
-        trajectory = self._trajectory_fragment if encoded else self._trajectory_samples
-        parts: list[tuple[str, Callable[[], Any]]] = [
-            ("format", lambda: DECISION_FORMAT),
-            ("method", lambda: self.method),
-            ("template", lambda: self.template),
-            ("binding", lambda: dict(self.binding)),
-        ]
-        if self.rules:
-            parts.append(("rules", lambda: dict(self.rules)))
-        parts += [
-            ("score", lambda: float(self.score)),
-            ("demonstration", lambda: self.demonstration),
-            ("goal", lambda: {name: pose_to_dict(pose) for name, pose in self.goal.items()}),
-            ("trajectory", trajectory),
-            ("candidates", lambda: [c.to_dict() for c in self.candidates]),
-        ]
-        return document_fields(parts, fields)
-
-    def to_json(self, fields: Collection[str] | None = None) -> bytes:
-        """The document as one line of JSON in UTF-8 (no line break), the text of
-        ``dumps_line(self.to_dict(fields))``,
-        the trajectory written from its arrays."""
-        return dumps_json(self.to_dict(fields, encoded=True))
-
-    def _trajectory_samples(self) -> list[dict[str, Any]]:
-        """The trajectory as the document's samples ``{"time", "poses"}``."""
-        return trajectory_samples(self.times, self.trajectory)
-
-    def _trajectory_fragment(self) -> Any:
-        """The trajectory's samples as JSON text (``orjson.Fragment``), or as the samples
-        where :func:`~imitrec.encoding.samples_json` leaves them to :func:`dumps_line`."""
-        return encoded_samples(self.times, self.trajectory)

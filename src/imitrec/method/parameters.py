@@ -130,6 +130,8 @@ HELP = {
     "fair_support": "Count a demonstration that did not see a feature as an end of its own",
     "property_roles": "Bind roles by rules over the declared properties too",
     "grasped_frame": "Reproduce a step ending with a grasp in the grasped object's frame alone",
+    "released_frame": "Reproduce a withdrawal in the released object's frame, unless its "
+    "ends agree far better in another",
     "tilt_reward": "Count the roll and pitch tilt adds in L of Eq. (10) too",
     "uninformative_reward": "Count features within a bin in every frame in L of Eq. (10) too",
     "nudges": "With denoise, leave an object pushed without being held as recorded",
@@ -160,6 +162,7 @@ PARAMETERS: tuple[Parameter, ...] = tuple(
         ("fair_support", False, True, "entropy", "flag", None),
         ("property_roles", False, True, "preprocessing", "flag", None),
         ("grasped_frame", False, True, "candidates", "flag", None),
+        ("released_frame", False, True, "candidates", "flag", None),
         ("tilt_reward", True, True, "selection", "flag", None),
         ("uninformative_reward", True, True, "features", "flag", None),
         ("nudges", False, True, "preprocessing", "flag", None),

@@ -30,9 +30,11 @@ import numpy as np
 
 from ..poses import (
     invert_matrix,
+    matrices_of_quats,
     matrix_from_pose,
     matrix_from_rotvec,
     pose_from_matrix,
+    quats_of_matrices,
     relative_pose,
     rotvec_from_matrix,
     weighted_mean_matrix,
@@ -245,7 +247,6 @@ def smooth_track_matrix(track: np.ndarray, times: np.ndarray, sigma: float) -> n
     """:func:`smooth_track` on matrices ``(..., T, 4, 4)`` (leading axes: several tracks of
     the same times at once, each filtered on its own)."""
     from scipy.ndimage import gaussian_filter1d
-    from scipy.spatial.transform import Rotation
 
     track = np.asarray(track, dtype=float)
     times = np.asarray(times, dtype=float)
@@ -260,14 +261,14 @@ def smooth_track_matrix(track: np.ndarray, times: np.ndarray, sigma: float) -> n
     rotations = track[..., :3, :3]
     # products of rotation matrices (the warp): orthonormal to rounding, far inside scipy's
     # 1e-12 test, so its check (ten times the conversion) is skipped: the same bits
-    quats = Rotation.from_matrix(rotations.reshape(-1, 3, 3), assume_valid=True).as_quat()
+    quats = quats_of_matrices(rotations.reshape(-1, 3, 3))
     quats = quats.reshape(rotations.shape[:-2] + (4,))
     turns = np.einsum("...ij,...ij->...i", quats[..., 1:, :], quats[..., :-1, :]) < 0
     flips = np.cumsum(turns, axis=-1) % 2 == 1
     quats[..., 1:, :] *= np.where(flips, -1.0, 1.0)[..., None]  # sign-continuous: q and -q are one
     filtered = gaussian_filter1d(quats, samples, axis=-2, mode="nearest")
     # normalised by Rotation
-    matrices = Rotation.from_quat(filtered.reshape(-1, 4)).as_matrix()
+    matrices = matrices_of_quats(filtered.reshape(-1, 4))
     out[..., :3, :3] = matrices.reshape(rotations.shape)
     out[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
     # the filter moved the ends: fade the corrections in and out (Eq. of :func:`warp`)

@@ -129,14 +129,12 @@ class WhatToImitate(Estimator):
         declared properties ("the object whose color is red") that picks exactly one
         object in each demonstration (:mod:`imitrec.method.property_roles`), competing
         with the bindings by name; in a new scene it takes the one object it picks.
-    grasped_frame : bool
-        Improvement, off in the paper: an action that ends with the gripper closing on
-        an object (a reaching step of a whole task, whose grasped object the task
-        layer knows from the next step: :attr:`~imitrec.scene.DemonstrationSet.grasped`)
-        is reproduced in that object's frame alone -- ``Theta`` keeps only the
-        gripper's candidates whose every frame is the grasped object
-        (:func:`~imitrec.method.stages.candidates.in_grasped_frames`).  Nothing changes for
-        demonstrations without a grasp at their end.
+    grasped_frame, released_frame : bool
+        Improvements, off in the paper, for the steps of a whole task: an action that
+        ends closing on an object (``DemonstrationSet.grasped``), or starts letting go
+        of one (``released``), keeps only the gripper's candidates in that object's
+        frame; after a release, unless the ends agree far better in another frame
+        (:mod:`imitrec.method.stages.candidates`).  Nothing changes for single motions.
     tilt_reward : bool
         True (the paper's and, for now, ``robust``'s); False: the ``roll`` and ``pitch``
         that ``tilt`` adds (:func:`~imitrec.method.stages.candidates.added_tilts`) count in
@@ -203,6 +201,7 @@ class WhatToImitate(Estimator):
 
     def stages(self) -> Stages:
         """The stages this estimator's hyper-parameters make: the one place each is read."""
+        filters = (self.drop_unobserved_yaw, self.tilt, self.grasped_frame, self.released_frame)
         return Stages(
             preprocessing=Preprocessing(
                 held_detection=self.held_detection or HeldDetection(),
@@ -212,9 +211,7 @@ class WhatToImitate(Estimator):
                 round_objects=self.round_objects,
                 nudges=self.nudges,
             ),
-            candidates=CandidateSpace.of(
-                self.library, self.drop_unobserved_yaw, self.tilt, self.grasped_frame
-            ),
+            candidates=CandidateSpace.of(self.library, *filters),
             features=FeatureModel(
                 self.bin_length, self.bin_angle, self.bin_scale, self.uninformative_reward
             ),
@@ -234,7 +231,8 @@ class WhatToImitate(Estimator):
             )
         stages = self.stages()
         prepared = stages.preprocessing.fit(demonstrations)
-        candidates = stages.candidates.fit(prepared, demonstrations.grasped)
+        known = demonstrations  # the task layer's grasped and released objects
+        candidates = stages.candidates.fit(prepared, known.grasped, known.released)
         return self._fit_rest(stages, prepared, candidates)
 
     def _fit_rest(self, stages: Stages, prepared: Prepared, candidates: CandidateSet):

@@ -13,19 +13,19 @@ number, from 1), ``"held"`` and ``"grip"``:
 * ``trajectory`` -- the steps' trajectories one after the other, the times running
   on (a step's first sample, its predecessor's last, is not repeated);
 * ``candidates`` -- empty: each step lists its own.
+
+The document is written with the file formats (:func:`~imitrec.encoding.plan_document`,
+:func:`~imitrec.encoding.plan_json`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Collection
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 
-from ..encoding import dumps_json, samples_json, trajectory_samples
-from ..files import DECISION_FORMAT, pose_to_dict
-from ..method.decision import Decision, document_fields
+from ..method.decision import Decision
 from ..scene import Scene
 
 Grip = Literal["close", "open"]
@@ -55,19 +55,6 @@ class Step:
     held: str | None
     grip: Grip | None
     scene: Scene
-
-    def to_dict(
-        self, fields: Collection[str] | None = None, *, encoded: bool = False
-    ) -> dict[str, Any]:
-        """The step's decision document (or its ``fields``, as
-        :meth:`~imitrec.method.decision.Decision.to_dict`) with ``"step"``, ``"held"``
-        and ``"grip"``."""
-        return {
-            "step": self.number,
-            **self.decision.to_dict(fields, encoded=encoded),
-            "held": self.held,
-            "grip": self.grip,
-        }
 
 
 @dataclass
@@ -113,29 +100,10 @@ class Plan:
     def demonstration(self) -> str:
         return ", ".join(dict.fromkeys(d.demonstration for d in self.decisions))
 
-    def trajectory(self) -> list[dict[str, Any]]:
-        """The whole trajectory as the document's samples ``{"time", "poses"}``.
-
-        The steps' samples one after the other, times running on; each sample holds
-        the entities its step moves.
-        """
-        pieces = self._pieces()
-        return [sample for times, tracks in pieces for sample in trajectory_samples(times, tracks)]
-
-    def _encoded_trajectory(self) -> Any:
-        """:meth:`trajectory` for :func:`~imitrec.encoding.dumps_line`: the JSON text of
-        each step's samples (:func:`~imitrec.encoding.samples_json`) joined, as an
-        ``orjson.Fragment`` (the samples themselves where a step's cannot be written so)."""
-        import orjson
-
-        texts = [samples_json(times, tracks) for times, tracks in self._pieces()]
-        if any(text is None for text in texts):
-            return self.trajectory()
-        return orjson.Fragment(b"[" + b",".join(text[1:-1] for text in texts) + b"]")
-
-    def _pieces(self) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
-        """Each step's times ``(T_s,)`` running on from the step before and tracks
-        ``(T_s, 7)``, without the first sample of every step but the first (its
+    def pieces(self) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
+        """The whole trajectory in pieces, one per step: the step's times ``(T_s,)``
+        running on from the step before and tracks ``(T_s, 7)`` (the entities the
+        step moves), without the first sample of every step but the first (its
         predecessor's last)."""
         out = []
         offset = 0.0
@@ -151,41 +119,3 @@ class Plan:
             if len(times):
                 offset = float(times[-1])
         return out
-
-    def to_dict(
-        self, fields: Collection[str] | None = None, *, encoded: bool = False
-    ) -> dict[str, Any]:
-        """The ``imitrec/decision@1`` document of the whole task, with ``"steps"``.
-
-        Parameters
-        ----------
-        fields : collection of str, optional
-            As for :meth:`~imitrec.method.decision.Decision.to_dict`: only these
-            fields of the whole task's document and of every step's (which keeps
-            ``"step"``, ``"held"`` and ``"grip"``); ``"steps"`` is always there.
-        encoded : bool
-            As for :meth:`~imitrec.method.decision.Decision.to_dict`: every trajectory
-            as its JSON text, for :func:`~imitrec.encoding.dumps_line`.
-        """
-        out = document_fields(
-            [
-                ("format", lambda: DECISION_FORMAT),
-                ("method", lambda: self.method),
-                ("template", lambda: self.template),
-                ("binding", lambda: self.binding),
-                ("score", lambda: self.score),
-                ("demonstration", lambda: self.demonstration),
-                ("goal", lambda: {name: pose_to_dict(pose) for name, pose in self.goal.items()}),
-                ("trajectory", self._encoded_trajectory if encoded else self.trajectory),
-                ("candidates", list),
-            ],
-            fields,
-        )
-        out["steps"] = [step.to_dict(fields, encoded=encoded) for step in self.steps]
-        return out
-
-    def to_json(self, fields: Collection[str] | None = None) -> bytes:
-        """The document as one line of JSON in UTF-8 (no line break), the text of
-        ``dumps_line(self.to_dict(fields))``,
-        the trajectories written from their arrays."""
-        return dumps_json(self.to_dict(fields, encoded=True))

@@ -238,22 +238,25 @@ class Task:
         by_contact: bool,
     ):
         """Fit every step's estimator on ``parts`` with the task options given: the parts
-        (with the object each step ends closing on), and per step the estimators, held
-        objects, resting heights and approaches."""
+        (with the object each step ends closing on, or starts letting go of), and per
+        step the estimators, held objects, resting heights and approaches."""
         parts = list(parts)
-        # last step first: a step that ends with a grasp learns which object it closes
-        # on from the object the next step holds (DemonstrationSet.grasped)
+        # the carrying steps first, then the others, each last first: a step that ends
+        # with a grasp learns which object it closes on from the object the next step
+        # holds (DemonstrationSet.grasped), one that starts with a release the object it
+        # lets go of from the one the step before held (DemonstrationSet.released)
         steps: list = [None] * len(parts)
         held: list[dict] = [{} for _ in parts]
         resting: list[RestingHeights | None] = [None] * len(parts)
         approaches: list[Approach | None] = [None] * len(parts)
-        for k in reversed(range(len(parts))):
+        for k in fitting_order(self.events_):
             part = parts[k]
             grasped = grasped_objects(self.events_, k, held[k + 1] if k + 1 < len(parts) else {})
             if not grasped and k + 1 < len(parts) and by_contact:
                 grasped = grasped_by_contact(self.events_, k, parts[k + 1])
-            if grasped:
-                part = parts[k] = replace(part, grasped=grasped)
+            released = released_objects(self.events_, k, held[k - 1] if k > 0 else {})
+            if grasped or released:
+                part = parts[k] = replace(part, grasped=grasped, released=released)
             try:
                 estimator = self._fit_step(part, k)
             except InputError as error:
@@ -506,6 +509,30 @@ def grasped_objects(
     kind, end_effector = events[k]
     obj = next_held.get(end_effector)
     return {end_effector: obj} if kind == "grasp" and obj is not None else {}
+
+
+def released_objects(
+    events: list[tuple[str, str]], k: int, previous_held: dict[str, str | None]
+) -> dict[str, str]:
+    """End effector -> the object step ``k`` (0-based) starts letting go of: where the
+    step starts with a release (``events[k - 1]``), the object the step before held
+    (``previous_held``, its held detection); empty otherwise."""
+    if k == 0 or k > len(events):
+        return {}
+    kind, end_effector = events[k - 1]
+    obj = previous_held.get(end_effector)
+    return {end_effector: obj} if kind == "release" and obj is not None else {}
+
+
+def fitting_order(events: list[tuple[str, str]]) -> list[int]:
+    """The order the steps (0-based) of a task with ``events`` are fitted in: those that
+    start with a grasp (carrying), then the others, each group last first -- so that a
+    step's neighbours' held objects are known when it is fitted
+    (:func:`grasped_objects`, :func:`released_objects`)."""
+    steps = reversed(range(len(events) + 1))
+    carrying = [k > 0 and events[k - 1][0] == "grasp" for k in range(len(events) + 1)]
+    ordered = list(steps)
+    return [k for k in ordered if carrying[k]] + [k for k in ordered if not carrying[k]]
 
 
 def step_openings(part: DemonstrationSet) -> dict[str, float]:

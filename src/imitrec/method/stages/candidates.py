@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ...errors import InputError
+from ...poses import relative_pose
 from ...scene import DemonstrationSet
 from ..experts import ExpertContext, rating_matrix
 from ..features import TILT_FUNCTIONS
@@ -23,20 +24,44 @@ from ..templates import Candidate, CandidateArrays, instantiate_all
 from .preprocessing import Prepared
 
 #: The filters of the candidate space, by name: each takes the candidates, the
-#: preprocessed demonstrations and the grasped objects, and returns the candidates left.
+#: preprocessed demonstrations and the objects grasped at the end and released at the
+#: start (:class:`Contacts`), and returns the candidates left.
 #: ``distinct objects``: roles take distinct objects in every demonstration, a free role
 #: never a held one (where roles are bound by rules); ``unobserved headings``: no yaw
 #: features of entities whose orientation never changes (``drop_unobserved_yaw``);
 #: ``tilt``: roll and pitch wherever a candidate sees yaw (``tilt``); ``round headings``:
 #: no heading features of round objects (always); ``grasped frame``: an action ending with
-#: a grasp keeps the gripper's candidates in the grasped object's frame (``grasped_frame``).
-FILTERS: dict[str, Callable[[CandidateArrays, Prepared, dict], CandidateArrays]] = {
-    "distinct objects": lambda a, p, g: a.take(distinct_objects(a, p)) if p.roles.rules else a,
-    "unobserved headings": lambda a, p, g: without_unobserved_yaw(a, p.demonstrations),
-    "tilt": lambda a, p, g: with_tilt(a),
-    "round headings": lambda a, p, g: without_headings(a, p.round),
-    "grasped frame": lambda a, p, g: in_grasped_frames(a, g) if g else a,
+#: a grasp keeps the gripper's candidates in the grasped object's frame (``grasped_frame``);
+#: ``released frame``: an action starting with a release keeps them in the released
+#: object's frame unless the ends agree far better in another (``released_frame``).
+FILTERS: dict[str, Callable[[CandidateArrays, Prepared, Contacts], CandidateArrays]] = {
+    "distinct objects": lambda a, p, c: a.take(distinct_objects(a, p)) if p.roles.rules else a,
+    "unobserved headings": lambda a, p, c: without_unobserved_yaw(a, p.demonstrations),
+    "tilt": lambda a, p, c: with_tilt(a),
+    "round headings": lambda a, p, c: without_headings(a, p.round),
+    "grasped frame": lambda a, p, c: in_grasped_frames(a, c.grasped) if c.grasped else a,
+    "released frame": lambda a, p, c: (
+        in_released_frames(a, c.released, p.demonstrations) if c.released else a
+    ),
 }
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """What the task layer knows of an action's contacts (both empty for a single motion).
+
+    Attributes
+    ----------
+    grasped : dict of str to str
+        End effector -> the object it closes on at the end
+        (:attr:`~imitrec.scene.DemonstrationSet.grasped`).
+    released : dict of str to str
+        End effector -> the object it let go of at the start
+        (:attr:`~imitrec.scene.DemonstrationSet.released`).
+    """
+
+    grasped: dict
+    released: dict
 
 
 @dataclass(frozen=True)
@@ -79,23 +104,32 @@ class CandidateSet:
 @dataclass(frozen=True)
 class CandidateSpace:
     """Stage 2's settings: the library and the filters, in order (the options
-    ``library``, ``drop_unobserved_yaw``, ``tilt``, ``grasped_frame``)."""
+    ``library``, ``drop_unobserved_yaw``, ``tilt``, ``grasped_frame``,
+    ``released_frame``)."""
 
     library: Library
     filters: tuple[str, ...]
 
     @classmethod
     def of(
-        cls, library: Library | None, drop_unobserved_yaw: bool, tilt: bool, grasped_frame: bool
+        cls,
+        library: Library | None,
+        drop_unobserved_yaw: bool,
+        tilt: bool,
+        grasped_frame: bool,
+        released_frame: bool = False,
     ) -> CandidateSpace:
         chosen = {"unobserved headings": drop_unobserved_yaw, "tilt": tilt}
-        chosen |= {"grasped frame": grasped_frame}
+        chosen |= {"grasped frame": grasped_frame, "released frame": released_frame}
         filters = tuple(name for name in FILTERS if chosen.get(name, True))
         return cls(library or Library.default(), filters)
 
-    def fit(self, prepared: Prepared, grasped: dict) -> CandidateSet:
+    def fit(self, prepared: Prepared, grasped: dict, released: dict | None = None) -> CandidateSet:
         """The candidates for ``prepared`` (``grasped``: gripper -> the object its action
-        ends closing on, :attr:`~imitrec.scene.DemonstrationSet.grasped`)."""
+        ends closing on, :attr:`~imitrec.scene.DemonstrationSet.grasped`; ``released``:
+        gripper -> the object it starts letting go of,
+        :attr:`~imitrec.scene.DemonstrationSet.released`)."""
+        contacts = Contacts(grasped, released or {})
         demos = prepared.demonstrations
         end_effectors = [n for n, e in demos.entities.items() if e.kind == "end_effector"]
         objects = [n for n, e in demos.entities.items() if e.kind == "object"]
@@ -103,7 +137,7 @@ class CandidateSpace:
             list(self.library.templates), end_effectors, objects, prepared.held, demos.frame
         )
         for name in self.filters:
-            arrays = FILTERS[name](arrays, prepared, grasped)
+            arrays = FILTERS[name](arrays, prepared, contacts)
         everything = arrays.candidates()
         names = [e.name for e in self.library.experts]
         ratings = rating_matrix(
@@ -239,3 +273,67 @@ def in_grasped_frames(candidates: CandidateArrays, grasped: dict[str, str]) -> C
     in_frame = ((frames == target[:, None]) | (frames < 0)).all(axis=1) & (target >= 0)
     restricted = np.isin(candidates.gripper, candidates.gripper[in_frame])
     return candidates.take(~restricted | in_frame)
+
+
+#: A withdrawal is kept in the released object's frame unless the gripper's ends agree
+#: in another frame within this share of their spread in the released object's.
+RELEASED_SPREAD = 0.5
+
+
+def end_spreads(demos: DemonstrationSet, end_effector: str) -> dict[str, float]:
+    """Frame -> how far apart ``end_effector``'s ends lie in it: the root mean square
+    distance of its last positions, expressed in that frame (the robot's, each object's
+    at the same sample), from their mean over the demonstrations.  Frames not seen at
+    some demonstration's end are left out."""
+    names = [demos.frame, *(n for n, e in demos.entities.items() if e.kind == "object")]
+    frames: dict[str, list] = {name: [] for name in names}
+    for demo in demos.demonstrations:
+        last = len(demo.times) - 1
+        end = demo.pose_at(end_effector, last)
+        frames[demos.frame].append(end[:3])
+        for name in names[1:]:
+            frames[name].append(relative_pose(end, demo.pose_at(name, last))[:3])
+    out = {}
+    for name, positions in frames.items():
+        positions = np.array(positions)
+        if np.isfinite(positions).all():
+            deviation = positions - positions.mean(axis=0)
+            out[name] = float(np.sqrt(np.mean(np.sum(deviation**2, axis=1))))
+    return out
+
+
+def in_released_frames(
+    candidates: CandidateArrays, released: dict[str, str], demos: DemonstrationSet
+) -> CandidateArrays:
+    """The candidates of an action that starts with the gripper letting go of an object.
+
+    The gripper withdraws from the object ``released[gripper]`` it has just put down:
+    where the demonstrations are few (a withdrawal learnt from the 2 recordings that do
+    not stop early), every relation's ends can look as predictable as the next, and
+    the robot's frame, in which the gripper's heading happens to repeat, may win
+    although the gripper ended 19 cm apart there and within a centimetre of each other
+    above the object.  For every end effector in ``released``, only its candidates
+    whose every frame is the released object are kept (:func:`in_grasped_frames`),
+    unless its ends agree far better in another frame: their spread there
+    (:func:`end_spreads`) below :data:`RELEASED_SPREAD` times the spread in the
+    released object's frame (a return to a home pose, in the robot's).  Then, and
+    where the object is not seen at every end, nothing is removed.
+
+    Parameters
+    ----------
+    candidates : CandidateArrays
+    released : dict of str to str
+        End effector -> the object it lets go of at the demonstrations' start
+        (:attr:`~imitrec.scene.DemonstrationSet.released`).
+    demos : DemonstrationSet
+        The (preprocessed) demonstrations.
+    """
+    kept = {}
+    for end_effector, obj in released.items():
+        spreads = end_spreads(demos, end_effector)
+        if obj not in spreads:
+            continue
+        others = [s for name, s in spreads.items() if name != obj]
+        if all(s >= RELEASED_SPREAD * spreads[obj] for s in others):
+            kept[end_effector] = obj
+    return in_grasped_frames(candidates, kept) if kept else candidates
