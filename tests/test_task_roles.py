@@ -92,6 +92,17 @@ def test_nuts_taken_in_either_order_by_two_robots_each_go_onto_their_fixed_peg(t
         assert np.linalg.norm(placed - compose(given.poses[f"{shape}_peg"], ON_PAD)[:3]) < 0.005
     for step, shape in ((steps[0], "square"), (steps[2], "round")):
         assert step["binding"]["X"] == f"{shape}_nut"
+    # leave-one-out: the Panda's recording (round nut first) is planned square first
+    # from the two Sawyers', and each nut's grasp and placement compared with the
+    # Panda's own
+    code, out, err = run(capsys, "leave-one-out", joined, "--methods", "robust", "--json")
+    assert code == 0, err
+    (robust,) = json.loads(out)["results"]
+    panda = robust["trials"][2]
+    assert [s["person_step"] for s in panda["steps"]] == [3, 4, 1, 2]  # the withdrawal: not
+    assert all(s["object_right"] for t in robust["trials"] for s in t["steps"])
+    assert max(s["error"] for t in robust["trials"] for s in t["steps"][:4]) < 0.01
+    assert [s["person_step"] for s in robust["trials"][0]["steps"]] == [1, 2, 3, 4, 5]
 
 
 def test_by_name_the_steps_would_not_line_up():

@@ -120,6 +120,11 @@ def _task_leave_one_out(data, demos: Path, names, params, tolerance, as_json: bo
         within = [f"{r.within(tolerance)}/{r.checked}" for r in results]
         table.add_row(f"within {tolerance:g}", "and right", *within)
     Console(width=max(Console().width, 100)).print(table)
+    if any(s.person_step for r in results for t in r.trials for s in t.steps):
+        typer.echo(
+            "(their k): compared with the person's step k, who took the objects in another "
+            "order (each object's grasp and placement with theirs)"
+        )
     problems = [(r.method, t) for r in results for t in r.trials if t.problem]
     for method, trial in problems:
         typer.echo(f"{method}, without {trial.demonstration}: no plan ({trial.problem})")
@@ -136,7 +141,8 @@ def _cell(trial, step: int) -> str:
         if check.expected is None and check.obj is None
         else (" ✓" if check.object_right else f" ✗ {check.obj or 'nothing'}")
     )
-    return f"{check.error:.3g}{mark}"
+    swapped = f" (their {check.person_step})" if check.person_step else ""
+    return f"{check.error:.3g}{mark}{swapped}"
 
 
 def _whole(trial) -> str:

@@ -17,6 +17,12 @@ compared with what the person did in it:
   of :mod:`imitrec.method.held` on ``k``'s next step alone); for a carrying step,
   the object the plan carries against the one the person carried.
 
+Where the held-out person takes the objects in another order than the plan (the
+plan follows the others' most common order, :mod:`imitrec.task.roles`), each of the
+plan's carrying steps, with the reach that grasps for it, is compared with the
+person's step that carries the same object (``person_step``): the grasp of the
+square nut with the person's grasp of the square nut, whenever they took it.
+
 The whole task's line gives the last step's goal error and whether every step's
 object was right.  Steps that ``k`` does not show (it stopped early) are not
 compared.  Nothing is simulated: the check a user can run on real recordings.
@@ -24,7 +30,7 @@ compared.  Nothing is simulated: the check a user can run on real recordings.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -56,6 +62,9 @@ class StepCheck:
         The step's object in the plan and in the recording (None for a step without
         one: a reach that does not end with a grasp, a withdrawal).
     template : str
+    person_step : int or None
+        The held-out demonstration's step it is compared with, where the person took
+        the objects in another order (None: the same step).
     """
 
     step: int
@@ -64,6 +73,7 @@ class StepCheck:
     obj: str | None
     expected: str | None
     template: str
+    person_step: int | None = None
 
     @property
     def object_right(self) -> bool:
@@ -78,6 +88,7 @@ class StepCheck:
             "expected_object": self.expected,
             "object_right": self.object_right,
             "template": self.template,
+            "person_step": self.person_step or self.step,
         }
 
 
@@ -197,10 +208,46 @@ def task_leave_one_out(
             default=0.0,
         )
         checks = []
+        matched = by_object(plan.steps, truth)
         for step in plan.steps[: shown[k].steps]:
-            checks.append(_check(step, truth[step.number - 1], reach))
+            person = matched[step.number - 1]
+            if person is None:  # a withdrawal from another object than the person's
+                continue
+            check = _check(step, truth[person], reach)
+            if person != step.number - 1:
+                check = replace(check, person_step=person + 1)
+            checks.append(check)
         trials.append(TaskTrial(demo.name, checks))
     return TaskLeaveOneOut(method, trials, steps)
+
+
+def by_object(steps: list, truth: list[_Truth]) -> list[int | None]:
+    """Per planned step (0-based), the held-out demonstration's step (0-based) it is
+    compared with: itself, unless the person carried the plan's objects in another
+    order -- then each planned carrying step goes with the person's step that carries
+    the same object, a planned reach that ends with the grasp for it with the
+    person's step before that one, and a step after a carry (a withdrawal) with the
+    person's step after theirs if that one grasps nothing either; else it is not
+    compared (None).  Only where every object the plan carries is carried once in the
+    steps the person shows."""
+    same: list[int | None] = list(range(len(steps)))
+    planned = [(i, s.held) for i, s in enumerate(steps) if s.held is not None]
+    shown = {t.held: j for j, t in enumerate(truth) if t.held is not None}
+    if any(i >= len(truth) for i, _ in planned) or len(shown) != len(planned):
+        return same
+    if all(truth[i].held == obj for i, obj in planned) or {o for _, o in planned} != set(shown):
+        return same
+    out: list[int | None] = [None] * len(steps)
+    for i, obj in planned:
+        out[i] = shown[obj]
+        if i > 0 and steps[i - 1].grip == "close" and shown[obj] > 0:
+            out[i - 1] = shown[obj] - 1
+    for i in range(1, len(steps)):
+        after = out[i - 1]
+        if out[i] is None and steps[i - 1].held is not None and after is not None:
+            follows = after + 1 < len(truth) and truth[after + 1].grasped is None
+            out[i] = after + 1 if follows else None
+    return out
 
 
 def _kind(events, k: int) -> str:
