@@ -11,8 +11,11 @@ from test_cli_reproduce import DEMOS, SCENE
 
 from imitrec.encoding import (
     DECISION_FIELDS,
+    candidate_document,
+    candidates_json,
     decision_document,
     decision_json,
+    dumps_json,
     dumps_line,
     encoded_samples,
     plan_document,
@@ -21,6 +24,7 @@ from imitrec.encoding import (
     trajectory_samples,
 )
 from imitrec.files import load_demonstrations, load_scene
+from imitrec.method.decision import CandidateRows, LazyCandidates
 from imitrec.methods import make_method
 from imitrec.task import Plan, Task
 
@@ -184,3 +188,33 @@ def test_samples_the_arrays_cannot_give_are_left_to_the_dicts(times, tracks):
 def test_a_documents_json_is_the_text_of_its_dict(decisions, which, fields):
     decision = decisions[which]
     assert json_of(decision, fields) == dumps_line(document_of(decision, fields)).encode("utf-8")
+
+
+def hand_made_rows(entropy: float = 0.25) -> CandidateRows:
+    """Three candidates of two templates over three features, one bound by a rule."""
+    parts = [
+        ("place", {"gripper": "gripper", "X": "coaster"}, 3, [0, 2], ["near"]),
+        ("place", None, 3, [1, 2], []),  # bound by a rule in the scene
+        ("reach", {"gripper": "gripper"}, 2, [2], []),
+    ]
+    return CandidateRows(
+        names=["d_x", "d_y", 'a "quoted" name'],
+        entropy=np.array([entropy, -1.5e-7, 3.0]),
+        fallback=np.array([False, True, False]),
+        score=np.array([0.1 + 0.2, -2.0, 1e22]),
+        log_likelihood=np.array([-1 / 3, -4.0, 0.0]),
+        order=np.array([2, 0, 1]),
+        parts=parts,
+        bind=lambda c: ({"gripper": "gripper", "X": "red_cup"}, {"X": "color=red"}),
+    )
+
+
+def test_candidates_written_from_their_arrays_are_the_text_of_their_documents():
+    rows = hand_made_rows()
+    expected = dumps_json([candidate_document(c) for c in rows.scores()])
+    assert candidates_json(rows) == expected
+    assert json.loads(expected)[2]["rules"] == {"X": "color=red"}
+    assert candidates_json(hand_made_rows(entropy=float("inf"))) is None  # left to the dicts
+    lazy = LazyCandidates(hand_made_rows)
+    assert lazy.rows() is not None and list(lazy) == rows.scores()
+    assert LazyCandidates(lambda: [1, 2]).rows() is None

@@ -554,3 +554,19 @@ def test_chunks_are_written_as_they_come_and_all_or_nothing(tmp_path):
     assert target.read_bytes() == b"\n"
     write_atomic_chunks("/dev/null", iter([b"a\n"]))
     assert [p.name for p in tmp_path.iterdir()] == ["out.jsonl"]
+
+
+def test_a_line_of_many_brackets_nests_as_deep_as_it_does():
+    from imitrec.files import MAX_DEPTH, _nested_within, _plainly_safe, parse_json
+
+    crowded = json.dumps({"poses": {f"o{i}": {"position": [0.0] * 3} for i in range(40)}})
+    assert crowded.count("{") + crowded.count("[") > MAX_DEPTH and _plainly_safe(crowded)
+    deep = "[" * (MAX_DEPTH + 1) + "]" * (MAX_DEPTH + 1)
+    assert _nested_within("[" * MAX_DEPTH + "]" * MAX_DEPTH, MAX_DEPTH)
+    assert not _nested_within(deep, MAX_DEPTH) and not _plainly_safe(deep)
+    # brackets inside strings do not count; alternating kinds count one level each
+    assert _nested_within('{"a[[[": [1, {"b": []}]}', 4)
+    assert not _nested_within('{"a[[[": [1, {"b": []}]}', 3)
+    assert not _nested_within('["\\\\"]', 5)  # a backslash: the whole walk decides
+    with pytest.raises(InputError, match="nested deeper than 64"):
+        parse_json(json.dumps({"many": [[0]] * 40, "deep": json.loads(deep)}), "x.json")

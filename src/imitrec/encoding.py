@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any
 import orjson
 
 if TYPE_CHECKING:
-    from .method.decision import CandidateScore, Decision
+    from .method.decision import CandidateRows, CandidateScore, Decision
     from .task.plan import Plan, Step
 
 _OPTIONS = orjson.OPT_SERIALIZE_NUMPY
@@ -292,9 +292,66 @@ def decision_document(
         ("demonstration", lambda: decision.demonstration),
         ("goal", lambda: {name: pose_to_dict(pose) for name, pose in decision.goal.items()}),
         ("trajectory", trajectory),
-        ("candidates", lambda: [candidate_document(c) for c in decision.candidates]),
+        ("candidates", lambda: _candidates(decision.candidates, encoded)),
     ]
     return document_fields(parts, fields)
+
+
+def _candidates(candidates: Sequence[CandidateScore], encoded: bool) -> Any:
+    """The decision's ``"candidates"``; ``encoded``: their JSON text where they are listed
+    from arrays (:func:`candidates_json`)."""
+    listed_from = getattr(candidates, "rows", None)  # a LazyCandidates' arrays
+    rows = listed_from() if encoded and listed_from is not None else None
+    text = None if rows is None else candidates_json(rows)
+    if text is not None:
+        return orjson.Fragment(text)
+    return [candidate_document(c) for c in candidates]
+
+
+def candidates_json(rows: CandidateRows) -> bytes | None:
+    """``dumps_json`` of the candidates' documents, written from the arrays they are
+    listed from (:class:`~imitrec.method.decision.CandidateRows`).
+
+    Each feature's text is written once and joined into every candidate that lists it
+    (with 21 objects, 230 candidates list 20 features each, of 60), without a
+    :class:`~imitrec.method.decision.CandidateScore` or a dict per feature.  None where
+    a number is not finite (the documents are then written, and refused at its place,
+    as always).
+    """
+    import numpy as np
+
+    order = rows.order
+    if not (
+        np.isfinite(rows.entropy).all()
+        and np.isfinite(rows.score[order]).all()
+        and np.isfinite(rows.log_likelihood[order]).all()
+    ):
+        return None
+    features = [
+        orjson.dumps({"name": name, "entropy": entropy, "fallback": fallback})
+        for name, entropy, fallback in zip(
+            rows.names, rows.entropy.tolist(), rows.fallback.tolist(), strict=True
+        )
+    ]
+    score, log_likelihood = rows.score.tolist(), rows.log_likelihood.tolist()
+    out = []
+    for c in order.tolist():
+        template, _, dimensions, columns, experts = rows.parts[c]
+        binding, rules = rows.binding(c)
+        listed = b"[" + b",".join(map(features.__getitem__, columns)) + b"]"
+        document = {
+            "template": template,
+            "binding": binding,
+            "score": score[c],
+            "log_likelihood": log_likelihood[c],
+            "dimensions": dimensions,
+            "features": orjson.Fragment(listed),
+            "experts": list(experts),
+        }
+        if rules:
+            document["rules"] = rules
+        out.append(document)
+    return orjson.dumps(out)
 
 
 def decision_json(decision: Decision, fields: Collection[str] | None = None) -> bytes:
@@ -306,7 +363,7 @@ def decision_json(decision: Decision, fields: Collection[str] | None = None) -> 
 
 def candidate_document(candidate: CandidateScore) -> dict[str, Any]:
     """One scored candidate of a decision's ``"candidates"``."""
-    return {
+    out = {
         "template": candidate.template,
         "binding": dict(candidate.binding),
         "score": float(candidate.score),
@@ -317,7 +374,10 @@ def candidate_document(candidate: CandidateScore) -> dict[str, Any]:
             for f in candidate.features
         ],
         "experts": list(candidate.experts),
-    } | ({"rules": dict(candidate.rules)} if candidate.rules else {})
+    }
+    if candidate.rules:
+        out["rules"] = dict(candidate.rules)
+    return out
 
 
 def document_fields(

@@ -362,9 +362,13 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict:
 _KEY_END = re.compile(r'(?<!\\)(?:\\\\)*"\s*:')
 
 
+#: :data:`_KEY_END` in text without a backslash (the same matches, found ten times faster).
+_PLAIN_KEY_END = re.compile(r'"\s*:')
+
+
 def _key_count(text: str) -> int:
     """How many keys JSON ``text`` writes (every object's, duplicates counted)."""
-    return len(_KEY_END.findall(text))
+    return len((_KEY_END if "\\" in text else _PLAIN_KEY_END).findall(text))
 
 
 def _long_integer(text: str) -> bool:
@@ -389,15 +393,39 @@ def _plainly_safe(text: str) -> bool:
     refuses raw ones below U+0020); with at most :data:`MAX_DEPTH` brackets it is
     nested no deeper, and with at most :data:`MAX_VALUES` characters it holds no more
     values.  The usual scene line passes here, in a few string scans; any other
-    document gets the whole walk.
+    document gets the whole walk.  More brackets than :data:`MAX_DEPTH` (a scene of 21
+    objects has 68) are counted level by level (:func:`_nested_within`).
     """
     return (
         len(text) <= MAX_VALUES
         and text.isascii()
         and "\\u" not in text
         and "\x7f" not in text
-        and text.count("[") + text.count("{") <= MAX_DEPTH
+        and (text.count("[") + text.count("{") <= MAX_DEPTH or _nested_within(text, MAX_DEPTH))
     )
+
+
+#: A string of JSON text without a backslash: its quotes and what is between them.
+_PLAIN_STRING = re.compile(r'"[^"]*"')
+#: An innermost pair of brackets (nothing between them once the rest is deleted).
+_INNERMOST = re.compile(r"\[\]|\{\}")
+#: Every ASCII character but the four brackets, to delete.
+_NOT_BRACKETS = str.maketrans("", "", "".join(chr(c) for c in range(128) if chr(c) not in "[]{}"))
+
+
+def _nested_within(text: str, levels: int) -> bool:
+    """Whether the JSON ``text`` (ASCII, no backslash) nests at most ``levels`` arrays and
+    objects deep: its brackets, out of its strings, lose their innermost pairs once a
+    level.  False (the whole walk decides) for text with a backslash."""
+    if "\\" in text:
+        return False
+    brackets = _PLAIN_STRING.sub("", text).translate(_NOT_BRACKETS)
+    for _ in range(levels):
+        inner = _INNERMOST.sub("", brackets)  # one level: the pairs present before it
+        if inner == brackets:
+            break
+        brackets = inner
+    return not brackets
 
 
 def _parse_text(text: str, source: str, yaml_ok: bool) -> Any:

@@ -48,26 +48,107 @@ class CandidateScore:
         return f"{self.template}({free})" if free else self.template
 
 
+@dataclass(frozen=True)
+class CandidateRows:
+    """A scene's candidate scores as the arrays they are listed from (:meth:`scores`).
+
+    Attributes
+    ----------
+    names : sequence of str
+        The ``F`` feature names.
+    entropy : ndarray, shape (F,)
+        Every feature's ``H_i`` in the scene (Eq. 7).
+    fallback : ndarray of bool, shape (F,)
+        Where the empty-column fallback was taken (Eq. 8's note).
+    score, log_likelihood : ndarray, shape (C,)
+        Every candidate's ``beta`` (Eq. 10) and log-likelihood (Eq. 8).
+    order : ndarray of int, shape (R,)
+        The candidates the scene can instantiate, best first.
+    parts : sequence of tuple
+        Per candidate of ``Theta``: ``(template name, binding or None, dimensions,
+        feature columns, experts)``, the binding None where a rule binds a role.
+    bind : callable
+        ``bind(c)``: candidate ``c``'s binding in the scene and its roles bound by rule.
+    """
+
+    names: Sequence[str]
+    entropy: np.ndarray
+    fallback: np.ndarray
+    score: np.ndarray
+    log_likelihood: np.ndarray
+    order: np.ndarray
+    parts: Sequence[tuple]
+    bind: Callable[[int], tuple[dict, dict]]
+
+    def binding(self, c: int) -> tuple[dict[str, str], dict[str, str]]:
+        """Candidate ``c``'s roles -> the scene's objects, and its roles bound by rule."""
+        binding = self.parts[c][1]
+        return self.bind(c) if binding is None else (dict(binding), {})
+
+    def scores(self) -> list[CandidateScore]:
+        """Every candidate of :attr:`order`, scored, best first."""
+        # one FeatureScore per feature, shared by every candidate that has the feature
+        features = list(
+            map(FeatureScore, self.names, self.entropy.tolist(), self.fallback.tolist())
+        )
+        beta, log_likelihood = self.score.tolist(), self.log_likelihood.tolist()
+        out = []
+        for c in self.order.tolist():
+            template, _, dimensions, columns, experts = self.parts[c]
+            binding, rules = self.binding(c)
+            out.append(
+                CandidateScore(
+                    template=template,
+                    binding=binding,
+                    rules=rules,
+                    score=beta[c],
+                    log_likelihood=log_likelihood[c],
+                    dimensions=dimensions,
+                    features=list(map(features.__getitem__, columns)),
+                    experts=experts,
+                )
+            )
+        return out
+
+
 class LazyCandidates(Sequence):
     """The candidate scores of a decision, built on first use.
 
     Most callers of ``reproduce`` (a robot's loop, the evaluation) look at the choice
     and the goal only; with many objects ``Theta`` holds thousands of candidates.
-    ``build`` is called at most once.  Pickles as a plain list.
+    ``build`` (called at most once) gives the list, or the :class:`CandidateRows` it is
+    listed from (:meth:`rows`: what the decision's JSON is written from).  Pickles as a
+    plain list.
     """
 
-    def __init__(self, build: Callable[[], list[CandidateScore]]):
-        self._build: Callable[[], list[CandidateScore]] | None = build
+    def __init__(self, build: Callable[[], list[CandidateScore] | CandidateRows]):
+        self._build: Callable[[], list[CandidateScore] | CandidateRows] | None = build
+        self._rows: CandidateRows | None = None
         self._items: list[CandidateScore] | None = None
+
+    def rows(self) -> CandidateRows | None:
+        """The arrays the candidates are listed from; None where ``build`` gave a list."""
+        if self._build is not None:
+            built = self._build()
+            self._build = None
+            if isinstance(built, CandidateRows):
+                self._rows = built
+            else:
+                self._items = list(built)
+        return self._rows
 
     def _list(self) -> list[CandidateScore]:
         if self._items is None:
-            self._items = list(self._build())
-            self._build = None
-        return self._items
+            rows = self.rows()  # a build that gives a list sets it
+            if self._items is None and rows is not None:
+                self._items = rows.scores()
+        return self._items  # type: ignore[return-value]
 
     def __getitem__(self, index):
         return self._list()[index]
+
+    def __iter__(self):
+        return iter(self._list())  # not Sequence's, which calls __getitem__ per item
 
     def __len__(self) -> int:
         return len(self._list())

@@ -21,7 +21,7 @@ from ..errors import InputError, place
 from ..estimator import Estimator, unknown_names
 from ..poses import invert_matrix, matrix_from_pose, pose_from_matrix
 from ..scene import DemonstrationSet, Scene
-from .decision import CandidateScore, Decision, LazyCandidates, LazyTrajectory
+from .decision import CandidateRows, CandidateScore, Decision, LazyCandidates, LazyTrajectory
 from .fitted import FittedModel
 from .held import HeldDetection
 from .parameters import BY_NAME, PRESETS, check, preset_signature
@@ -486,9 +486,9 @@ class WhatToImitate(Estimator):
 
     # ------------------------------------------------------------ candidates
 
-    def _row_scores(self, batch: ScoredBatch, row: int) -> list[CandidateScore]:
+    def _row_scores(self, batch: ScoredBatch, row: int) -> CandidateRows:
         """:meth:`candidate_scores` of row ``row`` of a batch (a decision's, on first use)."""
-        return self.fitted_.scoring.scores(batch.row(row))
+        return self.fitted_.scoring.rows(batch.row(row))
 
     def candidate_scores(self, scored: ScoredBatch) -> list[CandidateScore]:
         """Every candidate one scene (:meth:`score`) can instantiate, scored, best first."""

@@ -19,7 +19,7 @@ from ...errors import InputError, place
 from ...poses import matrix_from_pose, pose_is_missing
 from ...scene import Scene
 from ..contact import by_contact, contact_distances
-from ..decision import CandidateScore, FeatureScore
+from ..decision import CandidateRows, CandidateScore
 from ..selection import model_selection_score, ranking
 from .candidates import CandidateSet, added_tilts
 from .entropy import Entropies
@@ -329,28 +329,17 @@ class CandidateScoring:
 
     def scores(self, scored: ScoredBatch) -> list[CandidateScore]:
         """Every candidate one scene (a :meth:`ScoredBatch.row`) ranks, scored, best first."""
-        # one FeatureScore per feature, shared by every candidate that has the feature
-        features = list(
-            map(FeatureScore, self.names, scored.entropy.tolist(), scored.fallback.tolist())
+        return self.rows(scored).scores()
+
+    def rows(self, scored: ScoredBatch) -> CandidateRows:
+        """:meth:`scores` as the arrays they are listed from."""
+        return CandidateRows(
+            self.names,
+            scored.entropy,
+            scored.fallback,
+            scored.beta,
+            scored.log_likelihood,
+            scored.ranking,
+            self.parts,
+            lambda c: self.roles.binding_in_scene(self.theta[c], scored.resolved or {}),
         )
-        beta, log_likelihood = scored.beta.tolist(), scored.log_likelihood.tolist()
-        out = []
-        for c in scored.ranking.tolist():
-            template, binding, dimensions, columns, experts = self.parts[c]
-            if binding is None:  # bound by a rule: the scene's object
-                binding, rules = self.roles.binding_in_scene(self.theta[c], scored.resolved or {})
-            else:
-                binding, rules = dict(binding), {}
-            out.append(
-                CandidateScore(
-                    template=template,
-                    binding=binding,
-                    rules=rules,
-                    score=beta[c],
-                    log_likelihood=log_likelihood[c],
-                    dimensions=dimensions,
-                    features=list(map(features.__getitem__, columns)),
-                    experts=experts,
-                )
-            )
-        return out
