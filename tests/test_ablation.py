@@ -102,3 +102,29 @@ def test_leave_one_out_rows_of_the_ablation():
     assert table[-2] == f"| pbdlib, within 0.01 | 5 per fit | {counts} |"  # six, one left out
     medians = " | ".join(f"{float(np.median(r.errors)):.2f}" for _, r in loo)
     assert table[-1] == f"| pbdlib, median error | | {medians} |"
+
+
+def test_the_variants_of_a_subset_preprocess_it_once_for_each_setting(monkeypatch):
+    from imitrec.encoding import decision_json
+    from imitrec.evaluation.trials import make_estimator, subset
+    from imitrec.method.stages import preprocessing
+
+    scenario = get_scenario("place_on_coaster")
+    demos = subset(scenario.demonstration_pool(np.random.default_rng([0, 0])), range(6))
+    scenes = [scenario.test_case(np.random.default_rng([0, 1, t])).scene for t in range(5)]
+    variants = ablation_variants()
+    alone = [make_estimator("robust", scenario, p).fit(demos) for _, p in variants]
+    made = []
+    fit = preprocessing.Preprocessing._fit
+    monkeypatch.setattr(
+        preprocessing.Preprocessing, "_fit", lambda self, d: made.append(self) or fit(self, d)
+    )
+    with preprocessing.shared_preprocessing():
+        shared = [make_estimator("robust", scenario, p).fit(demos) for _, p in variants]
+    assert len(made) == len(set(made)) < len(variants)  # each setting once
+    assert not preprocessing._SHARED  # nothing kept after the block
+    for a, b in zip(alone, shared, strict=True):
+        assert [decision_json(d) for d in a.reproduce_many(scenes)] == [
+            decision_json(d) for d in b.reproduce_many(scenes)
+        ]
+        assert a.held_ == b.held_ and a.held_ is not b.held_

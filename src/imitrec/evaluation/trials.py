@@ -207,6 +207,7 @@ def timed_chunks(chunks: list[tuple]) -> list[tuple[float, list]]:
     detect the subset's held objects once (:func:`~imitrec.baselines.common.one_detection`).
     """
     from ..baselines.common import one_detection
+    from ..method.stages.preprocessing import shared_preprocessing
 
     robust_params = {
         _plain(args[2]) for args in chunks if args[1] == "robust" and _plain(args[2]) is not None
@@ -219,7 +220,7 @@ def timed_chunks(chunks: list[tuple]) -> list[tuple[float, list]]:
     demos: dict[tuple, DemonstrationSet] = {}  # the subset's demonstrations, taken once
     robust: dict[tuple, Any] = {}  # robust fitted on the subset, by parameters
     out = []
-    with one_detection():
+    with one_detection(), shared_preprocessing():
         for args in chunks:
             out.append(_timed_chunk(args, demos, robust, shared))
     return out

@@ -11,7 +11,9 @@ from the data, else only those declared so).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -166,7 +168,18 @@ class Preprocessing:
     nudges: bool = False
 
     def fit(self, demonstrations: DemonstrationSet) -> Prepared:
-        """Preprocess ``demonstrations`` (at least 2)."""
+        """Preprocess ``demonstrations`` (at least 2); within :func:`shared_preprocessing`,
+        a set preprocessed before with the same settings gets its result again."""
+        if _SHARING[0]:
+            for demos, settings, prepared in _SHARED:
+                if demos is demonstrations and settings == self:
+                    return _copy(prepared)
+        prepared = self._fit(demonstrations)
+        if _SHARING[0]:
+            _SHARED[:] = [*_SHARED[-(SHARED_RESULTS - 1) :], (demonstrations, self, prepared)]
+        return _copy(prepared) if _SHARING[0] else prepared
+
+    def _fit(self, demonstrations: DemonstrationSet) -> Prepared:
         demos = demonstrations
         detection = self.held_detection
         movable = detection.movable(demos)
@@ -205,6 +218,42 @@ class Preprocessing:
         index = {n: i for i, n in enumerate(names)}
         demos = found.demonstrations(demos)
         return Prepared(demos, held, declared, roles, grasps, priors, found, names, index)
+
+
+#: The results :func:`shared_preprocessing` keeps (the ablation's variants of a subset
+#: preprocess it in at most five ways).
+SHARED_RESULTS = 8
+_SHARING = [0]
+_SHARED: list[tuple[DemonstrationSet, Preprocessing, Prepared]] = []
+
+
+@contextmanager
+def shared_preprocessing() -> Iterator[None]:
+    """Within the block, estimators fitted one after another on the same set (the same
+    object; the evaluation fits every method and every ablation variant on one subset,
+    without changing it) preprocess it once for each setting of :class:`Preprocessing`:
+    the held objects, grasps, denoising and round objects, most of a ``robust`` fit.
+    Each fit gets its own copies of the result's mappings and lists."""
+    _SHARING[0] += 1
+    try:
+        yield
+    finally:
+        _SHARING[0] -= 1
+        if not _SHARING[0]:
+            _SHARED.clear()
+
+
+def _copy(prepared: Prepared) -> Prepared:
+    """``prepared`` with its own mappings and lists (their values shared: never changed)."""
+    return replace(
+        prepared,
+        held=dict(prepared.held),
+        declared=dict(prepared.declared),
+        grasps=list(prepared.grasps),
+        grasp_priors=dict(prepared.grasp_priors),
+        entity_names=list(prepared.entity_names),
+        entity_index=dict(prepared.entity_index),
+    )
 
 
 def bind_by_properties(
