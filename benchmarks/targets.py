@@ -8,8 +8,10 @@
 The same workloads as ``make bench`` (``test_latency.py``, ``test_command_line.py``),
 timed here with the wall clock *and* this process's CPU time (its children's for the
 commands), so that a run on a shared machine can be read: where the two differ much,
-the machine was busy.  Medians of many rounds in process; the commands once each
-(start-up: the best of three runs on one scene).
+the machine was busy.  The last column judges each target by its CPU time (``make
+demo``'s by half of it: two cores), "met" or by how much it misses.  Medians of many
+rounds in process; the commands once each (start-up: the best of three runs on one
+scene).
 """
 
 from __future__ import annotations
@@ -180,12 +182,27 @@ def main() -> None:
     if args.demo:
         demo(rows)
     print(f"load average at the start {load:.1f}, at the end {os.getloadavg()[0]:.1f}\n")
-    print("| target | wanted | wall | CPU |")
-    print("|---|---|---:|---:|")
+    print("| target | wanted | wall | CPU | by CPU time |")
+    print("|---|---|---:|---:|---|")
     for name, wanted, (wall, cpu), scale, unit in rows:
+        # make demo's target is on two cores: its workers keep both busy, about half its CPU
+        judged = cpu * scale / (2 if name.startswith("`make demo`") else 1)
         print(
-            f"| {name} | {wanted} | {number(wall * scale)} {unit} | {number(cpu * scale)} {unit} |"
+            f"| {name} | {wanted} | {number(wall * scale)} {unit} | {number(cpu * scale)} {unit} "
+            f"| {verdict(wanted, judged)} |"
         )
+
+
+def verdict(wanted: str, value: float) -> str:
+    """ "met", or by how much ``value`` misses ``wanted`` (``"<= 1 ms"``, ``">= 5,000 /s"``):
+    ``"misses: 1.5x"``; empty where nothing is wanted."""
+    parts = wanted.replace(",", "").split()
+    if len(parts) < 2 or value != value:
+        return "" if len(parts) < 2 else "n/a"
+    bound = float(parts[1])
+    if parts[0].startswith("<"):
+        return "met" if value <= bound else f"misses: {value / bound:.2g}x"
+    return "met" if value >= bound else f"misses: {bound / value:.2g}x"
 
 
 def per_second(count: int, seconds: float) -> float:

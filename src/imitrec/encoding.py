@@ -297,12 +297,19 @@ def decision_document(
     return document_fields(parts, fields)
 
 
+#: Up to this many candidates, a decision's are written from their documents (each
+#: feature's text written once costs more than it saves; paper-sized decisions have 3).
+FEW_CANDIDATES = 8
+
+
 def _candidates(candidates: Sequence[CandidateScore], encoded: bool) -> Any:
     """The decision's ``"candidates"``; ``encoded``: their JSON text where they are listed
     from arrays (:func:`candidates_json`)."""
     listed_from = getattr(candidates, "rows", None)  # a LazyCandidates' arrays
     rows = listed_from() if encoded and listed_from is not None else None
-    text = None if rows is None else candidates_json(rows)
+    # from the arrays where it pays: a few candidates are written faster as their dicts
+    many = rows is not None and len(rows.order) > FEW_CANDIDATES
+    text = candidates_json(rows) if many else None
     if text is not None:
         return orjson.Fragment(text)
     return [candidate_document(c) for c in candidates]
