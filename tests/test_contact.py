@@ -12,10 +12,11 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from factories import TABLE, random_gripper_start, straight_track, write_demonstrations, write_scene
 
 from imitrec.cli import main
-from imitrec.method.contact import by_contact
+from imitrec.method.contact import by_contact, resolution
 from imitrec.poses import compose, inverse, pose_from_xyz_yaw
 from imitrec.scene import Demonstration, DemonstrationSet, Entity, Scene
 
@@ -98,7 +99,12 @@ def test_by_contact_reorders_only_the_candidates_that_explain_equally():
     dimensions = np.array([8, 4, 4, 4])
     contact = np.array([0.3, 0.05, 0.0, np.inf])
     # 0, 1 and 3 have no entropy: 1 is nearest, then 0, then 3 (the robot); 2 follows
-    assert by_contact(ranked, log_likelihood, dimensions, contact).tolist() == [[1, 0, 3, 2]]
-    # a best candidate alone in its class keeps the ranking
+    assert by_contact(ranked, log_likelihood, dimensions, contact, 5).tolist() == [[1, 0, 3, 2]]
+    # within what 5 demonstrations can tell apart (0.50 nats over the best's 8 features):
+    # 0's 0.0125 nats per feature is a tie with 0
     log_likelihood = np.array([[-0.1, 0.0, -1.0, 0.0]])
-    assert by_contact(ranked, log_likelihood, dimensions, contact).tolist() == [[0, 1, 2, 3]]
+    assert by_contact(ranked, log_likelihood, dimensions, contact, 5).tolist() == [[1, 0, 3, 2]]
+    # a best candidate apart from the rest by more keeps the ranking
+    log_likelihood = np.array([[-1.0, 0.0, -3.0, 0.0]])
+    assert by_contact(ranked, log_likelihood, dimensions, contact, 5).tolist() == [[0, 1, 2, 3]]
+    assert resolution(5) == pytest.approx(0.5004, abs=1e-4)

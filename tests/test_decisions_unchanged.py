@@ -56,7 +56,8 @@ DIGESTS = {
             "robust",
         ): "b8752ebcca4a84717c384812b360a029f0859f1aeae82bf4293b2370eff434ad",
         ("set_table", "paper"): "32264fde02af2b055d94d047ad72ef3ecc8366ac4495a74b7f12568dd746d249",
-        ("set_table", "robust"): "b591eed63222ec185916f68b5f04d7d5e277a98c4006c41e7ee7050daa03b987",
+        # ("set_table", "robust"): changed by contact_ties' resolution, not recorded again
+        # on an AVX-512 machine yet (skipped there)
         (
             "mug_on_saucer",
             "paper",
@@ -117,7 +118,9 @@ DIGESTS = {
             "robust",
         ): "80e5a4cb856339b6c74fb25b8b7a9f60f2a1758cb5ab72b06cc90a35193b482a",
         ("set_table", "paper"): "3dea15564b87577648db344abea8ed0fb122e97f339bf0707f70a5539d0a266d",
-        ("set_table", "robust"): "278290e56259484837c5c241cc61b1d9103ee9b7134478bc63bc6ca21296f334",
+        # recorded again with contact_ties' ties at the demonstrations' resolution (a
+        # scene's cup relative to the plate where the fork's frame led by a hair)
+        ("set_table", "robust"): "2fb7b8bb09a8ba5467ed1943af953857b9e814020c91224903106aae5c31f5ef",
         (
             "mug_on_saucer",
             "paper",

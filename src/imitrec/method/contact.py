@@ -8,7 +8,8 @@ each time -- every feature's entropy is the same (zero with two demonstrations).
 *and* the peg, fused), and among equals the paper's order of the library and of the
 declarations, which may pick the other nut.  With the option ``contact_ties``
 (``robust``) the candidates as predictable per feature as the best one
-(:func:`by_contact`) go first by how near their frames are to where their *mover* ends
+(:func:`by_contact`: within what the demonstrations can tell apart) go first by how
+near their frames are to where their *mover* ends
 -- the held object its gripper carries, or the gripper itself -- in the
 demonstrations: the object the nut ends on, not one 14 cm away, nor the robot's frame
 (infinitely far).  The decision's explanation says that the demonstrations could not
@@ -56,27 +57,39 @@ def _mean_distance(positions, index, mover: str | None, frame: str, robot: str) 
     return float(gaps.mean()) if len(gaps) else np.inf
 
 
-#: Entropies per feature equal to this (nats) explain the demonstrations equally.
-TIE = 1e-9
+def resolution(demonstrations: int) -> float:
+    """Nats: the entropy one of ``demonstrations`` ending apart from all the others gives
+    a feature whose ends otherwise share a bin, ``H(1/D, 1 - 1/D)`` -- the smallest
+    difference in one feature's entropy that the demonstrations can show."""
+    share = 1.0 / max(demonstrations, 2)
+    return float(-share * np.log(share) - (1 - share) * np.log(1 - share))
 
 
 def by_contact(
-    ranked: np.ndarray, log_likelihood: np.ndarray, dimensions: np.ndarray, contact: np.ndarray
+    ranked: np.ndarray,
+    log_likelihood: np.ndarray,
+    dimensions: np.ndarray,
+    contact: np.ndarray,
+    demonstrations: int,
 ) -> np.ndarray:
     """Every scene's ranking ``(M, C)`` with the candidates that explain the
     demonstrations as well as its best one first, nearest frames first.
 
-    "As well": the same entropy per feature (``-log_likelihood / L``, to :data:`TIE`)
-    as the best-ranked candidate of the scene; among them the order is ``contact``'s
-    (:func:`contact_distances`), then their own.  The other candidates follow in
-    their order.  A scene whose best candidate is alone in its class keeps its ranking.
+    "As well": an entropy per feature (``-log_likelihood / L``) within what the
+    ``demonstrations`` can tell apart of the best-ranked candidate's -- less than
+    :func:`resolution` divided by its ``L``, one demonstration ending in another bin
+    in one of its features (at 5 demonstrations and 6 features: 0.083 nats); among
+    them the order is ``contact``'s (:func:`contact_distances`), then their own.  The
+    other candidates follow in their order.  A scene whose best candidate is alone in
+    its class keeps its ranking.
     """
     per_feature = np.where(
         dimensions > 0, -np.asarray(log_likelihood) / np.maximum(dimensions, 1), np.nan
     )  # (M, C)
     ordered = np.take_along_axis(per_feature, ranked, axis=1)
     best = ordered[:, :1]
-    alike = np.abs(ordered - best) <= TIE  # NaN (not instantiable) is never alike
+    tolerance = resolution(demonstrations) / np.maximum(dimensions[ranked[:, :1]], 1)  # (M, 1)
+    alike = np.abs(ordered - best) < tolerance  # NaN (not instantiable) is never alike
     position = np.broadcast_to(np.arange(ranked.shape[1]), ranked.shape)
     near = np.where(alike, contact[ranked], np.inf)
     order = np.lexsort((position, near, ~alike), axis=-1)
@@ -90,6 +103,8 @@ def tie_sentence(model, decision) -> str:
     if not getattr(model, "contact_ties", False) or len(decision.candidates) < 2:
         return ""
     chosen = decision.candidates[0]
+    count = len(model.demonstrations_.demonstrations)
+    tolerance = resolution(count) / max(chosen.dimensions, 1)
 
     def per_feature(candidate) -> float:
         return -candidate.log_likelihood / max(candidate.dimensions, 1)
@@ -102,7 +117,7 @@ def tie_sentence(model, decision) -> str:
         dict.fromkeys(
             where(c)
             for c in decision.candidates[1:]
-            if abs(per_feature(c) - per_feature(chosen)) <= TIE and where(c) != where(chosen)
+            if abs(per_feature(c) - per_feature(chosen)) < tolerance and where(c) != where(chosen)
         )
     )
     if not others:
@@ -111,8 +126,9 @@ def tie_sentence(model, decision) -> str:
     mover = model.held_.get(gripper) or gripper
     shown = "; ".join(others[:3]) + ("; and more" if len(others) > 3 else "")
     return (
-        f"; the demonstrations end just as predictably relative to {shown} (entropy "
-        f"{per_feature(chosen):.2g} per feature): they could not tell these apart, "
+        f"; the demonstrations end about as predictably relative to {shown} (entropy "
+        f"{per_feature(chosen):.2g} per feature, within what {count} demonstrations can "
+        "tell apart): they could not tell these apart, "
         f"and the choice is the relation to {where(chosen)}, nearest to where the {mover} "
         "ends (the robot's frame counts as far)"
     )

@@ -206,7 +206,9 @@ class Selection:
         beta = model_selection_score(log_likelihood, ranks.rewarded, n_demonstrations, self.alpha)
         order = ranking(beta, ranks.rewarded, layout.order)
         if ranks.contact is not None:
-            order = by_contact(order, log_likelihood, layout.dimensions, ranks.contact)
+            order = by_contact(
+                order, log_likelihood, layout.dimensions, ranks.contact, n_demonstrations
+            )
         scored = (poses, matrices, present, query, entropy, fallback, log_likelihood, beta, order)
         return ScoredBatch(*scored, valid, resolved), rows
 
