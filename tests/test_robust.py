@@ -76,6 +76,8 @@ OPTIONS = {
     "property_roles": (False, True),
     "grasped_frame": (False, True),
     "released_frame": (False, True),
+    "nudges": (False, True),
+    "contact_ties": (False, True),
 }
 
 
@@ -645,7 +647,9 @@ def test_fair_support_takes_the_saucer_not_the_plate_seen_in_two_demonstrations(
     """The bias of issue 12, built: five demonstrations of the mug on the saucer, a plate
     lying at random in two of them.  Relations to the plate rest on two demonstrations,
     so their entropies are at most ln 2: without the fix robust takes the plate as the
-    reference in every scene that has one; with it, the saucer in every one."""
+    reference in every scene that has one; with it, the saucer in every one (both
+    without contact_ties, which would take the saucer, nearer the mug's end, in 3 of the
+    12 where the two tie at 5 demonstrations' resolution)."""
     scenario = get_scenario("mug_on_saucer")
     pool = scenario.demonstration_pool(np.random.default_rng(0))
     seen = [i for i, d in enumerate(pool.demonstrations) if np.isfinite(d.poses["plate"]).any()]
@@ -655,7 +659,7 @@ def test_fair_support_takes_the_saucer_not_the_plate_seen_in_two_demonstrations(
     cases = [case for case in cases if "plate" in case.scene.poses][:12]
     assert len(cases) == 12
     for fair, plate_picks, successes in ((False, 12, 0), (True, 0, 12)):
-        method = RobustWhatToImitate(fair_support=fair).fit(demos)
+        method = RobustWhatToImitate(fair_support=fair, contact_ties=False).fit(demos)
         decisions = [method.reproduce(case.scene) for case in cases]
         assert sum(d.binding.get("X") == "plate" for d in decisions) == plate_picks, fair
         assert (

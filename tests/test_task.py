@@ -213,7 +213,9 @@ def test_the_cup_is_reached_in_its_frame_after_the_fork_was_set():
     scenario = get_scenario("task_set_table")
     pool, cases = draw(scenario, 8, 2)
     demos = subset(pool, subset_indices(2, scenario.pool_size, 5, 0))
-    informed, blind = Task("robust").fit(demos), Task("robust", grasped_frame=False).fit(demos)
+    informed = Task("robust").fit(demos)
+    # contact_ties off too: it takes the cup, nearest the gripper's end, where they tie
+    blind = Task("robust", grasped_frame=False, contact_ties=False).fit(demos)
     frames = [informed.reproduce(c.scene).steps[2].decision.binding["X"] for c in cases]
     assert frames == ["cup"] * len(cases)
     frames = [blind.reproduce(c.scene).steps[2].decision.binding.get("X") for c in cases]
