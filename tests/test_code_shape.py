@@ -70,3 +70,16 @@ def test_decisions_and_plans_do_not_import_the_file_formats():
         for name in ("method/decision.py", "task/plan.py")
     }
     assert not {k: v for k, v in bad.items() if v}
+
+
+def test_the_method_reads_no_file_format_but_its_library_file():
+    # method/library.py reads the templates-and-experts file a user names (--experts);
+    # nothing else in method/ knows a file format
+    bad = {
+        str(p.relative_to(SRC)): sorted(
+            m for m in _imports(p) if m in ("imitrec.files", "imitrec.encoding")
+        )
+        for p in _modules(SRC / "method")
+        if p.name != "library.py"
+    }
+    assert not {k: v for k, v in bad.items() if v}

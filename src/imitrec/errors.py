@@ -71,3 +71,21 @@ def one_line(text: str) -> str:
         else:
             out.append(ascii(char)[1:-1])
     return "".join(out)
+
+
+def printable(text: str, limit: int = 60) -> str:
+    """``text`` quoted on one line: control characters and lone surrogates escaped, cut at
+    ``limit`` characters."""
+    shown = text if len(text) <= limit else text[:limit] + "..."
+    return ascii(shown) if string_problem(shown) else repr(shown)
+
+
+def string_problem(text: str) -> str:
+    """Why ``text`` cannot be a name (a control character, a lone surrogate), or ``""``."""
+    for char in text:
+        code = ord(char)
+        if code < 0x20 or 0x7F <= code < 0xA0 or code in (0x2028, 0x2029):
+            return f"holds a control character ({char!r})"
+        if 0xD800 <= code < 0xE000:
+            return f"holds a lone surrogate (U+{code:04X})"
+    return ""

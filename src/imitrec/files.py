@@ -35,7 +35,7 @@ from pydantic import (
     field_validator,
 )
 
-from .errors import InputError, place
+from .errors import InputError, place, printable, string_problem
 from .scene import Demonstration, DemonstrationSet, Entity, Scene
 
 DEMONSTRATIONS_FORMAT = "imitrec/demonstrations@1"
@@ -200,24 +200,6 @@ def _validate(model: type[_Model], data: Any, source: str, prefix: str = ""):
 MAX_DEPTH = 64
 #: Documents hold at most this many values, counting each YAML alias as often as it is used.
 MAX_VALUES = 20_000_000
-
-
-def printable(text: str, limit: int = 60) -> str:
-    """``text`` quoted on one line: control characters and lone surrogates escaped, cut at
-    ``limit`` characters."""
-    shown = text if len(text) <= limit else text[:limit] + "..."
-    return ascii(shown) if string_problem(shown) else repr(shown)
-
-
-def string_problem(text: str) -> str:
-    """Why ``text`` cannot be a name (a control character, a lone surrogate), or ``""``."""
-    for char in text:
-        code = ord(char)
-        if code < 0x20 or 0x7F <= code < 0xA0 or code in (0x2028, 0x2029):
-            return f"holds a control character ({char!r})"
-        if 0xD800 <= code < 0xE000:
-            return f"holds a lone surrogate (U+{code:04X})"
-    return ""
 
 
 def _surrogate(text: str) -> str:

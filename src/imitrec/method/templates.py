@@ -220,7 +220,7 @@ def template_from_dict(data: dict) -> Template:
 
 def _check_names(data: dict, name: str, description: str) -> None:
     """``data[name]`` is a non-empty name; ``data[description]``, if given, a string."""
-    from ..files import printable, string_problem
+    from ..errors import printable, string_problem
 
     value = data.get(name)
     if not isinstance(value, str) or not value:
