@@ -41,7 +41,8 @@ def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float,
     denominator = 1.0 + z * z / trials
     centre = (p + z * z / (2 * trials)) / denominator
     half = z * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
-    return (max(0.0, float(centre - half)), min(1.0, float(centre + half)))
+    # the bounds hold the rate itself: in floating point, 0 of n gave a low bound of 1e-17
+    return (min(max(0.0, float(centre - half)), p), max(min(1.0, float(centre + half)), p))
 
 
 @dataclass

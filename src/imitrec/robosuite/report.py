@@ -110,6 +110,7 @@ def robosuite_section(
     )
     cells = [cell for cell, _ in results]
     pictures = [name for _, names in results for name in names]
+    (folder / "cells.json").write_text(json.dumps([c.to_dict() for c in cells], indent=1) + "\n")
     figure = _plot(cells, folder / "robosuite-success.png")
     seconds = time.time() - began
     lines = _lines(cells, attempts, pictures, figure, episodes, robot, seconds, collect_seconds)
