@@ -202,18 +202,21 @@ ON_PAD = pose_from_xyz_yaw([0.0, 0.0, 0.03])
 COLOURS = ("red", "blue")
 
 
+def paired_entities(kinds: tuple[str, str], key: str, values: tuple) -> dict[str, Entity]:
+    """The gripper and, for each of ``kinds`` (categories) and each of ``values`` of the
+    property ``key``, one object named ``<value>_<kind>``."""
+    entities = {"gripper": Entity("gripper", "end_effector")}
+    for kind in kinds:
+        for value in values:
+            entities[f"{value}_{kind}"] = Entity(
+                f"{value}_{kind}", "object", {"category": kind, key: value}
+            )
+    return entities
+
+
 def two_blocks_entities() -> dict[str, Entity]:
     """A red and a blue block, a red and a blue pad (category and color properties)."""
-    entities = {"gripper": Entity("gripper", "end_effector")}
-    for colour in COLOURS:
-        entities[f"{colour}_block"] = Entity(
-            f"{colour}_block", "object", {"category": "block", "color": colour}
-        )
-    for colour in COLOURS:
-        entities[f"{colour}_pad"] = Entity(
-            f"{colour}_pad", "object", {"category": "pad", "color": colour}
-        )
-    return entities
+    return paired_entities(("block", "pad"), "color", COLOURS)
 
 
 def two_blocks_layout(rng: np.random.Generator) -> dict[str, np.ndarray]:
@@ -309,16 +312,7 @@ SHAPES = ("square", "round")
 
 def two_nuts_entities() -> dict[str, Entity]:
     """A square and a round nut (category ``nut``), each with its peg (category ``peg``)."""
-    entities = {"gripper": Entity("gripper", "end_effector")}
-    for shape in SHAPES:
-        entities[f"{shape}_nut"] = Entity(
-            f"{shape}_nut", "object", {"category": "nut", "shape": shape}
-        )
-    for shape in SHAPES:
-        entities[f"{shape}_peg"] = Entity(
-            f"{shape}_peg", "object", {"category": "peg", "shape": shape}
-        )
-    return entities
+    return paired_entities(("nut", "peg"), "shape", SHAPES)
 
 
 def two_nuts_layout(rng: np.random.Generator) -> dict[str, np.ndarray]:

@@ -45,8 +45,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..scene import Demonstration, DemonstrationSet
-from .cutting import CutOptions, EntityTrack, Progress, Recording, Warn
+from ..scene import DemonstrationSet
+from .cutting import CutOptions, EntityTrack, Progress, Recording, UniqueNames, Warn
 from .cutting import demonstrations_from_recording as demonstrations_from_recording
 from .mapping import EntitySource, RecordingMap, frame_name
 from .tf_tree import TfChain, TfTree
@@ -693,22 +693,14 @@ def import_bags(
     options = options or BagOptions()
     if not paths:
         raise InputError("import-bag", "", "no bag given")
-    demos: list[Demonstration] = []
-    origin: dict[str, str] = {}
+    kept = UniqueNames("bags")
     for path in paths:
         recording = read_recording(path, mapping, options, progress=progress, warn=warn)
         for demo in demonstrations_from_recording(
             recording, mapping, options, warn, prefix_range_names=len(paths) > 1
         ):
-            if demo.name in origin:
-                raise InputError(
-                    str(path),
-                    "",
-                    f"a second demonstration named {demo.name!r} (the first is from "
-                    f"{origin[demo.name]}); rename one of the bags",
-                )
-            origin[demo.name] = str(path)
-            demos.append(demo)
+            kept.add(demo, str(path))
+    demos = kept.demonstrations
     if not demos:
         source = str(paths[0]) if len(paths) == 1 else ", ".join(map(str, paths))
         raise InputError(source, "", "no demonstration in the recording")

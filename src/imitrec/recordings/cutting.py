@@ -163,6 +163,31 @@ class Recording:
     times: np.ndarray | None = None
 
 
+class UniqueNames:
+    """The demonstrations of an import, checked to have distinct names across its files.
+
+    ``add(demo, source)`` keeps ``demo`` (from file ``source``) unless a kept one has
+    its name: then :class:`~imitrec.errors.InputError` naming both files, asking to
+    rename one of the ``kind`` (files, bags).
+    """
+
+    def __init__(self, kind: str):
+        self.kind = kind
+        self.demonstrations: list[Demonstration] = []
+        self._origin: dict[str, str] = {}
+
+    def add(self, demo: Demonstration, source: str) -> None:
+        if demo.name in self._origin:
+            raise InputError(
+                source,
+                "",
+                f"a second demonstration named {demo.name!r} (the first is from "
+                f"{self._origin[demo.name]}); rename one of the {self.kind}",
+            )
+        self._origin[demo.name] = source
+        self.demonstrations.append(demo)
+
+
 def sample_grid(start: float, end: float, rate: float, source: str = "") -> np.ndarray:
     """Times ``(T,)`` from ``start`` every ``1/rate`` s, ending exactly at ``end``.
 

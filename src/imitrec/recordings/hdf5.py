@@ -47,6 +47,7 @@ from .cutting import (
     EntityTrack,
     Progress,
     Recording,
+    UniqueNames,
     Warn,
     demonstrations_from_recording,
 )
@@ -979,21 +980,13 @@ def import_hdf5(
         check_maps_agree(maps, list(map_names or [f"map {i + 1}" for i in range(len(maps))]))
     maps = maps * len(paths) if len(maps) == 1 else maps
     labels = file_labels(paths)
-    demos: list[Demonstration] = []
-    origin: dict[str, str] = {}
+    kept = UniqueNames("files")
     for path, mapping, label in zip(paths, maps, labels, strict=True):
         for demo in _file_demonstrations(path, mapping, options, warn, progress):
             if len(paths) > 1:
                 demo.name = f"{label}-{demo.name}"
-            if demo.name in origin:
-                raise InputError(
-                    str(path),
-                    "",
-                    f"a second demonstration named {demo.name!r} (the first is from "
-                    f"{origin[demo.name]}); rename one of the files",
-                )
-            origin[demo.name] = str(path)
-            demos.append(demo)
+            kept.add(demo, str(path))
+    demos = kept.demonstrations
     if not demos:  # pragma: no cover - every selection and split above refuses to be empty
         raise InputError(", ".join(map(str, paths)), "", "no demonstration")
     return DemonstrationSet(
