@@ -122,7 +122,7 @@ def test_the_variants_of_a_subset_preprocess_it_once_for_each_setting(monkeypatc
     with preprocessing.shared_preprocessing():
         shared = [make_estimator("robust", scenario, p).fit(demos) for _, p in variants]
     assert len(made) == len(set(made)) < len(variants)  # each setting once
-    assert not preprocessing._SHARED  # nothing kept after the block
+    assert not preprocessing.SHARED.kept  # nothing kept after the block
     for a, b in zip(alone, shared, strict=True):
         assert [decision_json(d) for d in a.reproduce_many(scenes)] == [
             decision_json(d) for d in b.reproduce_many(scenes)

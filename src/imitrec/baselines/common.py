@@ -10,8 +10,7 @@ two give the same decisions.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager
 
 import numpy as np
 
@@ -21,27 +20,20 @@ from ..method.decision import Decision, LazyTrajectory
 from ..method.grasps import demonstrated_grasps
 from ..method.held import HeldDetection
 from ..method.reproduction import grasp_in_scene, warp
+from ..method.sharing import SharedResults
 from ..poses import compose, matrix_from_pose, pose_is_missing
 from ..scene import DemonstrationSet, Scene, scene_poses
 
-#: ``[demonstrations, held, grasps]`` of the last set :func:`held_and_grasps` looked at
-#: within :func:`one_detection`, and how many such blocks are open.
-_LAST_HELD: list = [None, {}, []]
-_SHARING = [0]
+#: The held objects and grasps of the last set :func:`held_and_grasps` looked at within
+#: :func:`one_detection`.
+_DETECTED = SharedResults(1)
 
 
-@contextmanager
-def one_detection() -> Iterator[None]:
-    """Within the block, the baselines fitted one after another on the same set (the
-    evaluation fits every method on one subset, without changing it) detect its held
-    objects and grasps once (:func:`held_and_grasps`)."""
-    _SHARING[0] += 1
-    try:
-        yield
-    finally:
-        _SHARING[0] -= 1
-        if not _SHARING[0]:
-            _LAST_HELD[:] = [None, {}, []]
+def one_detection() -> AbstractContextManager[None]:
+    """Within the block (a context manager), the baselines fitted one after another on
+    the same set (the evaluation fits every method on one subset, without changing it)
+    detect its held objects and grasps once (:func:`held_and_grasps`)."""
+    return _DETECTED.block()
 
 
 def held_and_grasps(demos: DemonstrationSet) -> tuple[dict[str, str | None], list]:
@@ -51,13 +43,14 @@ def held_and_grasps(demos: DemonstrationSet) -> tuple[dict[str, str | None], lis
     Within :func:`one_detection`, the last set's are kept and given again (as copies)
     for the same object.
     """
-    if _SHARING[0] and _LAST_HELD[0] is demos:
-        return dict(_LAST_HELD[1]), list(_LAST_HELD[2])
-    detection = HeldDetection()
-    held = detection.detect(demos)
-    grasps = [] if demos.has_openings else demonstrated_grasps(demos, held, detection)
-    if _SHARING[0]:
-        _LAST_HELD[:] = [demos, held, grasps]
+    kept = _DETECTED.get(demos)
+    if kept is not None:
+        held, grasps = kept
+    else:
+        detection = HeldDetection()
+        held = detection.detect(demos)
+        grasps = [] if demos.has_openings else demonstrated_grasps(demos, held, detection)
+        _DETECTED.keep(demos, None, (held, grasps))
     return dict(held), list(grasps)
 
 

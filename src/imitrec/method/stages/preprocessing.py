@@ -11,8 +11,7 @@ from the data, else only those declared so).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -25,6 +24,7 @@ from ..grasps import grasp_prior as estimate_grasp_prior
 from ..held import HeldDetection
 from ..property_roles import held_rule, learn_rules, resolve, with_rule_entities
 from ..round_objects import RoundObjects, round_objects, scene_unoriented_problem
+from ..sharing import SharedResults
 from ..templates import Candidate
 
 
@@ -170,14 +170,13 @@ class Preprocessing:
     def fit(self, demonstrations: DemonstrationSet) -> Prepared:
         """Preprocess ``demonstrations`` (at least 2); within :func:`shared_preprocessing`,
         a set preprocessed before with the same settings gets its result again."""
-        if _SHARING[0]:
-            for demos, settings, prepared in _SHARED:
-                if demos is demonstrations and settings == self:
-                    return _copy(prepared)
-        prepared = self._fit(demonstrations)
-        if _SHARING[0]:
-            _SHARED[:] = [*_SHARED[-(SHARED_RESULTS - 1) :], (demonstrations, self, prepared)]
-        return _copy(prepared) if _SHARING[0] else prepared
+        if not SHARED.active:
+            return self._fit(demonstrations)
+        prepared = SHARED.get(demonstrations, self)
+        if prepared is None:
+            prepared = self._fit(demonstrations)
+            SHARED.keep(demonstrations, self, prepared)
+        return _copy(prepared)
 
     def _fit(self, demonstrations: DemonstrationSet) -> Prepared:
         demos = demonstrations
@@ -223,24 +222,18 @@ class Preprocessing:
 #: The results :func:`shared_preprocessing` keeps (the ablation's variants of a subset
 #: preprocess it in at most five ways).
 SHARED_RESULTS = 8
-_SHARING = [0]
-_SHARED: list[tuple[DemonstrationSet, Preprocessing, Prepared]] = []
+#: The preprocessing results kept within :func:`shared_preprocessing`.
+SHARED = SharedResults(SHARED_RESULTS)
 
 
-@contextmanager
-def shared_preprocessing() -> Iterator[None]:
-    """Within the block, estimators fitted one after another on the same set (the same
-    object; the evaluation fits every method and every ablation variant on one subset,
-    without changing it) preprocess it once for each setting of :class:`Preprocessing`:
-    the held objects, grasps, denoising and round objects, most of a ``robust`` fit.
-    Each fit gets its own copies of the result's mappings and lists."""
-    _SHARING[0] += 1
-    try:
-        yield
-    finally:
-        _SHARING[0] -= 1
-        if not _SHARING[0]:
-            _SHARED.clear()
+def shared_preprocessing() -> AbstractContextManager[None]:
+    """Within the block (a context manager), estimators fitted one after another on the
+    same set (the same object; the evaluation fits every method and every ablation
+    variant on one subset, without changing it) preprocess it once for each setting of
+    :class:`Preprocessing`: the held objects, grasps, denoising and round objects, most
+    of a ``robust`` fit.  Each fit gets its own copies of the result's mappings and
+    lists."""
+    return SHARED.block()
 
 
 def _copy(prepared: Prepared) -> Prepared:
