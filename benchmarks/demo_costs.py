@@ -45,14 +45,21 @@ def cases_of(scenario, start: int, stop: int, seed: int = 0) -> list:
     return [scenario.test_case(np.random.default_rng([seed, 1, t])) for t in range(start, stop)]
 
 
-def scenario_costs(scenario, trials: int, physics_trials: int) -> dict:
-    """One scenario's unit costs (see the module)."""
+def pool_and_cases(scenario, trials: int) -> tuple:
+    """A scenario's (or whole task's) pool, its first ``trials`` test cases, and their
+    costs: ``{"pool": s, "case": s a case}``."""
     started = cpu()
     pool = scenario.demonstration_pool(np.random.default_rng([0, 0]))
     out: dict = {"pool": cpu() - started}
     started = cpu()
     cases = cases_of(scenario, 0, trials)
     out["case"] = (cpu() - started) / trials
+    return pool, cases, out
+
+
+def scenario_costs(scenario, trials: int, physics_trials: int) -> dict:
+    """One scenario's unit costs (see the module)."""
+    pool, cases, out = pool_and_cases(scenario, trials)
     counts = sorted({scenario.demo_counts[0], scenario.demo_counts[-1]})
     fit: dict[str, list[float]] = {}
     decide: dict[str, list[float]] = {}
@@ -106,12 +113,7 @@ def task_costs(scenario, trials: int, physics_trials: int) -> dict:
     MuJoCo (``paper`` and ``robust``)."""
     from imitrec.evaluation.tasks import TASK_METHODS, closed_loop_many, make_task, open_loop
 
-    started = cpu()
-    pool = scenario.demonstration_pool(np.random.default_rng([0, 0]))
-    out: dict = {"pool": cpu() - started}
-    started = cpu()
-    cases = cases_of(scenario, 0, trials)
-    out["case"] = (cpu() - started) / trials
+    pool, cases, out = pool_and_cases(scenario, trials)
     fit: dict[str, list[float]] = {}
     trial: dict[str, list[float]] = {}
     physics: list[float] = []
