@@ -1,5 +1,5 @@
-"""The hyper-parameters, declared once: presets, keyword-only, ranges checked by ``fit``
-from Python as the command line checks them."""
+"""The hyper-parameters, declared once: presets, keyword-only, ranges checked by
+``make_method``, ``Task`` and ``fit`` from Python as the command line checks them."""
 
 from __future__ import annotations
 
@@ -84,9 +84,28 @@ def test_the_off_values_are_admitted():
     make_method("robust", bin_scale=0, neighbours=1, smoothing=0.0, denoise=False).fit(demos)
 
 
+def test_make_method_refuses_out_of_range_values_as_the_command_line_does(capsys):
+    scene = str(EXAMPLES / "scene.json")
+    for name, value, flag in (("alpha", -1.0, "--alpha"), ("bin_angle", 400.0, "--bin-angle")):
+        with pytest.raises(InputError) as raised:
+            make_method("robust", **{name: value})  # refused when made, before any fit
+        assert main(["reproduce", str(DEMOS), scene, flag, f"{value:g}"]) == 2
+        assert f"{flag}: {raised.value.what}" in capsys.readouterr().err
+    with pytest.raises(InputError, match="bin_length: must be at least 1e-06"):
+        make_method("all-features", bin_length=0.0)
+    with pytest.raises(InputError, match="regularisation: must be more than 0"):
+        make_method("tpgmm", regularisation=-0.1).fit(load_demonstrations(DEMOS))
+
+
 def test_task_refuses_unknown_names_and_checks_ranges():
     with pytest.raises(TypeError, match=r"Task\('robust'\) has no parameter 'alpah'"):
         Task("robust", alpah=9)
+    # refused when made, in the command line's words (not at step 2 of its fit)
+    with pytest.raises(InputError) as raised:
+        Task("robust", alpha=-1)
+    assert str(raised.value) == "alpha: must be at least 0 and at most 1000, got -1"
+    with pytest.raises(InputError, match="neighbours: must be a whole number"):
+        Task("paper", neighbours=2.5)
     with pytest.raises(ValueError, match="unknown method 'magic'"):
         Task("magic")
     task = Task("robust", resting_heights=False)

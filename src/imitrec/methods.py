@@ -71,8 +71,9 @@ def make_method(name: str, **params):
     """A fresh, unfitted estimator of the method ``name``.
 
     A parameter given as None is not given (the method's default stands): the command
-    line passes every shared option so.  Ranges are checked by the estimator's
-    ``fit``.
+    line passes every shared option so.  The declared ranges
+    (:data:`~imitrec.method.parameters.PARAMETERS`) are checked here, as the command
+    line checks them, and again by the estimator's ``fit`` (for values set later).
 
     Raises
     ------
@@ -80,12 +81,19 @@ def make_method(name: str, **params):
         For a name that is not registered (the message lists the known ones).
     TypeError
         For a parameter the method does not have (the message lists the ones it has).
+    InputError
+        For a value outside its declared range (``alpha: must be at least 0 and at most
+        1000, got -1``).
     """
     cls = method_class(name)
     problem = unknown_names(params, cls._param_defaults(), cls.__name__)
     if problem:
         raise TypeError(problem)
-    return cls(**{k: v for k, v in params.items() if v is not None})
+    from .method.parameters import check  # light, but the registry imports no method module
+
+    given = {k: v for k, v in params.items() if v is not None}
+    check(given)
+    return cls(**given)
 
 
 def params_for(name: str, params: dict[str, Any]) -> dict[str, Any]:

@@ -25,6 +25,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..errors import InputError
+from ..method.parameters import Bound, Parameter
 from ..method.reproduction import grasp_in_scene
 from ..poses import (
     compose,
@@ -55,6 +57,15 @@ def gaussian_product(
     return mean, covariance
 
 
+#: The regularisation's declaration: a positive length (a covariance of two equal ends
+#: is singular without it).
+REGULARISATION = Parameter(
+    "regularisation", 0.005, 0.005, "baseline", "number",
+    Bound(0.0, 1e6, low_open=True, unit="(length unit)"),
+    "Added squared to the diagonal of every frame's covariance",
+)  # fmt: skip
+
+
 class TaskParameterizedGaussian(Baseline):
     name = "tpgmm"
 
@@ -62,6 +73,9 @@ class TaskParameterizedGaussian(Baseline):
         self.regularisation = regularisation
 
     def _fit(self) -> None:
+        problem = REGULARISATION.problem(self.regularisation)  # as WhatToImitate's ranges
+        if problem:
+            raise InputError("regularisation", "", problem)
         held = self.held_.get(self.gripper_)
         self.moving_ = held or self.gripper_
         m = self.entity_index_[self.moving_]

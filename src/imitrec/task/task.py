@@ -20,6 +20,7 @@ from ..errors import InputError
 from ..estimator import ErrorHandling, batch_results, unknown_names
 from ..method.contact import grasped_by_contact
 from ..method.decision import Decision
+from ..method.parameters import check
 from ..poses import compose, pose_is_missing, relative_pose
 from ..scene import DemonstrationSet, Scene
 from .approach import Approach
@@ -83,7 +84,9 @@ class Task:
         what the declaration means); no end effector declaring it: no change.
     **params
         Hyper-parameters of the method, as for :func:`~imitrec.methods.make_method`
-        (only with a method's name); a name the method does not have is refused.
+        (only with a method's name); a name the method does not have is refused
+        (TypeError), a value outside its declared range too (InputError, as the
+        command line words it), before any step is fitted.
 
     Notes
     -----
@@ -158,6 +161,7 @@ class Task:
             problem = unknown_names(params, known, f"Task({method!r})")
             if problem:
                 raise TypeError(problem)
+            check({k: v for k, v in params.items() if v is not None})  # as make_method
         elif params:
             raise ValueError("hyper-parameters go to the estimator itself, not to Task")
 
