@@ -9,12 +9,16 @@ from scipy.spatial.transform import Rotation
 from imitrec.method.features import ANGLE, CATEGORY, LENGTH
 from imitrec.method.reproduction import (
     demonstration_distances,
+    fade_weights,
+    filter_samples,
     frame_mappings_matrix,
     grasp_in_scene,
     map_goal_matrix,
+    map_seen_track,
     map_trajectories_matrix,
     nearest_demonstration,
     smooth_track,
+    smooth_track_matrix,
     start_spread,
     warp,
 )
@@ -314,3 +318,31 @@ def test_map_trajectory_smoothing_keeps_start_and_goal(rng):
     _, smooth = map_trajectory(mappings, np.ones(1), times, track, current, goal, smoothing=0.15)
     np.testing.assert_array_equal(smooth[[0, -1]], plain[[0, -1]])
     assert roughness(smooth) < 0.25 * roughness(plain)
+
+
+def test_a_replay_s_kept_shares_and_filter_width_give_the_plain_bits(rng):
+    """The trajectory stage computes a replayed demonstration's warp shares and filter
+    width once (:class:`~imitrec.method.stages.trajectory.Replay`): mapping with them gives
+    :func:`map_trajectories_matrix`'s own bits, smoothed or not, for several scenes."""
+    times, track = jittery_track(rng, samples=37)
+    track[[3, 20]] = np.nan  # unseen samples are dropped
+    matrices = matrix_from_pose(track)
+    seen = ~np.isnan(track).any(axis=1)
+    k, g = 2, 3
+    mappings = matrix_from_pose(
+        pose_from_xyz_yaw(rng.uniform(-0.1, 0.1, (k, g, 3)), rng.uniform(-1, 1, (k, g)))
+    )
+    weights = rng.uniform(0.2, 1.0, (g, k))
+    current = matrix_from_pose(pose_from_xyz_yaw(rng.uniform(0.2, 0.4, (g, 3)), 0.3))
+    goal = matrix_from_pose(pose_from_xyz_yaw(rng.uniform(0.4, 0.6, (g, 3)), -0.2))
+    fade = fade_weights(times[seen])
+    for smoothing in (0.0, 0.15):
+        _, plain = map_trajectories_matrix(
+            mappings, weights, times, matrices, current, goal, smoothing
+        )
+        fast = map_seen_track(mappings, weights, matrices[seen], current, goal, fade)
+        samples = filter_samples(times[seen], smoothing)
+        if samples > 0:
+            fast = smooth_track_matrix(fast, times[seen], smoothing, samples, fade)
+        np.testing.assert_array_equal(fast, plain)
+    assert filter_samples(times, 0.0) == 0.0 and filter_samples(times[:2], 0.3) == 0.0

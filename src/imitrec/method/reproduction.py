@@ -189,18 +189,32 @@ def _smoothstep(s: np.ndarray) -> np.ndarray:
     return s**3 * (10 - 15 * s + 6 * s**2)
 
 
-def warp_matrix(
-    track: np.ndarray, times: np.ndarray, begin: np.ndarray, end: np.ndarray
-) -> np.ndarray:
-    """:func:`warp` on matrices: ``track`` ``(..., T, 4, 4)``, ``begin`` and ``end``
-    ``(..., 4, 4)`` (leading axes: several tracks of the same times at once)."""
+def fade_weights(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The shares ``(1 - w, w)``, each ``(T, 1)``, with which :func:`warp_matrix` fades its
+    corrections along ``times`` ``(T,)``: ``w`` the minimum-jerk blend of normalised time.
+    They depend on the times only, so a replayed demonstration's are computed once."""
+    times = np.asarray(times, dtype=float)
     s = (times - times[0]) / max(times[-1] - times[0], 1e-12)
     w = _smoothstep(s)[:, None]
+    return 1 - w, w
+
+
+def warp_matrix(
+    track: np.ndarray,
+    times: np.ndarray,
+    begin: np.ndarray,
+    end: np.ndarray,
+    fade: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """:func:`warp` on matrices: ``track`` ``(..., T, 4, 4)``, ``begin`` and ``end``
+    ``(..., 4, 4)`` (leading axes: several tracks of the same times at once); ``fade``:
+    :func:`fade_weights` of ``times`` where already known."""
+    out_share, in_share = fade_weights(times) if fade is None else fade
     out = np.empty_like(track)
     out[..., :3, 3] = (
         track[..., :3, 3]
-        + (1 - w) * (begin[..., None, :3, 3] - track[..., :1, :3, 3])
-        + w * (end[..., None, :3, 3] - track[..., -1:, :3, 3])
+        + out_share * (begin[..., None, :3, 3] - track[..., :1, :3, 3])
+        + in_share * (end[..., None, :3, 3] - track[..., -1:, :3, 3])
     )
     rotations = track[..., :3, :3]
     # log(R_b R_0^-1) and log(R_e R_T^-1), then their fading shares at every sample
@@ -213,7 +227,7 @@ def warp_matrix(
         )
     )
     fade_out, fade_in = matrix_from_rotvec(
-        np.stack([(1 - w) * fixes[0][..., None, :], w * fixes[1][..., None, :]])
+        np.stack([out_share * fixes[0][..., None, :], in_share * fixes[1][..., None, :]])
     )
     out[..., :3, :3] = fade_out @ fade_in @ rotations
     out[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
@@ -243,17 +257,32 @@ def warp(track: np.ndarray, times: np.ndarray, begin: np.ndarray, end: np.ndarra
     )
 
 
-def smooth_track_matrix(track: np.ndarray, times: np.ndarray, sigma: float) -> np.ndarray:
+def filter_samples(times: np.ndarray, sigma: float) -> float:
+    """``sigma`` seconds as samples of ``times`` ``(T,)`` (the median step): the width of
+    :func:`smooth_track_matrix`'s filter; 0 where there is nothing to filter."""
+    times = np.asarray(times, dtype=float)
+    if sigma <= 0 or len(times) < 3:
+        return 0.0
+    step = float(np.median(np.diff(times)))
+    samples = sigma / step if step > 0 else 0.0
+    return samples if samples > 0 else 0.0
+
+
+def smooth_track_matrix(
+    track: np.ndarray,
+    times: np.ndarray,
+    sigma: float,
+    samples: float | None = None,
+    fade: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
     """:func:`smooth_track` on matrices ``(..., T, 4, 4)`` (leading axes: several tracks of
-    the same times at once, each filtered on its own)."""
+    the same times at once, each filtered on its own); ``samples`` (:func:`filter_samples`)
+    and ``fade`` (:func:`fade_weights`) of ``times`` where already known."""
     from scipy.ndimage import gaussian_filter1d
 
     track = np.asarray(track, dtype=float)
-    times = np.asarray(times, dtype=float)
-    if sigma <= 0 or track.shape[-3] < 3:
-        return track.copy()
-    step = float(np.median(np.diff(times)))
-    samples = sigma / step if step > 0 else 0.0
+    if samples is None:
+        samples = filter_samples(times, sigma) if track.shape[-3] >= 3 else 0.0
     if not samples > 0:
         return track.copy()
     out = np.empty_like(track)
@@ -273,7 +302,7 @@ def smooth_track_matrix(track: np.ndarray, times: np.ndarray, sigma: float) -> n
     out[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
     # the filter moved the ends: fade the corrections in and out (Eq. of :func:`warp`)
     first, last = track[..., 0, :, :], track[..., -1, :, :]
-    out = warp_matrix(out, times, first, last)
+    out = warp_matrix(out, times, first, last, fade)
     out[..., 0, :, :], out[..., -1, :, :] = first, last  # exactly, not to rounding
     return out
 
@@ -346,6 +375,25 @@ def map_trajectories_matrix(
     """
     seen = seen_samples(gripper_track)
     times, gripper_track = times[seen], gripper_track[seen]
+    tracks = map_seen_track(
+        mappings, weights, gripper_track, current_gripper, gripper_goal, fade_weights(times)
+    )
+    if smoothing > 0:
+        tracks = smooth_track_matrix(tracks, times, smoothing)
+    return times - times[0], tracks
+
+
+def map_seen_track(
+    mappings: np.ndarray,
+    weights: np.ndarray,
+    gripper_track: np.ndarray,
+    current_gripper: np.ndarray,
+    gripper_goal: np.ndarray,
+    fade: tuple[np.ndarray, np.ndarray],
+) -> np.ndarray:
+    """:func:`map_trajectories_matrix` of a track ``(T, 4, 4)`` seen at every sample, without
+    the smoothing: mapped, fused and warped into ``G`` scenes ``(G, T, 4, 4)``; ``fade``:
+    :func:`fade_weights` of its times (a replayed demonstration's, computed once)."""
     if len(mappings) == 1:  # one frame: its mapping of every sample, for every scene at once
         fused = mappings[0][:, None] @ gripper_track[None]
     else:
@@ -355,10 +403,7 @@ def map_trajectories_matrix(
                 for g in range(mappings.shape[1])
             ]
         )
-    tracks = warp_matrix(fused, times, current_gripper, gripper_goal)
-    if smoothing > 0:
-        tracks = smooth_track_matrix(tracks, times, smoothing)
-    return times - times[0], tracks
+    return warp_matrix(fused, None, current_gripper, gripper_goal, fade)
 
 
 def seen_samples(track: np.ndarray) -> np.ndarray:

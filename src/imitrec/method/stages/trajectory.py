@@ -10,12 +10,31 @@ a decision's trajectory is first read (the evaluation judges goals only).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from ...poses import continuous_quaternions, matrix_from_pose, pose_from_matrix
 from ...scene import DemonstrationSet
-from ..reproduction import map_trajectories_matrix, seen_samples
+from ..reproduction import (
+    fade_weights,
+    filter_samples,
+    map_seen_track,
+    seen_samples,
+    smooth_track_matrix,
+)
+
+
+class Replay(NamedTuple):
+    """What replaying one demonstration's track reads, whatever the scene: its samples
+    where the end effector was seen, their times, the warp's shares along them
+    (:func:`~imitrec.method.reproduction.fade_weights`) and the smoothing filter's
+    width in samples (:func:`~imitrec.method.reproduction.filter_samples`; 0: none)."""
+
+    track: np.ndarray  # (T', 4, 4)
+    times: np.ndarray  # (T',), seconds
+    fade: tuple
+    samples: float
 
 
 @dataclass(frozen=True)
@@ -35,16 +54,29 @@ class Trajectories:
     demonstrations: DemonstrationSet
     tracks: dict
     _times: dict = field(default_factory=dict, repr=False, compare=False)
+    _replays: dict = field(default_factory=dict, repr=False, compare=False)
 
     def times(self, gripper: str, k: int) -> np.ndarray:
         """Seconds ``(T',)`` from the start of demonstration ``k``'s samples where
         ``gripper`` was seen (the times of the reproduced trajectory); a new array."""
         key = (gripper, k)
         if key not in self._times:
-            track = self.tracks[gripper][k]
-            times = self.demonstrations.demonstrations[k].times[seen_samples(track)]
+            times = self.replay(gripper, k).times
             self._times[key] = times - times[0]
         return self._times[key].copy()
+
+    def replay(self, gripper: str, k: int) -> Replay:
+        """:class:`Replay` of ``gripper``'s track in demonstration ``k``, made when first
+        asked for and kept (read only: never written to)."""
+        key = (gripper, k)
+        if key not in self._replays:
+            track = self.tracks[gripper][k]
+            seen = seen_samples(track)
+            times = self.demonstrations.demonstrations[k].times[seen]
+            self._replays[key] = Replay(
+                track[seen], times, fade_weights(times), filter_samples(times, self.smoothing)
+            )
+        return self._replays[key]
 
 
 @dataclass(frozen=True)
@@ -95,25 +127,33 @@ class GroupTrajectories:
     def _build(self) -> list:
         stage = self.stage
         out: list = [None] * len(self.nearest)
-        for k in np.unique(self.nearest).tolist():
-            members = np.flatnonzero(self.nearest == k)
-            demo = stage.demonstrations.demonstrations[k]
-            _, tracks = map_trajectories_matrix(
+        groups = (
+            [(int(self.nearest[0]), slice(None))]  # a group of one scene (or of one replay)
+            if len(self.nearest) == 1
+            else [(k, np.flatnonzero(self.nearest == k)) for k in np.unique(self.nearest).tolist()]
+        )
+        for k, members in groups:
+            replay = stage.replay(self.gripper, k)
+            tracks = map_seen_track(
                 self.mappings[:, members],
                 self.weights[members],
-                demo.times,
-                stage.tracks[self.gripper][k],
+                replay.track,
                 self.current[members],
                 self.goal[members],
-                stage.smoothing,
+                replay.fade,
             )
+            if replay.samples > 0:
+                tracks = smooth_track_matrix(
+                    tracks, replay.times, stage.smoothing, replay.samples, replay.fade
+                )
+            scenes = range(len(out)) if isinstance(members, slice) else members.tolist()
             if self.grasps is None:
                 poses = continuous_quaternions(pose_from_matrix(tracks))
-                for g, s in enumerate(members.tolist()):
+                for g, s in enumerate(scenes):
                     out[s] = (poses[g], None)
             else:  # the held object's track too, in the same conversion
                 held = tracks @ self.grasps[members][:, None]
                 poses = continuous_quaternions(pose_from_matrix(np.stack([tracks, held])))
-                for g, s in enumerate(members.tolist()):
+                for g, s in enumerate(scenes):
                     out[s] = (poses[0, g], poses[1, g])
         return out
