@@ -98,11 +98,11 @@ ENVIRONMENTS: dict[str, tuple[TaskObject, ...]] = {
     ),
     "NutAssemblySquare": (
         TaskObject("nut", ("SquareNut_main", "SquareNut"), {"category": "square_nut"}),
-        TaskObject("peg", ("peg1",), {"category": "square_peg"}),
+        TaskObject("peg", ("peg1",), {"category": "square_peg", "symmetric_turns": 4}),
     ),
     "NutAssemblyRound": (
         TaskObject("nut", ("RoundNut_main", "RoundNut"), {"category": "round_nut"}),
-        TaskObject("peg", ("peg2",), {"category": "round_peg"}),
+        TaskObject("peg", ("peg2",), {"category": "round_peg", "symmetric_turns": "any"}),
     ),
 }
 

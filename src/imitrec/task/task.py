@@ -39,6 +39,7 @@ from .symmetric_grasps import (
     turned_decision,
     turned_scene,
 )
+from .symmetric_places import StepPlaces, placed_steps, turn_symmetries
 
 #: The task options each method has on unless told otherwise (``Task(...,
 #: resting_heights=False)``): the improvements of ``robust`` that act on whole tasks only.
@@ -82,6 +83,14 @@ class Task:
         a carrying step planned with the grasp the scene shows, any other step planned
         both ways and the least turning kept.  On unless False, for every method (it is
         what the declaration means); no end effector declaring it: no change.
+    symmetric_places : bool, optional
+        An object that declares itself the same turned about its own axis
+        (``"symmetric_turns"``: a square peg by a quarter turn, a round one by any angle)
+        is a place for a carried object in each of those turns
+        (:mod:`imitrec.task.symmetric_places`): the demonstrations of a carrying step
+        aligned to one place, the step planned with the object turned to the place
+        nearest the carried object's heading now.  On unless False, for every method;
+        no object declaring it: no change.
     **params
         Hyper-parameters of the method, as for :func:`~imitrec.methods.make_method`
         (only with a method's name); a name the method does not have is refused
@@ -131,6 +140,9 @@ class Task:
     hands_ : list of StepHands
         Per step, the end effectors declared symmetric (:mod:`imitrec.task.symmetric_grasps`):
         those carrying, with their aligned grasp, and the free ones; empty for none.
+    places_ : list of StepPlaces
+        Per step, the objects declared symmetric that its carried object is placed
+        relative to (:mod:`imitrec.task.symmetric_places`); empty for none.
     """
 
     def __init__(
@@ -142,6 +154,7 @@ class Task:
         grasp_approach: bool | None = None,
         grasp_by_contact: bool | None = None,
         symmetric_grasps: bool | None = None,
+        symmetric_places: bool | None = None,
         **params,
     ):
         self.method = method
@@ -150,6 +163,7 @@ class Task:
         self.grasp_approach = grasp_approach
         self.grasp_by_contact = grasp_by_contact
         self.symmetric_grasps = symmetric_grasps
+        self.symmetric_places = symmetric_places
         self.params = params
         if isinstance(method, str):
             from ..methods import method_names, method_params
@@ -211,14 +225,18 @@ class Task:
         self.shown_ = shown_steps(demos, events) if len(parts) > 1 else []
         parts, fitted = self._fit_parts(parts, resting_heights, grasp_approach, by_contact)
         self.hands_ = [StepHands() for _ in parts]
+        self.places_ = [StepPlaces() for _ in parts]
+        aligned = parts
         if len(parts) > 1 and self.symmetric_grasps is not False:
             hands = hand_symmetries(demos.entities, demos.source)
             if hands:
-                aligned, self.hands_ = aligned_steps(parts, fitted[1], hands)
-                if any(a is not p for a, p in zip(aligned, parts, strict=True)):
-                    parts, fitted = self._fit_parts(
-                        aligned, resting_heights, grasp_approach, by_contact
-                    )
+                aligned, self.hands_ = aligned_steps(aligned, fitted[1], hands)
+        if len(parts) > 1 and self.symmetric_places is not False:
+            symmetries = turn_symmetries(demos.entities, demos.source)
+            if symmetries:
+                aligned, self.places_ = placed_steps(aligned, fitted[1], symmetries)
+        if any(a is not p for a, p in zip(aligned, parts, strict=True)):
+            parts, fitted = self._fit_parts(aligned, resting_heights, grasp_approach, by_contact)
         steps, held, resting, approaches = fitted
         self.step_demonstrations_ = parts
         self.steps_ = steps
@@ -395,6 +413,9 @@ class Task:
         """The scene step ``k`` (0-based) is decided from: ``scene`` with the heights of
         the objects resting on one surface fused (:mod:`imitrec.task.resting`), where
         the step learnt them; ``scene`` itself otherwise."""
+        places = getattr(self, "places_", None)  # none for a task fitted before they were
+        if places and places[k]:
+            scene = places[k].scene(scene)
         resting = self.resting_[k]
         return scene if resting is None else resting.fuse(scene)
 
