@@ -25,6 +25,8 @@ from imitrec.task.symmetric_grasps import (
     HandSymmetry,
     align_step,
     hand_symmetries,
+    heading_turns,
+    turned_about_z,
 )
 
 #: the hand's frame off the fingers' middle: the cup held 5 cm to the hand's side, as a
@@ -183,3 +185,48 @@ def test_switched_off_or_undeclared_nothing_changes():
     b = Task("robust", symmetric_grasps=False).fit(declared).reproduce(scene)
     for x, y in zip(a.steps, b.steps, strict=True):
         assert np.array_equal(x.decision.goal["gripper"], y.decision.goal["gripper"])
+
+
+def _round_cup(demos, rng, declared: bool):
+    """The demonstrations with the cup's marker turned about its axis by a random angle in
+    each (a round cup's heading means nothing), declared round or not."""
+    out = []
+    for demo in demos.demonstrations:
+        cup = turned_about_z(demo.poses["cup"], np.full(len(demo.times), rng.uniform(-3, 3)))
+        out.append(replace(demo, poses={**demo.poses, "cup": cup}))
+    entities = dict(demos.entities)
+    if declared:
+        entities["cup"] = replace(
+            entities["cup"], properties={**entities["cup"].properties, "round": True}
+        )
+    return replace(demos, demonstrations=out, entities=entities)
+
+
+def test_a_round_object_is_carried_as_the_demonstrations_carry_it_whatever_its_heading():
+    base = _sided(pick_and_place(np.random.default_rng(17), 6), set())
+    scene = _carrying_scene(np.random.default_rng(11), False)
+    headings = (0.0, 1.2, -2.5)
+    goals = {}
+    for declared in (True, False):
+        task = Task("robust").fit(_round_cup(base, np.random.default_rng(4), declared))
+        goals[declared] = []
+        for heading in headings:
+            cup = turned_about_z(scene.poses["cup"], heading)
+            turned = replace(scene, poses={**scene.poses, "cup": cup})
+            decision = task.reproduce(turned, step=2).steps[0].decision
+            cup_goal = compose(scene.poses["coaster"], CUP_ON_COASTER)
+            assert np.linalg.norm(decision.goal["cup"][:3] - cup_goal[:3]) < 0.02
+            goals[declared].append(matrix_from_pose(decision.goal["gripper"]))
+    # declared round: the hand's goal is the same whatever the cup's marker says
+    for goal in goals[True][1:]:
+        assert rotation_angle(goal, goals[True][0]) < 0.02
+    # undeclared, the hand turns with the marker's heading
+    assert max(rotation_angle(g, goals[False][0]) for g in goals[False][1:]) > 0.5
+
+
+def test_a_turn_about_z_is_what_heading_turns_finds():
+    pose = pose_from_xyz_yaw([0.1, 0.2, 0.3], 0.7)
+    turned = turned_about_z(pose, 0.4)
+    assert np.allclose(turned[:3], pose[:3])
+    assert heading_turns(pose, turned) == pytest.approx(0.4)
+    assert np.isnan(turned_about_z(np.full(7, np.nan), 0.3)).all()

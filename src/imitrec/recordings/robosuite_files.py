@@ -72,7 +72,8 @@ class TaskObject:
     bodies : tuple of str
         Its body in the MuJoCo model, newest first.
     properties : dict
-        Its properties (``category``, and ``color`` for the cubes).
+        Its properties (``category``; ``color`` for the cubes; ``round`` for the can,
+        whose heading means nothing).
     """
 
     entity: str
@@ -89,7 +90,9 @@ ENVIRONMENTS: dict[str, tuple[TaskObject, ...]] = {
     "Lift": (_cube("cube", "cube", "red"),),
     "Stack": (_cube("cubeA", "cubeA", "red"), _cube("cubeB", "cubeB", "green")),
     "PickPlaceCan": (
-        TaskObject("can", ("Can_main", "Can"), {"category": "can"}),
+        # a cylinder upright on the table: its heading means nothing
+        # (:mod:`imitrec.method.round_objects`)
+        TaskObject("can", ("Can_main", "Can"), {"category": "can", "round": True}),
         TaskObject("bin", ("bin2",), {"category": "bin"}),
     ),
     "PickPlaceBread": (

@@ -25,6 +25,17 @@ such a hand the task layer (:class:`~imitrec.task.Task`, option ``symmetric_gras
 and hands every plan back in the hand's own axes as the scene gave them
 (:meth:`HandSymmetry.turned` is its own inverse).  Nothing changes for an end
 effector that does not declare the property.
+
+A **round** object (declared ``"round": true``, :mod:`imitrec.method.round_objects`: a
+can, a cup) is the same turned by any angle about its own z axis, so its heading in
+the hand says nothing of the grasp: grasps of it are compared with its heading turned
+to the other's (:func:`grasp_distance` after :func:`heading_turns`), and in a step
+that carries it each demonstration's object track is turned about its axis to hold it
+as the reference demonstration does, and the scene's held object likewise
+(:meth:`StepHands.held_aligned`).  The carry then moves the hand as the
+demonstrations move theirs, not by the object's arbitrary heading (a can grasped at
+another heading than the demonstrations' was carried turned by up to a half turn,
+taking the wrist to its limit).
 """
 
 from __future__ import annotations
@@ -36,6 +47,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..method.decision import Decision, LazyTrajectory
+from ..method.round_objects import ROUND_PROPERTY
 from ..poses import (
     compose,
     matrix_from_quat,
@@ -130,6 +142,40 @@ def _matrix(poses: np.ndarray) -> np.ndarray:
     return matrix_from_quat(np.asarray(poses)[..., 3:])
 
 
+def heading_turns(grasps: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """The angles ``(...)`` about each grasp's own z axis (the object's) that turn grasps
+    ``(..., 7)`` nearest ``reference`` ``(..., 7)`` in rotation: with ``M = R^T R_ref``,
+    ``atan2(M_10 - M_01, M_00 + M_11)``."""
+    m = np.swapaxes(_matrix(grasps), -1, -2) @ _matrix(reference)
+    return np.arctan2(m[..., 1, 0] - m[..., 0, 1], m[..., 0, 0] + m[..., 1, 1])
+
+
+def turned_about_z(poses: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Poses ``(..., 7)`` turned by ``angles`` ``(...)`` about their own z axes
+    (``T R_z(angle)``); the positions stay, NaN stays NaN."""
+    poses = np.asarray(poses, dtype=float)
+    half = np.asarray(angles, dtype=float) / 2
+    zeros = np.zeros_like(half)
+    turn = np.stack([zeros, zeros, np.sin(half), np.cos(half)], axis=-1)
+    out = poses.copy()
+    out[..., 3:] = _product(poses[..., 3:], np.broadcast_to(turn, poses[..., 3:].shape))
+    return out
+
+
+def _distance(grasps: np.ndarray, reference: np.ndarray, round_: bool) -> np.ndarray:
+    """:func:`grasp_distance`; a round object's grasps first turned about its axis to
+    the reference's heading."""
+    if round_:
+        grasps = turned_about_z(grasps, heading_turns(grasps, reference))
+    return grasp_distance(grasps, reference)
+
+
+def is_round(entities: Mapping[str, Entity], name: str) -> bool:
+    """Whether ``name`` is declared round (the same turned about its own z axis)."""
+    entity = entities.get(name)
+    return entity is not None and entity.properties.get(ROUND_PROPERTY) is True
+
+
 @dataclass(frozen=True)
 class StepGrasp:
     """How the aligned demonstrations of a carrying step hold its object.
@@ -140,11 +186,27 @@ class StepGrasp:
     held : str
     mean : ndarray, shape (7,)
         The object's mean pose in the hand's frame over the aligned demonstrations.
+    round : bool
+        The object is round: its heading in the hand is the demonstrations'
+        (:meth:`aligned`).
     """
 
     symmetry: HandSymmetry
     held: str
     mean: np.ndarray
+    round: bool = False
+
+    def aligned(self, scene: Scene) -> Scene:
+        """``scene`` with a round held object turned about its axis to be held at the
+        heading of :attr:`mean` (``scene`` itself otherwise, or lacking either pose)."""
+        hand, obj = scene.poses.get(self.symmetry.end_effector), scene.poses.get(self.held)
+        if not self.round or hand is None or obj is None:
+            return scene
+        if pose_is_missing(hand) or pose_is_missing(obj):
+            return scene
+        obj = np.asarray(obj, dtype=float)
+        angle = heading_turns(relative_pose(obj, np.asarray(hand, dtype=float)), self.mean)
+        return replace(scene, poses={**scene.poses, self.held: turned_about_z(obj, angle)})
 
     def turns(self, scene: Scene) -> bool:
         """Whether the scene's hand, turned by the half turn, holds the object nearer
@@ -153,7 +215,8 @@ class StepGrasp:
         if hand is None or obj is None or pose_is_missing(hand) or pose_is_missing(obj):
             return False
         both = np.stack([hand, self.symmetry.turned(hand)])
-        far = grasp_distance(relative_pose(np.asarray(obj, dtype=float), both), self.mean)
+        grasps = relative_pose(np.asarray(obj, dtype=float), both)
+        far = _distance(grasps, self.mean, self.round)
         return bool(far[1] < far[0])
 
 
@@ -188,33 +251,43 @@ def align_step(
     half turn (the object's pose in the turned hand's frame), whichever is nearer
     (:func:`grasp_distance`) the reference: the demonstration whose grasp, so aligned,
     lies nearest all the others (ties: the first).  Every sample of a turned
-    demonstration's hand is turned; the other entities stay.  ``part`` itself where no
-    demonstration is turned.
+    demonstration's hand is turned; the other entities stay.  A round object's grasps
+    are compared with its heading turned to the reference's, and in a carrying step
+    each demonstration's object track is turned so (its heading in the hand the
+    reference's).  ``part`` itself where no demonstration is turned.
     """
     hand = symmetry.end_effector
     grasps = _grasps(part, hand, obj, carrying)
     shown = [i for i, g in enumerate(grasps) if g is not None]
     if not shown:
         return part, None
+    round_ = is_round(part.entities, obj)
     half = symmetry.turned(np.array([0, 0, 0, 0, 0, 0, 1.0]))
     # the grasp in the turned hand's frame: H^-1 G = H G (a half turn is its own inverse)
     both = np.stack([[grasps[i], compose(half, grasps[i])] for i in shown])  # (S, 2, 7)
     costs = []
     for r in range(len(shown)):
-        far = grasp_distance(both, both[r, 0])  # (S, 2)
+        far = _distance(both, both[r, 0], round_)  # (S, 2)
         costs.append(float(far.min(axis=1).sum()))
     reference = both[int(np.argmin(costs)), 0]
-    turn = grasp_distance(both, reference).argmin(axis=1) == 1  # (S,)
+    turn = _distance(both, reference, round_).argmin(axis=1) == 1  # (S,)
     chosen = both[np.arange(len(shown)), turn.astype(int)]
+    headings = np.zeros(len(shown))
+    if round_ and carrying:
+        headings = heading_turns(chosen, reference)
+        chosen = turned_about_z(chosen, headings)
     mean = np.concatenate([chosen[:, :3].mean(axis=0), rotation_means(chosen[None, :, 3:])[0]])
-    grasp = StepGrasp(symmetry, obj, mean) if carrying else None
-    if not turn.any():
+    grasp = StepGrasp(symmetry, obj, mean, round_) if carrying else None
+    if not turn.any() and not headings.any():
         return part, grasp
     demos = list(part.demonstrations)
-    for i, turned in zip(shown, turn.tolist(), strict=True):
+    for i, turned, heading in zip(shown, turn.tolist(), headings.tolist(), strict=True):
+        poses = dict(demos[i].poses)
         if turned:
-            demo = demos[i]
-            demos[i] = replace(demo, poses={**demo.poses, hand: symmetry.turned(demo.poses[hand])})
+            poses[hand] = symmetry.turned(poses[hand])
+        if heading:
+            poses[obj] = turned_about_z(poses[obj], np.full(len(poses[obj]), heading))
+        demos[i] = replace(demos[i], poses=poses)
     return replace(part, demonstrations=demos), grasp
 
 
@@ -276,6 +349,13 @@ class StepHands:
 
     def __bool__(self) -> bool:
         return bool(self.carrying or self.free)
+
+    def held_aligned(self, scene: Scene) -> Scene:
+        """``scene`` with every round held object held at the demonstrations' heading
+        (:meth:`StepGrasp.aligned`); ``scene`` itself where there is none."""
+        for grasp in self.carrying:
+            scene = grasp.aligned(scene)
+        return scene
 
     def held_as_shown(self, scene: Scene) -> list[HandSymmetry]:
         """The carrying hands that ``scene`` shows holding their object the other way."""

@@ -436,7 +436,7 @@ class Task:
             for chosen in hands.variants(scene):
                 owners.append(i)
                 turns.append(chosen)
-                variants.append(self._perceived(k, turned_scene(scene, chosen)))
+                variants.append(self._perceived(k, hands.held_aligned(turned_scene(scene, chosen))))
         decided = _decide_each(self.steps_[k], variants)
         ok = [j for j, d in enumerate(decided) if not isinstance(d, InputError)]
         for j, d in zip(ok, self._shaped(k, [decided[j] for j in ok]), strict=True):
@@ -456,7 +456,8 @@ class Task:
         """InputError if the observed ``scene`` disagrees with step ``step``'s start (a
         symmetric hand's grasp compared as the demonstrations hold the object)."""
         count = len(self.steps_)
-        scene = turned_scene(scene, self._hands(step - 1).held_as_shown(scene))
+        hands = self._hands(step - 1)
+        scene = hands.held_aligned(turned_scene(scene, hands.held_as_shown(scene)))
         try:
             check_start(self.starts_[step - 1], scene, step, self.held_[step - 1])
         except InputError as error:
