@@ -275,10 +275,16 @@ def test_a_demonstration_with_another_sequence_exits_2_naming_it(capsys, files, 
     path = tmp_path / "odd.json"
     path.write_text(json.dumps(document), encoding="utf-8")
     out = tmp_path / "plan.json"
-    line = one_line_error(capsys, "reproduce", path, files["scene"], "-o", out)
+    argv = ("reproduce", path, files["scene"], "-o", out, "--method", "paper")
+    line = one_line_error(capsys, *argv)
     assert line.startswith(f"imitrec: {path}: demonstrations[3]: 'demo-04' shows grasp at ")
     assert line.count("release at") == 2 and "'demo-01' shows grasp at" in line
     assert not out.exists()
+    # robust learns a step that one recording shows from it (steps_from_one): not in
+    # silence, the recording named
+    code, _, err = run(capsys, *argv[:-2])
+    assert code == 0 and err.count("\n") == 1
+    assert "warning: " in err and "steps 3-4 of the task are learnt from 'demo-04' alone" in err
 
 
 @pytest.mark.parametrize(

@@ -146,6 +146,8 @@ def test_a_demonstration_with_another_sequence_is_named(whole_task):
     assert message.count("grasp at") == 3 and "'demo-01' shows grasp at" in message
     # the others may have stopped early, but a step needs two demonstrations
     assert "its step 3 would be learnt from it alone" in message
+    # or one (steps_from_one): then the odd one's steps 3-4 are its own
+    assert [len(e) for e in task_events(demos, fewest=1)] == [2] * 6 + [3]
 
 
 def test_a_demonstration_without_openings_among_others_is_named(whole_task):

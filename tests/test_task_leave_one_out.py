@@ -68,12 +68,17 @@ def test_the_table_names_each_step_and_the_whole_task(capsys, task_file):
 
 def test_a_plan_that_cannot_be_made_is_said_so():
     # two whole recordings, two stopped while carrying: without one of the whole ones,
-    # step 2 would be learnt from one recording: no plan, named
+    # step 2 would be learnt from one recording: the paper's method makes no plan, named;
+    # robust learns it from that one (ties decided by contact) and checks every step
     demos = pick_and_place(np.random.default_rng(52), n=4)
     whole, stopping = demos.demonstrations[:2], demos.demonstrations[2:]
-    recordings = [*whole, *(stopped_at(d, 40) for d in stopping)]
-    result = task_leave_one_out(replace(demos, demonstrations=recordings), "robust")
+    recordings = replace(demos, demonstrations=[*whole, *(stopped_at(d, 40) for d in stopping)])
+    result = task_leave_one_out(recordings, "paper")
     first = result.trials[0]
     assert first.steps == [] and "would be learnt from it alone" in first.problem
     assert first.error == float("inf") and not first.objects_right
     assert [len(t.steps) for t in result.trials] == [0, 0, 1, 1]
+    result = task_leave_one_out(recordings, "robust")
+    first = result.trials[0]
+    assert [s.step for s in first.steps] == [1, 2, 3] and all(s.object_right for s in first.steps)
+    assert first.error < 0.01 and [len(t.steps) for t in result.trials] == [3, 3, 1, 1]

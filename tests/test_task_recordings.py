@@ -82,13 +82,33 @@ def test_explain_says_which_demonstrations_stop_early(capsys, stopping):
     )
 
 
-def test_a_step_only_one_recording_shows_is_refused(tmp_path, capsys):
+def test_a_step_only_one_recording_shows_is_learnt_from_it_by_contact_with_a_warning(
+    tmp_path, capsys
+):
+    # two of three stop while carrying the cup: the placing and the withdrawal are shown
+    # by 'demo-03' alone
     demos = pick_and_place(np.random.default_rng(43), n=3)
     recordings = [stopped_at(d, MID_CARRY) for d in demos.demonstrations[:2]]
     recordings.append(demos.demonstrations[2])
     path = write_demonstrations(tmp_path / "demos.json", replace(demos, demonstrations=recordings))
     scene = write_scene(tmp_path / "scene.json", pick_and_place_scene(np.random.default_rng(1)))
-    code, _, err = run(capsys, "reproduce", path, scene)
+    code, out, err = run(capsys, "reproduce", path, scene)
+    assert code == 0 and err.count("\n") == 1
+    assert "warning: " in err and "steps 2-3 of the task are learnt from 'demo-03' alone" in err
+    steps = json.loads(out)["steps"]
+    assert [(s["held"], s["grip"]) for s in steps] == WHOLE
+    # every relation ties in one recording: the cup goes where it ends on (the coaster),
+    # the withdrawal stays by the cup let go of
+    assert steps[1]["binding"]["X"] == "coaster" and steps[2]["binding"]["X"] == "cup"
+    expected = expected_goals(load_scene(scene))
+    assert np.linalg.norm(goal(steps[1], "cup") - expected["carry"]) < 0.01
+    assert np.linalg.norm(goal(steps[2], "gripper") - expected["withdraw"]) < 0.03
+    code, out, _ = run(capsys, "reproduce", path, scene, "--explain")
+    text = " ".join(out.split())
+    assert "Steps 2-3 are learnt from 'demo-03' alone, the one of 3 demonstrations" in text
+    assert text.count("learnt from 'demo-03' alone") == 1
+    # the paper's method cannot tell one relation from another in one recording: refused
+    code, _, err = run(capsys, "reproduce", path, scene, "--method", "paper")
     assert code == 2 and err.count("\n") == 1
     assert "demonstrations[2]: 'demo-03' shows grasp at" in err
     assert "its step 2 would be learnt from it alone" in err

@@ -98,10 +98,15 @@ def warn_after(demonstrations, estimator) -> None:
     """The warnings about the demonstrations that are said once the decisions are
     written (so that an error is never preceded by one): a single-motion file that
     looks like a whole task without openings
-    (:func:`~imitrec.consistency.moved_without_being_held`)."""
+    (:func:`~imitrec.consistency.moved_without_being_held`); a whole task whose later
+    steps only one demonstration shows (:func:`~imitrec.task.steps.alone_warning`)."""
     from ..consistency import moved_without_being_held
 
     warning = moved_without_being_held(demonstrations)
+    if is_task(estimator):
+        from ..task.steps import alone_warning
+
+        warning = alone_warning(estimator.step_demonstrations_) or warning
     if warning:
         warn(warning)
 

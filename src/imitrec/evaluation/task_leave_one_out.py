@@ -186,7 +186,7 @@ def task_leave_one_out(
     """
     if len(demos.demonstrations) < 3:
         raise InputError(demos.source, "demonstrations", "leave-one-out needs 3 demonstrations")
-    events = task_events(demos)
+    events = task_events(demos, fewest=1)  # each method's task refuses what it cannot learn
     shown = shown_steps(demos, events)
     longest = max(events, key=len)
     steps = [

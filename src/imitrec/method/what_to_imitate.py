@@ -222,10 +222,18 @@ class WhatToImitate(Estimator):
             trajectory=TrajectoryModel(self.trajectory_smoothing),
         )
 
-    def fit(self, demonstrations: DemonstrationSet) -> WhatToImitate:
-        """Run the stages on ``demonstrations`` (at least 2); returns self."""
+    def fit(self, demonstrations: DemonstrationSet, *, fewest: int = 2) -> WhatToImitate:
+        """Run the stages on ``demonstrations`` (at least ``fewest``); returns self.
+
+        ``fewest=1`` admits a single demonstration where ``contact_ties`` is on (the
+        task layer's step that one recording shows): with ``|D| = 1`` Eq. (10)'s reward
+        ``ln |D|`` and every entropy are 0, every candidate ties, and the tie goes to the
+        frame the mover ends nearest to (:mod:`~imitrec.method.contact`); without it
+        the order of the candidates would decide, so two are needed.
+        """
         self.check_params()
-        if len(demonstrations.demonstrations) < 2:
+        need = 1 if fewest <= 1 and self.contact_ties else 2
+        if len(demonstrations.demonstrations) < need:
             raise InputError(
                 demonstrations.source, "demonstrations", "too few demonstrations (need 2)"
             )

@@ -14,7 +14,8 @@ Recordings as they come (:func:`task_events`):
   first events of the task only (it ends holding the object, or during the
   release).  Every demonstration's sequence must be the start of the task's (the
   longest); a demonstration *shows* the steps up to its last event, and the later
-  steps are learnt from the demonstrations that show them (at least two each).  A
+  steps are learnt from the demonstrations that show them (at least two each, or
+  one where the method decides ties by contact: ``Task``'s ``steps_from_one``).  A
   change the recording ended in, too short to count on its own
   (:meth:`~.events.EventDetection.detect_ending`), is taken as the event where the
   task goes on with it;
@@ -93,7 +94,7 @@ def _without_opening_starts(demos: DemonstrationSet, events: list[Event], d: int
 
 
 def task_events(
-    demos: DemonstrationSet, detection: EventDetection | None = None
+    demos: DemonstrationSet, detection: EventDetection | None = None, fewest: int = 2
 ) -> list[list[Event]]:
     """The events of every demonstration; each shows the start of the task's sequence.
 
@@ -103,6 +104,12 @@ def task_events(
     demonstration's sequence as the task's does; a first release of an end
     effector that carried nothing is the start's opening (see the module).
 
+    ``fewest`` (1 or 2): the demonstrations each step needs to be shown by (1:
+    :class:`~imitrec.task.Task`'s ``steps_from_one``, a step that only one of them
+    shows is learnt from it alone; the command line warns of it,
+    :func:`alone_warning`, since a recording with a grasp or release too many at its
+    end looks the same).
+
     Returns
     -------
     list (one per demonstration) of list of Event
@@ -111,9 +118,9 @@ def task_events(
     ------
     InputError
         If a demonstration's sequence is not the start of the task's (naming it
-        and the sequence it shows), if a step would be shown by fewer than two
-        demonstrations, or if two events of one demonstration fall on the same
-        sample.
+        and the sequence it shows), if a step would be shown by fewer than
+        ``fewest`` demonstrations, or if two events of one demonstration fall on the
+        same sample.
     """
     found = [_demonstration_events(d, detection) for d in demos.demonstrations]
     per_demo = [_without_opening_starts(demos, events, d) for d, (events, _) in enumerate(found)]
@@ -130,7 +137,7 @@ def task_events(
                     signatures[d] = mine = longer
     task = max(signatures, key=len)
     several = len({name for d in demos.demonstrations for name in d.openings}) > 1
-    _check_sequences(demos, per_demo, signatures, task, several)
+    _check_sequences(demos, per_demo, signatures, task, several, fewest)
     for d, (demo, events) in enumerate(zip(demos.demonstrations, per_demo, strict=True)):
         bounds = [0, *(e.index for e in events), len(demo.times) - 1]
         for k, (a, b) in enumerate(zip(bounds, bounds[1:], strict=False)):
@@ -144,8 +151,9 @@ def task_events(
     return per_demo
 
 
-def _check_sequences(demos, per_demo, signatures, task, several) -> None:
-    """InputError unless every sequence starts the task's and each step is shown twice."""
+def _check_sequences(demos, per_demo, signatures, task, several, fewest: int = 2) -> None:
+    """InputError unless every sequence starts the task's and each step is shown by
+    ``fewest`` demonstrations or more (at least one)."""
     common, _ = Counter(signatures).most_common(1)[0]
     reference = signatures.index(common)
     count = len(task) + 1
@@ -192,7 +200,7 @@ def _check_sequences(demos, per_demo, signatures, task, several) -> None:
                 signatures.index(task),
                 f"no demonstration shows step {k} whole: each ends during the event before it",
             )
-        if len(showing) == 1:
+        if len(showing) == 1 and fewest > 1:
             fail(
                 showing[0],
                 f"its step {k} would be learnt from it alone: a step needs two "
@@ -295,9 +303,21 @@ def recording_sentences(demos: DemonstrationSet, shown: list[Shown], count: int)
         if not missing:
             continue
         learnt = len(names) - len(missing)
+        stop = f"{_listed(missing)} stop{'s' if len(missing) == 1 else ''} before its end"
+        if learnt == 1:  # this step and every later one: one sentence
+            (alone,) = (n for n in names if n not in missing)
+            steps = f"Step {k} is" if k == count else f"Steps {k}-{count} are"
+            stop = stop.replace("before its end", f"before step {k}'s end")
+            out.append(
+                f"{steps} learnt from {alone!r} alone, the one of {len(names)} "
+                f"demonstrations that shows {'it' if k == count else 'them'} ({stop}): one "
+                "demonstration cannot tell the relations apart, so the frame is that of "
+                "the object the moved entity ends at or on (ties decided by contact)."
+            )
+            break
         out.append(
             f"Step {k} is learnt from the {learnt} of {len(names)} demonstrations that show "
-            f"it: {_listed(missing)} stop{'s' if len(missing) == 1 else ''} before its end."
+            f"it: {stop}."
         )
     for d, seen in enumerate(shown):
         if seen.settled:
@@ -309,6 +329,23 @@ def recording_sentences(demos: DemonstrationSet, shown: list[Shown], count: int)
                 f"{'it rests' if one else 'they rest'}, at {time:.2f} s."
             )
     return out
+
+
+def alone_warning(parts: list[DemonstrationSet]) -> str:
+    """The warning for a task whose later steps only one demonstration shows (``parts``:
+    the task's steps, :func:`segment`), or ``""``: they are learnt from it alone, and a
+    recording with a grasp or release too many at its end would look the same."""
+    alone = [k + 1 for k, part in enumerate(parts) if len(part.demonstrations) == 1]
+    if not alone or len(parts[0].demonstrations) == 1:
+        return ""
+    (name,) = {parts[k - 1].demonstrations[0].name for k in alone}
+    steps = f"step {alone[0]}" if len(alone) == 1 else f"steps {alone[0]}-{alone[-1]}"
+    one = len(alone) == 1
+    return (
+        f"{parts[0].source}: {steps} of the task {'is' if one else 'are'} learnt from "
+        f"{name!r} alone (the other demonstrations stop before {'it' if one else 'them'}): "
+        "one recording cannot tell the relations apart, so the frame is decided by contact"
+    )
 
 
 def _listed(names) -> str:

@@ -44,11 +44,16 @@ from .symmetric_places import StepPlaces, placed_steps, turn_symmetries
 #: The task options each method has on unless told otherwise (``Task(...,
 #: resting_heights=False)``): the improvements of ``robust`` that act on whole tasks only.
 TASK_PRESETS: dict[str, dict[str, bool]] = {
-    "robust": {"resting_heights": True, "grasp_approach": True, "grasp_by_contact": True},
+    "robust": {
+        "resting_heights": True,
+        "grasp_approach": True,
+        "grasp_by_contact": True,
+        "steps_from_one": True,
+    },
 }
 
 #: The task options, as ``Task`` takes them (each None: as :data:`TASK_PRESETS` say).
-TASK_OPTIONS = ("resting_heights", "grasp_approach", "grasp_by_contact")
+TASK_OPTIONS = ("resting_heights", "grasp_approach", "grasp_by_contact", "steps_from_one")
 
 
 class Task:
@@ -76,6 +81,14 @@ class Task:
         takes as its grasped object the one that stays with the gripper throughout
         the next step (:func:`~imitrec.method.contact.grasped_by_contact`).  None: as
         the method's :data:`TASK_PRESETS` say (on for ``robust``).
+    steps_from_one : bool, optional
+        A step that only one demonstration shows (the others stop before its end) is
+        learnt from that one alone, where the method decides ties by contact
+        (``contact_ties``): one demonstration cannot tell relations apart, every
+        candidate ties, and the frame is that of the object the moved entity ends at
+        or on (``--explain`` says so).  Otherwise such a set is refused, naming the
+        demonstration.  None: as the method's :data:`TASK_PRESETS` say (on for
+        ``robust``).
     symmetric_grasps : bool, optional
         An end effector that declares itself the same turned by a half turn
         (``"symmetric_about"``, a two-finger hand) holds an object one way or the other
@@ -118,6 +131,9 @@ class Task:
         The demonstrations that take the objects in another order than the others,
         and the part each of their objects plays (:mod:`~imitrec.task.roles`); empty
         where every demonstration takes them in one order.
+    fewest_ : int
+        The demonstrations a step needs: 1 with ``steps_from_one`` where the method
+        decides ties by contact, else 2.
     shown_ : list of Shown
         Per demonstration, the steps it shows whole and where its first step starts
         (after the objects settled); empty for a task of one step
@@ -153,6 +169,7 @@ class Task:
         resting_heights: bool | None = None,
         grasp_approach: bool | None = None,
         grasp_by_contact: bool | None = None,
+        steps_from_one: bool | None = None,
         symmetric_grasps: bool | None = None,
         symmetric_places: bool | None = None,
         **params,
@@ -162,6 +179,7 @@ class Task:
         self.resting_heights = resting_heights
         self.grasp_approach = grasp_approach
         self.grasp_by_contact = grasp_by_contact
+        self.steps_from_one = steps_from_one
         self.symmetric_grasps = symmetric_grasps
         self.symmetric_places = symmetric_places
         self.params = params
@@ -213,8 +231,9 @@ class Task:
         demos = demonstrations
         if len(demos.demonstrations) < 2:
             raise InputError(demos.source, "demonstrations", "too few demonstrations (need 2)")
-        resting_heights, grasp_approach, by_contact = map(self._option, TASK_OPTIONS)
-        events = task_events(demos, self.detection)
+        resting_heights, grasp_approach, by_contact, from_one = map(self._option, TASK_OPTIONS)
+        self.fewest_ = 1 if from_one and _ties_by_contact(self._new_estimator()) else 2
+        events = task_events(demos, self.detection, self.fewest_)
         # objects taken in different orders: renamed by the part each plays (roles)
         lined_up, self.alignments_ = align_roles(demos, events) if any(events) else (demos, [])
         parts = segment(lined_up, self.detection, events)
@@ -299,7 +318,8 @@ class Task:
         object the method's held test does not find is fitted again with the test of
         :mod:`~imitrec.task.carried` (an object carried a short way), where the method
         takes a ``held_detection``."""
-        estimator = self._new_estimator().fit(part)
+        alone = {"fewest": 1} if len(part.demonstrations) == 1 else {}
+        estimator = self._new_estimator().fit(part, **alone)
         if k == 0 or self.events_[k - 1][0] != "grasp":
             return estimator
         gripper = self.events_[k - 1][1]
@@ -311,7 +331,7 @@ class Task:
         detection = carrying_detection(part, gripper, again.get_params()["held_detection"])
         if detection is None:
             return estimator
-        return again.set_params(held_detection=detection).fit(part)
+        return again.set_params(held_detection=detection).fit(part, **alone)
 
     def reproduce(self, scene: Scene, step: int = 1) -> Plan:
         """The plan from step ``step`` (1-based) to the last, for ``scene``.
@@ -548,6 +568,14 @@ def released_objects(
     kind, end_effector = events[k - 1]
     obj = previous_held.get(end_effector)
     return {end_effector: obj} if kind == "release" and obj is not None else {}
+
+
+def _ties_by_contact(estimator) -> bool:
+    """Whether ``estimator`` decides ties by contact, and so can learn a step from one
+    demonstration (:meth:`~imitrec.method.what_to_imitate.WhatToImitate.fit`'s
+    ``fewest``)."""
+    get = getattr(estimator, "get_params", None)
+    return bool(get and get().get("contact_ties"))
 
 
 def fitting_order(events: list[tuple[str, str]]) -> list[int]:
