@@ -223,17 +223,11 @@ class WhatToImitate(Estimator):
         )
 
     def fit(self, demonstrations: DemonstrationSet, *, fewest: int = 2) -> WhatToImitate:
-        """Run the stages on ``demonstrations`` (at least ``fewest``); returns self.
-
-        ``fewest=1`` admits a single demonstration where ``contact_ties`` is on (the
-        task layer's step that one recording shows): with ``|D| = 1`` Eq. (10)'s reward
-        ``ln |D|`` and every entropy are 0, every candidate ties, and the tie goes to the
-        frame the mover ends nearest to (:mod:`~imitrec.method.contact`); without it
-        the order of the candidates would decide, so two are needed.
-        """
+        """Run the stages on ``demonstrations`` (at least 2); returns self.  ``fewest=1``
+        admits one with ``contact_ties`` (a task's step one recording shows: with |D| = 1
+        every candidate ties in Eq. 10 and contact decides; without it, their order)."""
         self.check_params()
-        need = 1 if fewest <= 1 and self.contact_ties else 2
-        if len(demonstrations.demonstrations) < need:
+        if len(demonstrations.demonstrations) < (1 if fewest <= 1 and self.contact_ties else 2):
             raise InputError(
                 demonstrations.source, "demonstrations", "too few demonstrations (need 2)"
             )
