@@ -11,8 +11,9 @@
 Units, per single-motion scenario: drawing its pool and a test case; per method a fit
 on one subset (the mean of the smallest and the largest demo count; ``oracle``
 derived from ``robust``'s fit, as the report does) and one decision judged (per trial,
-from a batch); one trial of ``paper`` or ``robust`` executed in MuJoCo; the
-physics pictures of one method (three trials rendered).  Per whole task and method:
+from a batch); an ablation variant's fit, as the ablation fits the variants of one
+subset (sharing what they can); one trial of ``paper`` or ``robust`` executed in MuJoCo;
+the physics pictures of one method (three trials rendered).  Per whole task and method:
 a fit and one closed-loop trial (with its open loop); one trial in MuJoCo.  Then the
 serial parts: starting a worker, the leave-one-out sections, Fig. 2, one figure.
 About 10 minutes of CPU.
@@ -64,6 +65,7 @@ def scenario_costs(scenario, trials: int, physics_trials: int) -> dict:
     fit: dict[str, list[float]] = {}
     decide: dict[str, list[float]] = {}
     physics: list[float] = []
+    ablation: list[float] = []
     for n in counts:
         demos = subset(pool, subset_indices(0, scenario.pool_size, n, 0))
         fitted = {}
@@ -92,10 +94,31 @@ def scenario_costs(scenario, trials: int, physics_trials: int) -> dict:
                     started = cpu()
                     physical_success(scenario, cases[i], decisions[i])
                     physics.append(cpu() - started)
+        ablation.append(ablation_fit(scenario, demos))
     out["fit"] = {m: statistics.mean(v) for m, v in fit.items()}
     out["decide"] = {m: statistics.mean(v) for m, v in decide.items()}
     out["physics"] = statistics.mean(physics) if physics else 0.0
+    out["ablation_fit"] = statistics.mean(ablation)
     return out
+
+
+def ablation_fit(scenario, demos) -> float:
+    """A variant's fit in the ablation, one of a subset: the variants but ``robust`` (section
+    V's) fitted one after another in one block, as a worker fits them (sharing the
+    preprocessing and the stages fitted from the same results); the mean per variant."""
+    from imitrec.baselines.common import one_detection
+    from imitrec.evaluation.ablation import ablation_variants
+    from imitrec.method.stages.preprocessing import shared_preprocessing
+
+    variants = ablation_variants()[1:]
+    started = cpu()
+    with one_detection(), shared_preprocessing():
+        for _, params in variants:
+            try:
+                make_estimator("robust", scenario, params).fit(demos)
+            except InputError:
+                continue
+    return (cpu() - started) / len(variants)
 
 
 def pictures_cost(name: str, method: str) -> float:

@@ -104,27 +104,43 @@ def test_leave_one_out_rows_of_the_ablation():
     assert table[-1] == f"| pbdlib, median error | | {medians} |"
 
 
+def counted(monkeypatch, cls, name: str = "fit") -> list:
+    """The settings of every call of ``cls.name`` from now on."""
+    made: list = []
+    fit = getattr(cls, name)
+    monkeypatch.setattr(cls, name, lambda self, *a: made.append(self) or fit(self, *a))
+    return made
+
+
 def test_the_variants_of_a_subset_preprocess_it_once_for_each_setting(monkeypatch):
     from imitrec.encoding import decision_json
     from imitrec.evaluation.trials import make_estimator, subset
     from imitrec.method.stages import preprocessing
+    from imitrec.method.stages.candidates import CandidateSpace
+    from imitrec.method.stages.feature_model import FeatureModel
+    from imitrec.method.stages.nearest import NearestDemonstration
 
     scenario = get_scenario("place_on_coaster")
     demos = subset(scenario.demonstration_pool(np.random.default_rng([0, 0])), range(6))
     scenes = [scenario.test_case(np.random.default_rng([0, 1, t])).scene for t in range(5)]
     variants = ablation_variants()
     alone = [make_estimator("robust", scenario, p).fit(demos) for _, p in variants]
-    made = []
-    fit = preprocessing.Preprocessing._fit
-    monkeypatch.setattr(
-        preprocessing.Preprocessing, "_fit", lambda self, d: made.append(self) or fit(self, d)
-    )
+    made = counted(monkeypatch, preprocessing.Preprocessing, "_fit")
+    # the later stages are shared by the variants of the same earlier results
+    spaces, models = counted(monkeypatch, CandidateSpace), counted(monkeypatch, FeatureModel)
+    contexts = counted(monkeypatch, NearestDemonstration)
     with preprocessing.shared_preprocessing():
         shared = [make_estimator("robust", scenario, p).fit(demos) for _, p in variants]
     assert len(made) == len(set(made)) < len(variants)  # each setting once
+    assert len(made) < len(spaces) < len(models) < len(variants)
+    assert len(contexts) < len(variants)
     assert not preprocessing.SHARED.kept  # nothing kept after the block
     for a, b in zip(alone, shared, strict=True):
         assert [decision_json(d) for d in a.reproduce_many(scenes)] == [
             decision_json(d) for d in b.reproduce_many(scenes)
         ]
         assert a.held_ == b.held_ and a.held_ is not b.held_
+    # each fit has its own lists and feature table (whose category codes grow)
+    theta = {id(e.fitted_.theta) for e in shared}
+    tables = {id(e.fitted_.features.table.categories) for e in shared}
+    assert len(theta) == len(tables) == len(shared)

@@ -34,3 +34,24 @@ def test_only_the_last_size_results_are_kept():
                 shared.keep(demos, None, i)
             assert shared.kept == size
             assert [shared.get(d) for d in sets] == [None] * (5 - size) + list(range(5 - size, 5))
+
+
+def test_a_later_stage_s_result_is_made_once_and_every_fit_gets_its_own_copy():
+    from imitrec.method.stages.preprocessing import SHARED, shared_preprocessing
+    from imitrec.method.stages.shared import Same, shared_result
+
+    demos, made = object(), []
+
+    def make():
+        made.append([1])
+        return made[-1]
+
+    result, kept = shared_result(demos, ("x",), make, list)
+    assert result is kept is made[0]  # outside a block: made, as it is
+    with shared_preprocessing():
+        first, kept = shared_result(demos, ("x", Same(made[0])), make, list)
+        again, same = shared_result(demos, ("x", Same(made[0])), make, list)
+        other, _ = shared_result(demos, ("x", Same([1])), make, list)  # an equal, not the same
+    assert len(made) == 3 and same is kept is made[1]
+    assert first == again == [1] and first is not again and first is not kept
+    assert other is not kept and not SHARED.kept

@@ -3,9 +3,10 @@
 The unit costs (CPU seconds on the project's reference machine: 2 cores of an AMD EPYC,
 AVX2) are in ``imitrec/data/report_costs.json``, measured by
 ``benchmarks/demo_costs.py``: per single-motion scenario, drawing its pool and a test
-case, each method's fit on one subset and its decision per trial, a trial executed in
-MuJoCo, the physics pictures of one method; per whole task, each method's fit and
-closed-loop trial, a trial in MuJoCo; the work done once (a worker's start, the
+case, each method's fit on one subset and its decision per trial, an ablation variant's
+fit (the variants of a subset share their preprocessing and what is fitted from it), a
+trial executed in MuJoCo, the physics pictures of one method; per whole task, each
+method's fit and closed-loop trial, a trial in MuJoCo; the work done once (a worker's start, the
 leave-one-out sections, Fig. 2, one figure).  :func:`estimate` multiplies them by the
 counts a :class:`~imitrec.evaluation.report.ReportPlan` asks for and spreads the work
 over the workers (:meth:`Estimate.wall`).  A scenario or method without a measured cost
@@ -127,7 +128,10 @@ def estimate(plan) -> Estimate:
             )
             pictures += len(shown) * entry["pictures"]
         if plan.ablation:
-            per_variant = ends * (subsets * fit["robust"] + plan.ablation_size * decide["robust"])
+            # a variant's fit as the ablation fits the variants of a subset, sharing what
+            # they can (measured so), else a whole fit of robust
+            shared = entry.get("ablation_fit", fit["robust"])
+            per_variant = ends * (subsets * shared + plan.ablation_size * decide["robust"])
             # robust itself is section V's when that ran it on as many trials
             reused = "robust" in plan.methods
             ablation += (len(ablation_variants()) - reused) * per_variant

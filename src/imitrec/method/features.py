@@ -250,6 +250,14 @@ class FeatureTable:
             return FeatureTable.of_ids(self._index, self._ids[columns], self.entity_names, {})
         return FeatureTable([self.features[i] for i in columns], self.entity_names, {})
 
+    def copy(self) -> FeatureTable:
+        """The same table with its own codes of categories (which grow as new values are
+        seen); the rest, never changed after it is built, shared."""
+        table = FeatureTable.__new__(FeatureTable)
+        table.__dict__.update(self.__dict__)
+        table.categories = {column: list(codes) for column, codes in self.categories.items()}
+        return table
+
     def __getattr__(self, name: str):
         if name == "features" and "_ids" in self.__dict__:  # made on first use (of_ids)
             self.features = self._index.features(self._ids)

@@ -34,6 +34,7 @@ from .stages.goal import GoalEstimator
 from .stages.nearest import NearestDemonstration
 from .stages.preprocessing import Prepared, Preprocessing
 from .stages.selection import ScoredBatch, Selection
+from .stages.shared import candidate_space, features_and_nearest
 from .stages.trajectory import GroupTrajectories, TrajectoryModel
 
 #: Numbers a chunk of ``reproduce_many`` may hold per array of its entropies
@@ -233,13 +234,12 @@ class WhatToImitate(Estimator):
             )
         stages = self.stages()
         prepared = stages.preprocessing.fit(demonstrations)
-        known = demonstrations  # the task layer's grasped and released objects
-        candidates = stages.candidates.fit(prepared, known.grasped, known.released)
+        candidates = candidate_space(stages, demonstrations, prepared)
         return self._fit_rest(stages, prepared, candidates)
 
     def _fit_rest(self, stages: Stages, prepared: Prepared, candidates: CandidateSet):
-        """The stages after the candidate space (those that depend on ``Theta``)."""
-        features = stages.features.fit(prepared, candidates)
+        """The stages after the candidate space (:mod:`~imitrec.method.stages.shared`)."""
+        features, nearest = features_and_nearest(stages, prepared, candidates)
         self.fitted_ = FittedModel(
             stages=stages,
             prepared=prepared,
@@ -247,7 +247,7 @@ class WhatToImitate(Estimator):
             features=features,
             entropies=stages.entropy.fit(features),
             ranks=stages.selection.fit(prepared, features, candidates),
-            nearest=stages.nearest.fit(prepared, features, candidates),
+            nearest=nearest,
             goals=stages.goal.fit(features),
             trajectories=stages.trajectory.fit(prepared.demonstrations),
         )

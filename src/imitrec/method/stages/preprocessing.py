@@ -219,9 +219,10 @@ class Preprocessing:
         return Prepared(demos, held, declared, roles, grasps, priors, found, names, index)
 
 
-#: The results :func:`shared_preprocessing` keeps (the ablation's variants of a subset
-#: preprocess it in at most five ways).
-SHARED_RESULTS = 8
+#: The results :func:`shared_preprocessing` keeps: the ablation's variants of a subset
+#: preprocess it in six ways, and make seven candidate spaces, eight feature models and
+#: eight contexts of the nearest demonstration from them.
+SHARED_RESULTS = 32
 #: The preprocessing results kept within :func:`shared_preprocessing`.
 SHARED = SharedResults(SHARED_RESULTS)
 
