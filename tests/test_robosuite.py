@@ -198,6 +198,21 @@ def test_the_executor_reaches_a_known_goal(suite):
     assert executor.steps <= 30 + 30  # the trajectory's 30 control steps and the convergence
 
 
+def test_an_episode_ends_once_robosuites_success_has_held(suite, monkeypatch):
+    from imitrec.robosuite import execute
+    from imitrec.robosuite.simulation import make_env
+
+    env = make_env("Lift", "Panda", seed=5)
+    env.reset()
+    executor = execute.Executor(env, task=None)
+    judged = iter([False] * 3 + [True] * 2 + [False] + [True] * 40)
+    monkeypatch.setattr(execute, "success", lambda env: next(judged))
+    with pytest.raises(execute._Judged):
+        executor.hold(executor.view.gripper(), execute.OPEN, 50)
+    # success held for HOLD_STEPS consecutive steps, counted afresh after a lapse
+    assert executor.steps == 6 + execute.HOLD_STEPS
+
+
 @pytest.mark.slow
 def test_collect_import_run_from_nothing(suite, tmp_path, capsys):
     """The issue's path: collect, import with no map, run; robosuite's demo.hdf5 as its
@@ -259,11 +274,19 @@ def test_the_report_section_collects_imports_runs_and_draws(suite, tmp_path):
     from imitrec.robosuite.report import robosuite_section
 
     lines, document = robosuite_section(
-        tmp_path, environments=["Lift"], methods=["nearest"], counts=(2,), episodes=1, jobs=1
+        tmp_path,
+        environments=["Lift"],
+        methods=["nearest", "paper"],
+        counts=(2,),
+        episodes=2,
+        baseline_episodes=1,
+        jobs=1,
     )
     assert lines[0].startswith("## robosuite")
     assert any(line.startswith("| Lift | `nearest` | 2 | ") for line in lines)
-    assert document["cells"][0]["episodes"] == 1
+    # the first method's episodes, the others' the first of the same start states
+    assert [c["episodes"] for c in document["cells"]] == [2, 1]
+    assert document["cpu_seconds"] > document["collect_cpu_seconds"] > 0
     assert (tmp_path / "robosuite" / "robosuite-success.png").exists()
     assert (tmp_path / "robosuite" / "Lift-nearest-2.png").exists()
     assert (tmp_path / "robosuite" / "Lift.hdf5").exists()

@@ -248,7 +248,16 @@ def report_command(
     output: Annotated[
         Path, typer.Option("--output", "-o", help="Folder of robosuite.md and robosuite/.")
     ] = Path("report-robosuite"),
-    episodes: Annotated[int, typer.Option("--episodes", help="Episodes per cell.")] = 10,
+    episodes: Annotated[
+        int, typer.Option("--episodes", help="Episodes per cell of the first method.")
+    ] = 10,
+    baseline_episodes: Annotated[
+        int | None,
+        typer.Option(
+            "--baseline-episodes",
+            help="Episodes per cell of the other methods (default: half of --episodes).",
+        ),
+    ] = None,
     environments: Annotated[
         str | None, typer.Option("--environments", help="Comma-separated (default: all six).")
     ] = None,
@@ -259,7 +268,8 @@ def report_command(
 ) -> None:
     """The robosuite section alone (make robosuite): every environment collected (10
     demonstrations), imported with no map, and run by every method from 5 and 10
-    demonstrations, judged by robosuite; DIR/robosuite.md, figures and results.json."""
+    demonstrations (--episodes for the first method, --baseline-episodes for the
+    others), judged by robosuite; DIR/robosuite.md, figures and results.json."""
     import time
 
     from ..recordings.robosuite_files import ENVIRONMENTS
@@ -272,6 +282,10 @@ def report_command(
         _check_environment(name, "imitrec robosuite report")
     if not 1 <= episodes <= MAX_EPISODES:
         raise InputError("--episodes", "", f"must be 1 to {MAX_EPISODES}, got {episodes}")
+    if baseline_episodes is not None and not 1 <= baseline_episodes <= MAX_EPISODES:
+        raise InputError(
+            "--baseline-episodes", "", f"must be 1 to {MAX_EPISODES}, got {baseline_episodes}"
+        )
     from ..methods import method_names
 
     chosen = [m.strip() for m in methods.split(",") if m.strip()]
@@ -286,6 +300,7 @@ def report_command(
         environments=names,
         methods=chosen,
         episodes=episodes,
+        baseline_episodes=baseline_episodes,
         jobs=max(1, jobs),
         say=lambda line: _say(f"{line} ({time.time() - began:.0f} s)"),
     )

@@ -21,6 +21,13 @@ A step that ends with a grasp is checked by robosuite's own grasp test
 (the scene cannot start it) fails there.  After the last step the fingers open if the
 demonstrations end opening them (:func:`ends_open`), the command is held for
 :data:`HOLD_STEPS` steps and the episode is judged by ``env._check_success()``.
+
+An episode ends early, a success, once ``env._check_success()`` has held for
+:data:`HOLD_STEPS` consecutive control steps, wherever the plan is then: as robosuite's
+own collect script ends a demonstration (and as the teacher's recordings end).  A
+``Lift`` is judged done once the cube is 4 cm up, a pick-and-place once the object
+lies in its bin and the hand is 4.2 cm from it; what the plan would do after that
+costs simulation and changes no verdict of robosuite's.
 """
 
 from __future__ import annotations
@@ -49,6 +56,10 @@ GRIP_SETTLED = 0.0005
 HOLD_STEPS = 10
 
 OPEN, CLOSE = -1.0, 1.0
+
+
+class _Judged(Exception):
+    """robosuite's success has held for :data:`HOLD_STEPS` steps: the episode is done."""
 
 
 @dataclass
@@ -126,12 +137,17 @@ class Executor:
         self.task = task
         self.on_frame = on_frame
         self.steps = 0
+        self.succeeded = 0
 
     def _act(self, target: np.ndarray, grip: float) -> None:
+        """One control step; :class:`_Judged` once success has held :data:`HOLD_STEPS`."""
         self.env.step(servo_action(self.view.gripper(), target, grip))
         self.steps += 1
         if self.on_frame:
             self.on_frame("", self.env)
+        self.succeeded = self.succeeded + 1 if success(self.env) else 0
+        if self.succeeded >= HOLD_STEPS:
+            raise _Judged
 
     def follow(self, times: np.ndarray, poses: np.ndarray, grip: float) -> None:
         """Command the trajectory's pose at every control step's time, then hold the end."""
@@ -187,10 +203,19 @@ class Executor:
         return np.concatenate([plan.steps[0].decision.goal[GRIPPER][:3], goal[3:]])
 
     def run(self) -> Episode:
-        """Plan and carry out every step of the task from the scene as it is now."""
+        """Plan and carry out every step of the task from the scene as it is now, until
+        done or robosuite judges it done (:class:`_Judged`)."""
         start = time.process_time()
-        count = len(self.task.steps_)
         planning: list[float] = []
+        try:
+            return self._run(start, planning)
+        except _Judged:
+            if self.on_frame:
+                self.on_frame("done (robosuite's success held)", self.env)
+            return Episode(True, None, "", self.steps, time.process_time() - start, planning)
+
+    def _run(self, start: float, planning: list[float]) -> Episode:
+        count = len(self.task.steps_)
 
         def failed(k: int, reason: str) -> Episode:
             seconds = time.process_time() - start

@@ -37,6 +37,7 @@ def _collect_and_import(environment: str, count: int, folder: Path, robot: str, 
 def _cell(environment, demos, method, count, episodes, robot, seed, pictures: Path | None):
     from .pictures import Recorder
 
+    began = time.process_time()
     recorder = Recorder(video=True) if pictures is not None else None
     cell = run_cell(
         environment,
@@ -59,7 +60,7 @@ def _cell(environment, demos, method, count, episodes, robot, seed, pictures: Pa
         video = recorder.save_video(stem.with_suffix(".mp4"))
         if video is not None:
             shown.append(video.name)
-    return cell, shown
+    return cell, shown, time.process_time() - began
 
 
 def robosuite_section(
@@ -69,6 +70,7 @@ def robosuite_section(
     methods: Sequence[str] = METHODS,
     counts: Sequence[int] = COUNTS,
     episodes: int = 10,
+    baseline_episodes: int | None = None,
     robot: str = "Panda",
     collect_seed: int = 0,
     seed: int = 1000,
@@ -80,7 +82,10 @@ def robosuite_section(
     Parameters
     ----------
     episodes : int
-        Episodes per cell (environment x method x count).
+        Episodes per cell (environment x count) of the first method (the one compared).
+    baseline_episodes : int, optional
+        Episodes per cell of the other methods, the first of the same start states
+        (default: half of ``episodes``, rounded up).
     jobs : int
         Worker processes.
     """
@@ -98,6 +103,8 @@ def robosuite_section(
     attempts = {e: a for e, _, a, _ in collected}
     collect_seconds = sum(s for _, _, _, s in collected)
     say(f"robosuite: running {len(environments) * len(methods) * len(counts)} cells")
+    if baseline_episodes is None:
+        baseline_episodes = (episodes + 1) // 2
     jobs_list = [
         (e, m, n, folder if (m == methods[0] and n == max(counts)) else None)
         for e in environments
@@ -105,22 +112,35 @@ def robosuite_section(
         for m in methods
     ]
     results = Parallel(n_jobs=jobs)(
-        delayed(_cell)(e, demos[e], m, n, episodes, robot, seed, pictures)
-        for e, m, n, pictures in jobs_list
+        delayed(_cell)(
+            e, demos[e], m, n, episodes if m == methods[0] else baseline_episodes, robot, seed, p
+        )
+        for e, m, n, p in jobs_list
     )
-    cells = [cell for cell, _ in results]
-    pictures = [name for _, names in results for name in names]
+    cells = [cell for cell, _, _ in results]
+    pictures = [name for _, names, _ in results for name in names]
+    cpu = collect_seconds + sum(s for _, _, s in results)
     (folder / "cells.json").write_text(json.dumps([c.to_dict() for c in cells], indent=1) + "\n")
     figure = _plot(cells, folder / "robosuite-success.png")
     seconds = time.time() - began
-    lines = _lines(cells, attempts, pictures, figure, episodes, robot, seconds, collect_seconds)
+    lines = _lines(
+        cells,
+        attempts,
+        pictures,
+        figure,
+        (methods[0], episodes, baseline_episodes),
+        robot,
+        (seconds, collect_seconds, cpu),
+    )
     document = {
         "episodes": episodes,
+        "baseline_episodes": baseline_episodes,
         "robot": robot,
         "collect_seed": collect_seed,
         "seed": seed,
         "seconds": seconds,
         "collect_cpu_seconds": collect_seconds,
+        "cpu_seconds": cpu,
         "attempts": attempts,
         "cells": [c.to_dict() for c in cells],
     }
@@ -157,16 +177,18 @@ def _plot(cells: Sequence[Cell], path: Path) -> str:
     return path.name
 
 
-def _lines(cells, attempts, pictures, figure, episodes, robot, seconds, collect_seconds):
+def _lines(cells, attempts, pictures, figure, episodes, robot, seconds):
+    (first, mine, others), (wall, collect_seconds, cpu) = episodes, seconds
     lines = [
         "## robosuite: recorded, planned and executed there, judged by its own check",
         "",
         f"For each environment, a scripted person-like teacher recorded demonstrations through "
         f"robosuite 1.5.2's own `DataCollectionWrapper` ({robot}); `import-hdf5` imported them "
-        "with no map; each method learnt the whole task from the first 5 and 10 and ran "
-        f"{episodes} new episodes (the same start states for every method), executed through "
-        "`OSC_POSE` and judged by robosuite's `_check_success()`. Success with its 95 % Wilson "
-        "interval; plan: the median CPU time of one `reproduce`; episode: mean CPU seconds.",
+        "with no map; each method learnt the whole task from the first 5 and 10 and ran new "
+        f"episodes ({mine} for `{first}`, the first {others} of the same start states for the "
+        "others), executed through `OSC_POSE` and judged by robosuite's `_check_success()` (an "
+        "episode ends once it has held for 10 steps). Success with its 95 % Wilson interval; "
+        "plan: the median CPU time of one `reproduce`; episode: mean CPU seconds.",
         "",
         "| environment | method | demos | success | 95 % interval | plan (ms) | episode (s) | "
         "failures |",
@@ -185,7 +207,8 @@ def _lines(cells, attempts, pictures, figure, episodes, robot, seconds, collect_
     lines += [
         "",
         f"Teacher attempts (unsuccessful ones left out by robosuite's check): {tries}. "
-        f"The section took {seconds:.0f} s (collecting: {collect_seconds:.0f} s of CPU).",
+        f"The section took {wall:.0f} s ({cpu:.0f} s of CPU; collecting: "
+        f"{collect_seconds:.0f} s of CPU).",
         "",
         f"![success against demonstrations](robosuite/{figure})",
         "",
@@ -198,7 +221,9 @@ def _lines(cells, attempts, pictures, figure, episodes, robot, seconds, collect_
     return lines
 
 
-def append_section(report: Path, *, episodes: int, jobs: int) -> None:
+def append_section(
+    report: Path, *, episodes: int, jobs: int, baseline_episodes: int | None = None
+) -> None:
     """Run the section into ``report``'s folder and append it to ``report`` (``report.md``)
     and its document to ``results.json`` beside it (``imitrec paper --robosuite``)."""
     import sys
@@ -207,6 +232,7 @@ def append_section(report: Path, *, episodes: int, jobs: int) -> None:
     lines, document = robosuite_section(
         report.parent,
         episodes=episodes,
+        baseline_episodes=baseline_episodes,
         jobs=jobs,
         say=lambda line: print(line, file=sys.stderr, flush=True),
     )
