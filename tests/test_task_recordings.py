@@ -242,9 +242,9 @@ def test_robosuites_lift_recordings_of_both_robots_import_cut_and_check(tmp_path
         reach, carry = trial["steps"]
         assert reach["object"] == reach["expected_object"] == "cube"
         assert carry["object"] == carry["expected_object"] == "cube"
-        # observed 2026-12-22: grasps 3.3, 2.7 and 2.0 cm from the person's (the cube was
-        # nudged 1.4 cm before the Sawyer's grasps); lifts 1.9, 8.1, 6.6 cm (how high the
-        # person lifted varies)
+        # observed 2026-12-22 (docs/whole-tasks.md): grasps 2.0, 2.3 and 0.6 cm from the
+        # person's (the cube was nudged 1.4 cm before the Sawyer's grasps); lifts 1.4,
+        # 7.9, 6.5 cm (how high the person lifted varies)
         assert reach["error"] < 0.05
     code, out, err = run(capsys, "make-scene", demos, "--demo", "panda-demo_1")
     assert "'cube' settles before the gripper moves" in err  # pushed up out of the table
