@@ -97,6 +97,24 @@ def test_least_squares_many_solves_each_problem_alone():
     np.testing.assert_allclose(found, np.column_stack([a, a**2]), atol=1e-7)
 
 
+def test_least_squares_many_keeps_a_parameter_no_residual_depends_on():
+    """A residual of x alone, whose rounding varies with y and z (the lift of
+    robosuite's cube constrained along x only): y and z stay where they start.  Their
+    columns' noise over the 1e-12 floor had moved them thousands of kilometres."""
+    from imitrec.baselines.all_features import least_squares_many
+
+    turn = np.array([[0.6, -0.8, 0.0], [0.8, 0.6, 0.0], [0.0, 0.0, 1.0]])
+
+    def residuals(x, rows):  # x through a turn and back: y, z enter as rounding only
+        there = x @ turn.T + 1e3
+        return ((there - 1e3) @ turn)[:, :1] / 0.02 - 5.0
+
+    start = np.array([[0.55, 0.02, -0.09], [0.6, -0.1, 0.3]])
+    found = least_squares_many(residuals, start)
+    np.testing.assert_allclose(found[:, 0], 0.1, atol=1e-9)
+    np.testing.assert_array_equal(found[:, 1:], start[:, 1:])
+
+
 @pytest.mark.parametrize("name", ["place_on_coaster", "set_table"])
 def test_oracle_from_a_fitted_robust_decides_as_an_oracle_fitted_alone(name):
     from imitrec.baselines.oracle import Oracle

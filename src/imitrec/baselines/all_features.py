@@ -183,7 +183,9 @@ def least_squares_many(
     step changes its cost by at most ``tolerance`` times the cost or its parameters
     by at most ``tolerance`` times their size, when its gradient vanishes, or when no
     step lowers its cost.  The residuals of all unfinished problems are evaluated in
-    one call per step (and one for the Jacobian's ``2 n`` points).
+    one call per step (and one for the Jacobian's ``2 n`` points).  A parameter
+    whose Jacobian column is nothing but rounding (``diag(J^T J)`` at most ``1e-12``
+    of the largest) is held where it is.
 
     Parameters
     ----------
@@ -221,6 +223,11 @@ def least_squares_many(
             fresh[new] = False
         rows = np.flatnonzero(active)
         J = jacobian[rows]
+        # a parameter no residual depends on (its column rounding noise only: the lift
+        # of a cube constrained along x alone) stays put; under the 1e-12 floor below,
+        # its noise had moved it by metres a step
+        squares = (J**2).sum(axis=1)  # (A, n): diag(J^T J)
+        J = np.where((squares <= 1e-12 * squares.max(axis=1, keepdims=True))[:, None], 0.0, J)
         normal = np.swapaxes(J, 1, 2) @ J  # (A, n, n)
         gradient = (np.swapaxes(J, 1, 2) @ r[rows][..., None])[..., 0]  # (A, n)
         flat = np.abs(gradient).max(axis=1) <= tolerance * np.maximum(1.0, cost[rows])
