@@ -107,6 +107,8 @@ def test_a_step_only_one_recording_shows_is_learnt_from_it_by_contact_with_a_war
     text = " ".join(out.split())
     assert "Steps 2-3 are learnt from 'demo-03' alone, the one of 3 demonstrations" in text
     assert text.count("learnt from 'demo-03' alone") == 1
+    assert "One demonstration shows gripper and cup relative to the coaster at its end" in text
+    assert "could not tell these apart, and the choice is the relation to the coaster" in text
     # the paper's method cannot tell one relation from another in one recording: refused
     code, _, err = run(capsys, "reproduce", path, scene, "--method", "paper")
     assert code == 2 and err.count("\n") == 1

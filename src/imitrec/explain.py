@@ -139,8 +139,13 @@ def _recommender_sentences(estimator, decision) -> list[str]:
         frames = _names(
             ["the robot's frame" if r == robot else f"the {shown(r)}'s frame" for r in by_reference]
         )
+        only = (
+            f"Only {seen} of the {total} demonstrations shows"
+            if total > 1
+            else "One demonstration shows"
+        )
         first = (
-            f"Only {seen} of the {total} demonstrations shows {shows} at its end, so these "
+            f"{only} {shows} at its end, so these "
             "features' entropies are zero by that single demonstration, not by agreement; "
             f"with them this candidate scored best, so the goal is expressed in {frames}"
         )
