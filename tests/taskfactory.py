@@ -67,6 +67,7 @@ def pick_and_place_demonstration(
     close_samples: int = 4,
     regrip: bool = False,
     nudge: float = 0.0,
+    from_above: float = 0.0,
 ) -> Demonstration:
     """One demonstration of the whole task (about 7 s at 10 Hz).
 
@@ -74,7 +75,9 @@ def pick_and_place_demonstration(
     ``regrip`` loosens the fingers for 0.2 s halfway through the carry and closes
     them again (a brief re-grip, no event); ``nudge`` (metres) is how far the fingers
     push the cup along their way in over the last 6 samples of the reach, before they
-    close on it where it stopped (a person teleoperating a robot often does).
+    close on it where it stopped (a person teleoperating a robot often does);
+    ``from_above`` (metres) ends the carry coming straight down onto the coaster from that
+    high over the cup's place (a third of the carry's samples).
     """
     cup, coaster = random_cup(rng), random_coaster(rng)
     gripper_start = random_gripper_start(rng)
@@ -88,7 +91,14 @@ def pick_and_place_demonstration(
     at_coaster = compose(cup_goal, inverse(GRASP))
     away = compose(at_coaster, WITHDRAW)
     reach = straight_track(gripper_start, at_cup, 20)
-    carry = straight_track(at_cup, at_coaster, 25)
+    if from_above:
+        over = compose(pose_from_xyz_yaw([0.0, 0.0, from_above]), at_coaster)
+        over[:3] = at_coaster[:3] + [0.0, 0.0, from_above]
+        carry = np.concatenate(
+            [straight_track(at_cup, over, 17), straight_track(over, at_coaster, 9)[1:]]
+        )
+    else:
+        carry = straight_track(at_cup, at_coaster, 25)
     withdraw = straight_track(at_coaster, away, 15)
     gripper = np.concatenate(
         [reach, still(at_cup, close_samples + 2), carry, still(at_coaster, 6), withdraw]

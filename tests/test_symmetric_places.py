@@ -17,6 +17,7 @@ from imitrec.scene import Entity
 from imitrec.task import Task
 from imitrec.task.symmetric_places import (
     SYMMETRY_PROPERTY,
+    StepPlace,
     TurnSymmetry,
     align_places,
     heading_in,
@@ -133,3 +134,18 @@ def test_switched_off_or_undeclared_nothing_changes():
     assert not any(off.places_)
     same = off.reproduce(scene, step=2).steps[0].decision
     assert np.array_equal(plain.goal["gripper"], same.goal["gripper"])
+
+
+def test_only_the_places_the_demonstrations_show_are_taken():
+    square = StepPlace(SQUARE, "cup", 0.0, (0.0, np.pi / 2))
+    assert square.shown_turn(np.pi) == pytest.approx(np.pi / 2)  # not the half turn
+    assert square.shown_turn(-np.pi / 2 + 0.1) == 0.0
+    assert StepPlace(SQUARE, "cup", 0.0).shown_turn(np.pi - 0.1) == pytest.approx(np.pi)
+    round_ = StepPlace(ROUND, "cup", 0.0, (-0.5, 0.2, 0.4))
+    assert round_.shown_turn(0.1) == pytest.approx(0.1)  # within the arc shown: itself
+    assert round_.shown_turn(1.0) == pytest.approx(0.4)
+    assert round_.shown_turn(-1.0) == pytest.approx(-0.5)
+    assert round_.shown_turn(3.0) == pytest.approx(0.4)  # the nearer end
+    across = StepPlace(ROUND, "cup", 0.0, (3.0, -3.0))  # an arc across the half turn
+    assert across.shown_turn(np.pi) == pytest.approx(np.pi)
+    assert across.shown_turn(0.0) in (pytest.approx(3.0), pytest.approx(-3.0))

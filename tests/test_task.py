@@ -413,3 +413,24 @@ def test_a_recording_that_stops_during_the_release_shows_it():
     events, ending = detection.detect_ending(opening, TIMES, "gripper")
     assert kinds(events) == ["grasp"] and ending.kind == "release" and ending.at_end
     assert ending.index == 57  # the last sample at or below the middle (cleaned: 0.06)
+
+
+def test_a_placing_step_ends_with_the_demonstrated_approach_when_asked():
+    rng = np.random.default_rng(21)
+    demos = [pick_and_place_demonstration(f"d{i}", rng, from_above=0.2) for i in range(6)]
+    demos = replace(pick_and_place(np.random.default_rng(0), 2), demonstrations=demos)
+    plain = Task("robust").fit(demos)
+    placing = Task("robust", place_approach=True).fit(demos)
+    assert plain.approaches_[1] is None
+    approach = placing.approaches_[1]
+    assert approach is not None and approach.share < 0.5
+    # 20 cm straight up from where the hand lets go
+    scene = pick_and_place_scene(np.random.default_rng(22))
+    a, b = (t.reproduce(scene).steps[1].decision for t in (plain, placing))
+    assert np.array_equal(a.goal["gripper"], b.goal["gripper"])  # goals do not change
+    goal = np.asarray(b.goal["gripper"])
+    pre = compose(goal, np.concatenate([approach.offset, [0.0, 0.0, 0.0, 1.0]]))[:3]
+    assert pre[2] - goal[2] == pytest.approx(0.2, abs=0.01)
+    end = np.asarray(b.trajectory["gripper"])[-4:, :3] - goal[:3]
+    line = (pre - goal[:3]) / np.linalg.norm(pre - goal[:3])
+    assert np.abs(end - np.outer(end @ line, line)).max() < 1e-9  # straight down onto it

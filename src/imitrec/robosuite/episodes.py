@@ -29,6 +29,14 @@ Z95 = 1.959963984540054
 #: the most episodes a cell runs.
 MAX_EPISODES = 10_000
 
+#: the task options an environment's cells fit with, for every method: a nut goes onto its
+#: peg as a peg into a hole, the carry ending with the demonstrations' straight approach
+#: down the peg (``Task(place_approach=True)``; measured on the nut environments only).
+ENVIRONMENT_TASK_OPTIONS: dict[str, dict[str, bool]] = {
+    "NutAssemblySquare": {"place_approach": True},
+    "NutAssemblyRound": {"place_approach": True},
+}
+
 
 def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float, float]:
     """The Wilson score interval ``(low, high)`` of a success rate.
@@ -157,7 +165,8 @@ def run_cell(
     cell = Cell(environment, robot, method, count)
     began = time.process_time()
     try:
-        task = Task(method).fit(as_done(first(demos, count)))
+        options = ENVIRONMENT_TASK_OPTIONS.get(environment, {})
+        task = Task(method, **options).fit(as_done(first(demos, count)))
     except InputError as error:
         raise InputError(
             error.source, error.where, f"{method} on {count} demonstrations: {error.what}"

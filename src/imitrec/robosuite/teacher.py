@@ -37,6 +37,20 @@ HOLD_SUCCESS = 10
 
 OPEN, CLOSE = -1.0, 1.0
 
+#: how often the teacher puts a nut down onto its peg before it gives up (a nut caught
+#: on the peg's top is lifted back over it and aimed again).
+NUT_TRIES = 3
+
+#: how near the held nut's middle is to the peg's axis (metres), and a square nut's turn to
+#: the peg's (degrees), when a person puts it down onto the peg.
+LINED_UP = (0.003, 3.0)
+
+#: how far the hand may be beyond the peg's axis, seen from the robot's base (metres).
+BEHIND = 0.01
+
+#: MuJoCo's geom type of a box (mjGEOM_BOX).
+BOX = 6
+
 
 @dataclass
 class Waypoint:
@@ -142,17 +156,13 @@ class Teacher:
     def _place(self, grasp: np.ndarray) -> np.ndarray:
         """Where the gripper releases, given where it grasped (the object held rigidly)."""
         env, name = self.unwrapped, self.view.layout.environment
-        held = {"Lift": "cube", "Stack": "cubeA", "PickPlaceCan": "can"}.get(name)
-        held = held or ("bread" if name == "PickPlaceBread" else "nut")
+        held = {"Lift": "cube", "Stack": "cubeA", "PickPlaceCan": "can"}.get(name, "bread")
         offset = grasp - self.view.object(held)[:3]
         if name == "Stack":
             target = self.view.object("cubeB")[:3] + [0.0, 0.0, 0.045 + 0.004]
-        elif name.startswith("PickPlace"):
+        else:
             target = self._in_base(env.target_bin_placements[env.object_id])
             target = target + [0.0, 0.0, 0.09]
-        else:
-            peg = self.view.object("peg")[:3]
-            target = np.array([peg[0], peg[1], self.view.object("nut")[2] + 0.005])
         return target + offset + self.rng.normal(0.0, 0.002, 3) * [1, 1, 0]
 
     def _peg_turn(self) -> float:
@@ -160,12 +170,51 @@ class Teacher:
         nut, peg = (Rotation.from_quat(self.view.object(e)[3:]) for e in ("nut", "peg"))
         return _nearest_turn(_yaw_of(peg) - _yaw_of(nut), np.pi / 2)
 
-    def _place_turned(self, grasp: np.ndarray, place: np.ndarray, turn: float) -> np.ndarray:
-        """Where the gripper releases once the hand has turned by ``turn`` about the nut's
-        middle (the nut's middle goes where it went unturned)."""
-        offset = grasp - self.view.object("nut")[:3]
-        turned = Rotation.from_euler("z", turn).apply(offset)
-        return place - offset + turned
+    def _carry_turn(self, square: bool) -> float:
+        """The turn about the vertical the held nut is carried with: the least that squares a
+        square nut's hole with its peg (none for a round one), or, where that would put the
+        hand behind the peg (farther from the robot than the peg's axis by more than
+        :data:`BEHIND`, where the arm hardly reaches and a person does not go), the least
+        that keeps the hand in front of it: another square turn, or for a round nut a turn
+        of the handle to the side."""
+        hand, nut = self.view.gripper()[:3], self.view.object("nut")[:3]
+        peg = self.view.object("peg")[:3]
+        first = self._peg_turn() if square else 0.0
+        period = np.pi / 2 if square else np.radians(5.0)
+        turns = first + period * np.arange(-int(np.pi / period), int(np.pi / period) + 1)
+        for turn in sorted(turns, key=abs):
+            swing = Rotation.from_euler("z", turn).apply(hand - nut)
+            if np.linalg.norm(peg[:2] + swing[:2]) <= np.linalg.norm(peg[:2]) + BEHIND:
+                return float(turn)
+        return first
+
+    def _over_peg(self, height: float, turn: float = 0.0) -> np.ndarray:
+        """Where the hand goes for the held nut's middle, as it hangs in the fingers now,
+        to be over the peg's axis once the hand has turned by ``turn`` about its own
+        vertical, with the nut's middle ``height`` above its resting height (a person
+        looks at the nut, not at the hand); the aim off by about 1.5 mm."""
+        hand, nut = self.view.gripper()[:3], self.view.object("nut")[:3]
+        swing = Rotation.from_euler("z", turn).apply(nut - hand)
+        peg = self.view.object("peg")[:3]
+        target = np.array([peg[0], peg[1], self._rest + height]) - swing
+        return target + self.rng.normal(0.0, 0.0015, 3) * [1, 1, 0]
+
+    def _lined_up(self, square: bool) -> bool:
+        """Whether the held nut's middle is within :data:`LINED_UP` of the peg's axis (and
+        a square nut squared with the peg within its angle), as a person sees it."""
+        nut, peg = self.view.object("nut"), self.view.object("peg")
+        if np.linalg.norm(nut[:2] - peg[:2]) > LINED_UP[0]:
+            return False
+        turn = self._peg_turn() if square else 0.0
+        return abs(turn) <= np.radians(LINED_UP[1])
+
+    def _peg_top(self) -> float:
+        """How high the peg's top stands over the nut's resting middle, metres."""
+        model = self.unwrapped.sim.model
+        geom = model.body_geomadr[self.view.objects["peg"]]
+        size = model.geom_size[geom]  # a box's half sizes, a cylinder's radius, half height
+        half = size[2] if model.geom_type[geom] == BOX else size[1]
+        return float(self.view.object("peg")[2] + half - self._rest)
 
     # ------------------------------------------------------------------ the plan
 
@@ -186,21 +235,54 @@ class Teacher:
         if name == "Lift":
             yield Waypoint(lift, rotation, CLOSE, self._speed(0.08, 0.2), 200)
             return
-        nut = name.startswith("NutAssembly")
+        if name.startswith("NutAssembly"):
+            yield from self._nut_on_peg(lift, rotation, name == "NutAssemblySquare")
+            return
         place = self._place(grasp)
         lift[2] = max(lift[2], place[2] + self.rng.uniform(0.08, 0.14))
         yield Waypoint(lift, rotation, CLOSE, self._speed(0.1, 0.2), 0, 0.02)
-        if name == "NutAssemblySquare":  # the square hole turned onto the square peg
-            turn = self._peg_turn()
-            rotation = _turned(rotation, turn)
-            place = self._place_turned(grasp, place, turn)
         over = np.array([place[0], place[1], lift[2]])
         yield Waypoint(over, rotation, CLOSE, self._speed(), 0, 0.012)
-        # the nut is judged on its peg while still held (the grip is 5-6 cm from its middle):
-        # the demonstration ends there, before the release, as Lift's ends holding the cube
-        yield Waypoint(place, rotation, CLOSE, self._speed(0.05, 0.1), 200 if nut else 2, 0.006)
+        yield Waypoint(place, rotation, CLOSE, self._speed(0.05, 0.1), 2, 0.006)
         yield Waypoint(place, rotation, OPEN, 0.05, int(self.rng.integers(8, 14)), 0.01)
         away = place + [0.0, 0.0, self.rng.uniform(0.1, 0.15)]
+        yield Waypoint(away, rotation, OPEN, self._speed(0.1, 0.2), 200)
+
+    def _nut_on_peg(self, lift: np.ndarray, rotation: Rotation, square: bool):
+        """The held nut lifted, carried over its peg and put down onto it, as a person
+        watching the nut does: turned (:meth:`_carry_turn`) and aimed from where the nut
+        hangs in the fingers (it swings and turns a little in them), held just over the
+        peg's top until it is lined up with the peg (:meth:`_lined_up`), then down until the
+        peg is in the nut's hole (a nut that catches on the peg's top is lifted back and
+        aimed again: at most :data:`NUT_TRIES` tries), and down the peg."""
+        self._rest = float(self.view.object("nut")[2])
+        top = self._peg_top()
+        lift[2] = max(lift[2], self._rest + top + self.rng.uniform(0.08, 0.14))
+        yield Waypoint(lift, rotation, CLOSE, self._speed(0.1, 0.2), 0, 0.02)
+        turn = self._carry_turn(square)
+        rotation = _turned(rotation, turn)
+        over = self._over_peg(lift[2] - self._rest, turn)
+        yield Waypoint(over, rotation, CLOSE, self._speed(), 0, 0.012)
+        clear = top + self.rng.uniform(0.02, 0.035)
+        depth = top - self.rng.uniform(0.01, 0.02)  # the nut's middle below the peg's top
+        for _ in range(NUT_TRIES):
+            for _ in range(NUT_TRIES):  # over the peg's top, aimed until the nut is over it
+                yield Waypoint(
+                    self._over_peg(clear), rotation, CLOSE, self._speed(0.05, 0.1), 5, 0.004
+                )
+                if self._lined_up(square):
+                    break
+            into = self._over_peg(depth)
+            yield Waypoint(into, rotation, CLOSE, self._speed(0.04, 0.08), 2, 0.005)
+            if self.view.object("nut")[2] < self._rest + top - 0.005:  # the peg in its hole
+                break
+        # down the peg, held: robosuite judges the nut placed while the hand still holds it
+        # (the grip is 5-6 cm from its middle), and the demonstration ends there, as Lift's
+        # ends holding the cube; a nut that sticks on the way is let go to drop into place
+        down = self._over_peg(0.005)
+        yield Waypoint(down, rotation, CLOSE, self._speed(0.04, 0.08), 20, 0.006)
+        yield Waypoint(down, rotation, OPEN, 0.05, int(self.rng.integers(8, 14)), 0.01)
+        away = down + [0.0, 0.0, self.rng.uniform(0.1, 0.15)]
         yield Waypoint(away, rotation, OPEN, self._speed(0.1, 0.2), 200)
 
     # ------------------------------------------------------------------ the hand

@@ -20,7 +20,10 @@ layer (:class:`~imitrec.task.Task`)
   place, not four averaged or compared;
 * **plans from the scene** with the symmetric object turned so that the carried
   object's heading relative to it now is nearest the aligned demonstrations' end
-  (:meth:`StepPlace.scene`): the carried object is turned the least way onto its place.
+  (:meth:`StepPlace.scene`): the carried object is turned the least way onto its place,
+  among the places the demonstrations show (:meth:`StepPlace.shown_turn`: a person who
+  never put the hand behind the peg, where the arm hardly reaches, is not imitated
+  there).
 
 The turned object is only the frame the step is decided in: goals and trajectories
 are poses in the scene's frame, and nothing is turned back.  Nothing changes where no
@@ -123,11 +126,38 @@ class StepPlace:
     heading : float
         The carried object's heading in the (turned) symmetric object's frame at the
         step's end, the aligned demonstrations' circular mean (radians).
+    shown : tuple of float
+        The turns the demonstrations were aligned by (radians, in ``[-pi, pi)``): the
+        places they show.  Of the symmetric turns a scene may take, only those are taken
+        (a place no demonstration shows, the hand behind the peg, may be out of reach).
     """
 
     symmetry: TurnSymmetry
     carried: str
     heading: float
+    shown: tuple[float, ...] = ()
+
+    def shown_turn(self, offset: float) -> float:
+        """The symmetric turn nearest ``offset`` (radians) among the places :attr:`shown`:
+        for ``order`` turns, the nearest shown multiple; for any angle, ``offset`` itself
+        within the least arc holding every shown turn, else the nearer of its ends."""
+        turn = float(self.symmetry.turn(offset))
+        if not self.shown:
+            return turn
+        shown = np.asarray(self.shown)
+        if self.symmetry.order is not None:
+            return float(shown[np.argmin(np.abs(wrap_angle(offset - shown)))])
+        ordered = np.sort(shown)
+        gaps = np.diff(np.concatenate([ordered, ordered[:1] + 2 * np.pi]))
+        widest = int(np.argmax(gaps))
+        start = ordered[(widest + 1) % len(ordered)]  # the arc runs from here ...
+        width = 2 * np.pi - gaps[widest]  # ... this far anticlockwise
+        into = float(wrap_angle(offset - start)) % (2 * np.pi)
+        if into <= width:
+            return float(offset)
+        # outside: the nearer end
+        past, before = into - width, 2 * np.pi - into
+        return float(start + width) if past < before else float(start)
 
     def scene(self, scene: Scene) -> Scene:
         """``scene`` with the symmetric object turned by the symmetric turn that brings the
@@ -137,8 +167,7 @@ class StepPlace:
         obj, carried = scene.poses.get(name), scene.poses.get(self.carried)
         if obj is None or carried is None or pose_is_missing(obj) or pose_is_missing(carried):
             return scene
-        offset = wrap_angle(heading_in(carried, obj) - self.heading)
-        turn = self.symmetry.turn(offset)
+        turn = self.shown_turn(float(wrap_angle(heading_in(carried, obj) - self.heading)))
         if turn == 0:
             return scene
         return replace(scene, poses={**scene.poses, name: turned_about_z(obj, turn)})
@@ -186,7 +215,8 @@ def align_places(
     turns[shown] = symmetry.turn(wrap_angle(headings[shown] - reference))
     left = headings[shown] - turns[shown]
     heading = float(np.arctan2(np.sin(left).mean(), np.cos(left).mean()))
-    place = StepPlace(symmetry, carried, heading)
+    places = tuple(sorted({round(float(t), 9) for t in wrap_angle(turns[shown])}))
+    place = StepPlace(symmetry, carried, heading, places)
     if not np.any(turns):
         return part, place
     demos = list(part.demonstrations)

@@ -96,6 +96,13 @@ class Task:
         a carrying step planned with the grasp the scene shows, any other step planned
         both ways and the least turning kept.  On unless False, for every method (it is
         what the declaration means); no end effector declaring it: no change.
+    place_approach : bool, optional
+        A step that carries an object and ends putting it down (with a release, or as
+        the task's last step) ends its trajectory with the straight approach the
+        demonstrations end it with, as ``grasp_approach`` ends a reach
+        (:mod:`imitrec.task.approach`): a nut comes down onto its peg along the peg, not
+        sideways over its top.  Goals do not change.  Off unless True (measured in
+        robosuite's nut environments only, where ``imitrec robosuite run`` turns it on).
     symmetric_places : bool, optional
         An object that declares itself the same turned about its own axis
         (``"symmetric_turns"``: a square peg by a quarter turn, a round one by any angle)
@@ -152,7 +159,8 @@ class Task:
     approaches_ : list of Approach or None
         Per step that ends with a grasp, the approach the demonstrations end it with,
         given to the step's trajectory (:mod:`imitrec.task.approach`), with
-        ``grasp_approach``; None otherwise.
+        ``grasp_approach``; per step that puts its object down, with ``place_approach``;
+        None otherwise.
     hands_ : list of StepHands
         Per step, the end effectors declared symmetric (:mod:`imitrec.task.symmetric_grasps`):
         those carrying, with their aligned grasp, and the free ones; empty for none.
@@ -172,6 +180,7 @@ class Task:
         steps_from_one: bool | None = None,
         symmetric_grasps: bool | None = None,
         symmetric_places: bool | None = None,
+        place_approach: bool = False,
         **params,
     ):
         self.method = method
@@ -182,6 +191,7 @@ class Task:
         self.steps_from_one = steps_from_one
         self.symmetric_grasps = symmetric_grasps
         self.symmetric_places = symmetric_places
+        self.place_approach = place_approach
         self.params = params
         if isinstance(method, str):
             from ..methods import method_names, method_params
@@ -311,7 +321,16 @@ class Task:
                 resting[k] = RestingHeights.learn(part, exclude=carried)
             if grasped and len(parts) > 1 and grasp_approach:
                 approaches[k] = Approach.learn(part, next(iter(grasped)))
+            elif self.place_approach and len(parts) > 1 and self._places(k, len(parts)):
+                carrier = next((g for g, o in held[k].items() if o is not None), None)
+                if carrier is not None:
+                    approaches[k] = Approach.learn(part, carrier)
         return parts, (steps, held, resting, approaches)
+
+    def _places(self, k: int, count: int) -> bool:
+        """Whether step ``k`` (0-based) of ``count`` ends putting its object down: it ends
+        with a release, or it is the last."""
+        return k == count - 1 or self.events_[k][0] == "release"
 
     def _fit_step(self, part: DemonstrationSet, k: int):
         """Step ``k``'s (0-based) fitted estimator.  A carrying step (after a grasp) whose
