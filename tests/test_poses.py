@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+import imitrec.poses as poses_module
 from imitrec.poses import (
     compose,
     inverse,
@@ -298,3 +299,21 @@ def test_private_kernels_that_changed_are_not_used(monkeypatch):
     assert poses._kernels_agree() is False
     monkeypatch.setattr(poses, "_kernels", None)
     assert poses._kernels_agree() is False
+
+
+def test_turned_about_z_is_the_pose_composed_with_a_yaw():
+    rng = np.random.default_rng(3)
+    poses = np.concatenate([rng.normal(size=(6, 3)), Rotation.random(6, rng=4).as_quat()], 1)
+    angles = rng.uniform(-np.pi, np.pi, 6)
+    turned = poses_module.turned_about_z(poses, angles)
+    expected = poses_module.compose(poses, poses_module.pose_from_xyz_yaw(np.zeros((6, 3)), angles))
+    np.testing.assert_array_equal(turned[:, :3], poses[:, :3])
+    assert np.all(
+        poses_module.rotation_angle(
+            poses_module.matrix_from_quat(turned[:, 3:]),
+            poses_module.matrix_from_quat(expected[:, 3:]),
+        )
+        < 1e-9
+    )
+    poses[2] = np.nan
+    assert np.isnan(poses_module.turned_about_z(poses, angles)[2]).all()

@@ -272,6 +272,33 @@ def inverse(pose: np.ndarray) -> np.ndarray:
     return pose_from_matrix(invert_matrix(matrix_from_pose(pose)))
 
 
+def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products ``a b`` of broadcastable quaternions ``(..., 4)`` ``[x, y, z, w]``."""
+    x1, y1, z1, w1 = np.moveaxis(a, -1, 0)
+    x2, y2, z2, w2 = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        ],
+        axis=-1,
+    )
+
+
+def turned_about_z(poses: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Poses ``(..., 7)`` turned by ``angles`` ``(...)`` (radians) about their own z axes,
+    ``T R_z(angle)``: the positions stay, NaN stays NaN."""
+    poses = np.asarray(poses, dtype=float)
+    half = np.asarray(angles, dtype=float) / 2
+    zeros = np.zeros_like(half)
+    turn = np.stack([zeros, zeros, np.sin(half), np.cos(half)], axis=-1)
+    out = poses.copy()
+    out[..., 3:] = quaternion_product(poses[..., 3:], np.broadcast_to(turn, poses[..., 3:].shape))
+    return out
+
+
 def yaw_of_matrix(matrix: np.ndarray) -> np.ndarray:
     """Yaw (radians) of rotation or homogeneous matrices ``(..., 3|4, 3|4)``, as :func:`yaw_of`."""
     return np.arctan2(matrix[..., 1, 0], matrix[..., 0, 0])

@@ -52,9 +52,11 @@ from ..poses import (
     compose,
     matrix_from_quat,
     pose_is_missing,
+    quaternion_product,
     relative_pose,
     rotation_angle,
     rotation_means,
+    turned_about_z,
 )
 from ..scene import DemonstrationSet, Entity, Scene
 
@@ -68,21 +70,6 @@ HALF_TURNS = {"x": (1.0, 0.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0, 0.0), "z": (0.0, 0
 #: what one unit of grasp distance is (:func:`grasp_distance`): metres and degrees, those of
 #: :class:`~imitrec.method.held.HeldDetection`'s tolerances.
 GRASP_SCALE = (0.03, 15.0)
-
-
-def _product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton products ``a b`` of quaternions ``(..., 4)`` ``[x, y, z, w]``."""
-    x1, y1, z1, w1 = np.moveaxis(a, -1, 0)
-    x2, y2, z2, w2 = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        ],
-        axis=-1,
-    )
 
 
 @dataclass(frozen=True)
@@ -105,7 +92,9 @@ class HandSymmetry:
         poses = np.asarray(poses, dtype=float)
         out = poses.copy()
         half = np.asarray(HALF_TURNS[self.axis])
-        out[..., 3:] = _product(poses[..., 3:], np.broadcast_to(half, poses[..., 3:].shape))
+        out[..., 3:] = quaternion_product(
+            poses[..., 3:], np.broadcast_to(half, poses[..., 3:].shape)
+        )
         return out
 
 
@@ -148,18 +137,6 @@ def heading_turns(grasps: np.ndarray, reference: np.ndarray) -> np.ndarray:
     ``atan2(M_10 - M_01, M_00 + M_11)``."""
     m = np.swapaxes(_matrix(grasps), -1, -2) @ _matrix(reference)
     return np.arctan2(m[..., 1, 0] - m[..., 0, 1], m[..., 0, 0] + m[..., 1, 1])
-
-
-def turned_about_z(poses: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Poses ``(..., 7)`` turned by ``angles`` ``(...)`` about their own z axes
-    (``T R_z(angle)``); the positions stay, NaN stays NaN."""
-    poses = np.asarray(poses, dtype=float)
-    half = np.asarray(angles, dtype=float) / 2
-    zeros = np.zeros_like(half)
-    turn = np.stack([zeros, zeros, np.sin(half), np.cos(half)], axis=-1)
-    out = poses.copy()
-    out[..., 3:] = _product(poses[..., 3:], np.broadcast_to(turn, poses[..., 3:].shape))
-    return out
 
 
 def _distance(grasps: np.ndarray, reference: np.ndarray, round_: bool) -> np.ndarray:

@@ -38,7 +38,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import InputError
-from ..poses import compose, matrix_from_pose, pose_from_xyz_yaw, pose_is_missing, wrap_angle
+from ..poses import matrix_from_pose, pose_is_missing, turned_about_z, wrap_angle
 from ..scene import DemonstrationSet, Entity, Scene
 
 SYMMETRY_PROPERTY = "symmetric_turns"
@@ -104,14 +104,6 @@ def heading_in(carried: np.ndarray, frame: np.ndarray) -> np.ndarray:
     a, b = matrix_from_pose(frame), matrix_from_pose(carried)
     x = np.einsum("...ji,...j->...i", a[..., :3, :3], b[..., :3, 0])
     return np.arctan2(x[..., 1], x[..., 0])
-
-
-def turned_about_z(poses: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Poses ``(..., 7)`` turned by ``angles`` ``(...)`` about their own z axis:
-    ``T R_z(angle)``; the position stays, NaN stays NaN."""
-    poses = np.asarray(poses, dtype=float)
-    turn = pose_from_xyz_yaw(np.zeros(poses.shape[:-1] + (3,)), angles)
-    return compose(poses, turn)
 
 
 @dataclass(frozen=True)
