@@ -38,6 +38,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import InputError
+from ..method.regression import circular_mean
 from ..poses import matrix_from_pose, pose_is_missing, turned_about_z, wrap_angle
 from ..scene import DemonstrationSet, Entity, Scene
 
@@ -206,7 +207,7 @@ def align_places(
     turns = np.zeros(len(headings))
     turns[shown] = symmetry.turn(wrap_angle(headings[shown] - reference))
     left = headings[shown] - turns[shown]
-    heading = float(np.arctan2(np.sin(left).mean(), np.cos(left).mean()))
+    heading = float(circular_mean(left[:, None])[0])
     places = tuple(sorted({round(float(t), 9) for t in wrap_angle(turns[shown])}))
     place = StepPlace(symmetry, carried, heading, places)
     if not np.any(turns):
